@@ -1,0 +1,55 @@
+# shake2learn — the two commands:
+#     make demo    run the main job on the simulated rig (set-up and build included)
+#     make test    run the whole test suite              (set-up and build included)
+# plus `make bench` (speed/memory targets), `make build`, `make shell`, `make clean`.
+# Everything is set up on first use: .venv from requirements/, then a colcon build of ros2_ws.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+WS := ros2_ws
+RUN := scripts/s2l-run
+STAMP_ENV := $(VENV)/.s2l-installed
+STAMP_BUILD := $(WS)/install/.s2l-built
+# Run-time knobs: `make demo SCENARIO=...`, `make test PYTEST_ARGS="-k bags"`.
+SCENARIO ?=
+PYTEST_ARGS ?=
+
+# Rebuild when any package file changes (colcon itself is incremental).
+WS_SOURCES := $(shell find $(WS)/src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
+
+.PHONY: demo test bench build env shell lock clean distclean
+
+demo: build
+	$(RUN) s2l-demo $(if $(SCENARIO),--scenario $(SCENARIO),)
+
+test: build
+	$(RUN) python -m pytest tests $(PYTEST_ARGS)
+
+bench: build
+	$(RUN) python bench/run_all.py
+
+env: $(STAMP_ENV)
+build: $(STAMP_BUILD)
+
+$(STAMP_ENV): requirements/ros-wheels.txt requirements/python.txt $(wildcard requirements/constraints-*.txt) tools/bootstrap.sh
+	PYTHON=$(PYTHON) VENV=$(VENV) tools/bootstrap.sh
+	touch $@
+
+$(STAMP_BUILD): $(STAMP_ENV) $(WS_SOURCES)
+	$(RUN) tools/build.sh
+	touch $@
+
+# An interactive shell with the environment (venv, ROS, the workspace) sourced.
+shell: build
+	@bash --rcfile <(echo 'source ~/.bashrc 2>/dev/null; source scripts/s2l-env.sh; PS1="(s2l) $$PS1"')
+
+# Re-pin every transitive dependency after editing requirements/*.txt.
+lock: $(STAMP_ENV)
+	$(VENV)/bin/python tools/lock_constraints.py requirements/constraints-py$$($(VENV)/bin/python -c 'import sys; print("%d.%d" % sys.version_info[:2])').txt
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,444 @@
+"""The documented parameter set of the simulated shake-to-learn rig.
+
+Everything the simulator does is derived from the dataclasses in this module; nothing else in
+``s2l_drivers.sim`` hides a physical constant. Units are SI (m, kg, s, rad, N, N*m) unless a field
+name says otherwise (``*_deg``, ``*_g``, ``*_hz``, ``*_px``, ``*_v``).
+
+Frames: the world origin is the arm's mount point on the aluminium frame, z up. The arm hangs
+along -z. At rest the container's long axis (bar) / its c1 arm (cross) points along world +x.
+
+``SimParams.default(arm)`` gives the calibrated defaults for the two arm variants of the paper:
+``"bending"`` (4 modules, 12 embedded bending gauges) and ``"camera"`` (3 modules, 19 markers).
+Every parameter set can be saved/loaded as a plain dict (``to_dict``/``from_dict``), so a
+dataset's exact parameters travel with it (``s2l-sim generate`` writes them into the bag
+folder as ``sim_params.yaml``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+ARM_VARIANTS = ("bending", "camera")
+CONTAINERS = ("cross", "bar")
+CROSS_LABELS = ("coor1", "coor2", "coor3", "coor4")
+BAR_LABELS = ("-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4")
+#: c_k targets of the paper in the container frame (c1=[1,0], c2=[0,1], c3=[-1,0], c4=[0,-1]).
+CROSS_DIRECTIONS = {"coor1": (1.0, 0.0), "coor2": (0.0, 1.0), "coor3": (-1.0, 0.0), "coor4": (0.0, -1.0)}
+SERVO_NAMES = ("shake", "bend_left", "bend_right", "gripper")
+
+
+class SimParamError(ValueError):
+    """A simulation parameter or trial specification is invalid (message says which and why)."""
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise SimParamError(msg)
+
+
+# --------------------------------------------------------------------------------------------
+# Physical rig
+# --------------------------------------------------------------------------------------------
+@dataclass
+class ArmParams:
+    """The hanging origami arm, its servos and the compliant gripper."""
+
+    n_modules: int = 4                  #: number of origami modules (4 bending arm, 3 camera arm)
+    module_length: float = 0.065        #: length of one module along the arm [m]
+    module_radius: float = 0.028        #: outer radius of a module (gauge / marker radius) [m]
+    module_mass: float = 0.030          #: mass of one module incl. its gauges [kg]
+    #: bending stiffness of one module about each of its two bending axes [N*m/rad]
+    bend_stiffness: float = 0.55
+    #: torsional stiffness of one module ("slightly in torsion": stiffer than bending) [N*m/rad]
+    torsion_stiffness: float = 1.6
+    bend_damping: float = 0.0009        #: joint damping per bending DOF [N*m*s/rad]
+    torsion_damping: float = 0.0009     #: joint damping of the torsion DOF [N*m*s/rad]
+    #: mass-proportional drag rate applied to every moving body [1/s] (see model.py: it is what
+    #: gives the pendulum and the bending modes a common ~2-3 s ringdown).
+    drag_rate: float = 1.5
+    mount_length: float = 0.025         #: servo horn / mount plate below the shake axis [m]
+    mount_mass: float = 0.020           #: horn + mount plate [kg]
+    #: azimuth of the shake servo's horizontal axis from world +x [deg]; 90 shakes in x-z.
+    shake_axis_deg: float = 60.0
+    gripper_length: float = 0.045       #: palm length below the last module [m]
+    gripper_mass: float = 0.045         #: palm + fixed jaw + MG90S [kg]
+    jaw_mass: float = 0.006             #: moving jaw [kg]
+    jaw_travel: float = 0.018           #: jaw stroke from open to closed [m]
+
+    # --- compliant grasp (the container pivots in the fingers) ---
+    grasp_pitch_stiffness: float = 0.0205  #: about the container's y axis (bar tilt) [N*m/rad]
+    grasp_roll_stiffness: float = 0.060    #: about the container's x axis [N*m/rad]
+    grasp_damping: float = 0.0003          #: of both grasp hinges [N*m*s/rad]
+    grasp_drop: float = 0.012              #: container centre plane below the grasp axis [m]
+
+    # --- servos (hobby servos: P-controlled shaft, torque and speed limited) ---
+    shake_kp: float = 30.0              #: MG996R position gain [N*m/rad]
+    shake_torque: float = 1.1           #: MG996R stall torque (6 V) [N*m]
+    shake_armature: float = 2.0e-4      #: reflected rotor inertia [kg*m^2]
+    shake_speed: float = 6.2            #: MG996R no-load speed 0.17 s/60 deg [rad/s]
+    bend_speed: float = 6.2             #: side MG996R speed [rad/s]
+    bend_horn_radius: float = 0.018     #: tendon spool radius on the side servos [m]
+    tendon_kp: float = 400.0            #: tendon servo stiffness (position actuator) [N/m]
+    tendon_force: float = 40.0          #: max tendon tension [N]
+    tendon_anchor_x: float = 0.09       #: side servos at x = -/+ this on the frame [m]
+    tendon_slack: float = 0.004         #: tendon slack at servo angle 0 [m]
+    gripper_speed: float = 10.5         #: MG90S 0.1 s/60 deg [rad/s]
+    gripper_closed_angle: float = 1.2   #: MG90S angle at which the jaw is closed [rad]
+    jaw_kp: float = 60.0                #: jaw position gain [N/m]
+
+    def validate(self) -> None:
+        _check(isinstance(self.n_modules, int) and 1 <= self.n_modules <= 8,
+               f"arm.n_modules must be an integer in 1..8, got {self.n_modules!r}")
+        for name in ("module_length", "module_radius", "module_mass", "bend_stiffness",
+                     "torsion_stiffness", "mount_length", "mount_mass", "gripper_length",
+                     "gripper_mass", "jaw_mass", "jaw_travel", "grasp_pitch_stiffness",
+                     "grasp_roll_stiffness", "shake_kp", "shake_torque", "shake_armature",
+                     "shake_speed", "bend_speed", "bend_horn_radius", "tendon_kp",
+                     "tendon_force", "tendon_anchor_x", "gripper_speed", "gripper_closed_angle",
+                     "jaw_kp"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v > 0, f"arm.{name} must be > 0, got {v!r}")
+        for name in ("bend_damping", "torsion_damping", "drag_rate", "grasp_damping",
+                     "grasp_drop", "tendon_slack"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v >= 0, f"arm.{name} must be >= 0, got {v!r}")
+
+
+@dataclass
+class ContainerParams:
+    """The two 3D-printed containers of the paper (Fig. 1B, C)."""
+
+    # cross: four arms along +-x, +-y of the container frame; coor_k at the outer tip or near radius
+    cross_mass: float = 0.030           #: empty cross [kg]
+    cross_arm_length: float = 0.070     #: centre to tip of an arm [m]
+    cross_outer_radius: float = 0.060   #: payload centre at the outer tips [m]
+    cross_near_radius: float = 0.030    #: payload centre at the near radius [m]
+    # bar: n_cells cells along x; cell 0 is the geometric centre; cells -4..+4 for n_cells=9
+    bar_mass: float = 0.016             #: empty bar [kg]
+    bar_cells: int = 9                  #: number of payload cells (odd) [-]
+    bar_cell_pitch: float = 0.020       #: centre-to-centre distance of two cells [m]
+    payload_radius: float = 0.008       #: payload modelled as a sphere of this radius [m]
+
+    def validate(self) -> None:
+        for name in ("cross_mass", "cross_arm_length", "cross_outer_radius", "cross_near_radius",
+                     "bar_mass", "bar_cell_pitch", "payload_radius"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v > 0, f"container.{name} must be > 0, got {v!r}")
+        _check(self.cross_near_radius < self.cross_outer_radius <= self.cross_arm_length,
+               "container: need cross_near_radius < cross_outer_radius <= cross_arm_length")
+        _check(isinstance(self.bar_cells, int) and self.bar_cells >= 3 and self.bar_cells % 2 == 1,
+               f"container.bar_cells must be an odd integer >= 3, got {self.bar_cells!r}")
+
+    @property
+    def bar_half_cells(self) -> int:
+        return self.bar_cells // 2
+
+    @property
+    def bar_length(self) -> float:
+        return self.bar_cells * self.bar_cell_pitch
+
+
+@dataclass
+class GaugeParams:
+    """Bending strain gauge + bridge amplifier + NI 9205 (12 channels, 3 per module)."""
+
+    rate_hz: float = 1000.0             #: sample rate (= 1 / physics timestep) [Hz]
+    #: gauge angular positions around the module axis [deg] (3 gauges, 120 deg apart)
+    angles_deg: tuple = (90.0, 210.0, 330.0)
+    gain_v: float = 60.0                #: nominal gain [V per unit strain-proxy] (see sensors.py)
+    gain_spread: float = 0.05           #: build spread of the gains (relative std) [-]
+    offset_v: float = 0.0               #: nominal bridge offset [V]
+    offset_spread_v: float = 1.0        #: build spread of the bridge offsets (std) [V]
+    nonlinearity: float = 0.8           #: quadratic term: v = g*(e + a*e^2/e_ref) [-]
+    nonlin_ref: float = 0.05            #: strain-proxy reference of the quadratic term [-]
+    torsion_coupling: float = 0.08      #: share of module torsion seen by every gauge [-]
+    range_v: float = 10.0               #: NI 9205 input range +-[V]
+    bits: int = 16                      #: NI 9205 resolution [bit]
+    noise_v: float = 0.004              #: white noise (std) per sample [V]
+
+    def validate(self) -> None:
+        _check(self.rate_hz > 0, f"gauges.rate_hz must be > 0, got {self.rate_hz!r}")
+        _check(len(self.angles_deg) >= 1, "gauges.angles_deg must not be empty")
+        _check(self.range_v > 0 and 2 <= int(self.bits) <= 24,
+               "gauges: range_v must be > 0 and bits in 2..24")
+        for name in ("gain_spread", "offset_spread_v", "noise_v", "nonlin_ref"):
+            _check(getattr(self, name) >= 0, f"gauges.{name} must be >= 0")
+
+
+@dataclass
+class CameraParams:
+    """The tracking camera (Sony a7C at 30 Hz in the paper) and the 19 markers."""
+
+    rate_hz: float = 30.0               #: frame rate [Hz]
+    width: int = 640                    #: image width [px]
+    height: int = 480                   #: image height [px]
+    fovy_deg: float = 40.0              #: vertical field of view [deg]
+    position: tuple = (0.42, -0.62, -0.16)  #: camera centre in the world [m]
+    target: tuple = (0.0, 0.0, -0.19)   #: point the optical axis goes through [m]
+    n_markers: int = 19                 #: markers on the arm
+    marker_radius: float = 0.0045       #: emissive marker spheres [m]
+    pixel_noise_px: float = 0.25        #: tracker jitter per coordinate (std) [px]
+
+    def validate(self) -> None:
+        _check(self.rate_hz > 0 and self.width > 0 and self.height > 0,
+               "camera: rate_hz, width and height must be > 0")
+        _check(0 < self.fovy_deg < 170, "camera.fovy_deg must be in (0, 170)")
+        _check(isinstance(self.n_markers, int) and self.n_markers >= 1, "camera.n_markers >= 1")
+        _check(self.pixel_noise_px >= 0, "camera.pixel_noise_px must be >= 0")
+
+
+@dataclass
+class TimingParams:
+    """One trial: rest, the impulse, the ringdown (3.3 s by default)."""
+
+    timestep: float = 0.001             #: physics step = gauge sample period [s]
+    rest_s: float = 0.08                #: rest (residual motion) before SHAKE_START [s]
+    impulse_s: float = 0.20             #: SHAKE_START -> SHAKE_END (impulse profile length) [s]
+    ringdown_s: float = 3.00            #: recorded ringdown after SHAKE_END (>= window) [s]
+    tail_s: float = 0.02                #: extra time after the ringdown [s]
+    window_delay_s: float = 0.0         #: readout window starts this long after SHAKE_END [s]
+    window_s: float = 3.0               #: readout window length [s]
+    #: impulse profile: servo command +amplitude for out_fraction*impulse_s, then 0 (hold)
+    impulse_amplitude_deg: float = 14.0
+    impulse_out_fraction: float = 0.35
+
+    def validate(self) -> None:
+        _check(self.timestep > 0, "timing.timestep must be > 0")
+        _check(self.rest_s >= 0 and self.impulse_s > 0, "timing: rest_s >= 0, impulse_s > 0")
+        _check(self.window_delay_s >= 0 and self.window_s > 0, "timing: window must be positive")
+        _check(self.ringdown_s + 1e-9 >= self.window_delay_s + self.window_s,
+               f"timing.ringdown_s ({self.ringdown_s}) must cover window_delay_s + window_s "
+               f"({self.window_delay_s + self.window_s})")
+        _check(0 < self.impulse_out_fraction < 1, "timing.impulse_out_fraction must be in (0,1)")
+
+    @property
+    def trial_s(self) -> float:
+        return self.rest_s + self.impulse_s + self.ringdown_s + self.tail_s
+
+    @property
+    def nstep(self) -> int:
+        return int(round(self.trial_s / self.timestep))
+
+
+@dataclass
+class VariabilityParams:
+    """Trial-to-trial variability (all drawn from a seeded numpy Generator per trial).
+
+    Build asymmetries (``build_*``) are drawn once per simulated rig from the dataset seed: they
+    are constant over a dataset, like a real rig's. Everything else is drawn per trial.
+    """
+
+    # build (per rig)
+    build_stiffness_spread: float = 0.06    #: module stiffness, relative std per DOF [-]
+    build_grasp_spread: float = 0.05        #: grasp stiffness, relative std [-]
+    # impulse
+    impulse_amplitude_rel: float = 0.03     #: relative std of the impulse amplitude [-]
+    impulse_latency_max_s: float = 0.020    #: servo PWM-frame latency, uniform in [0, max) [s]
+    impulse_duration_jitter_s: float = 0.004  #: std of the outward phase length [s]
+    # per-trial physics
+    trial_stiffness_rel: float = 0.01       #: per-trial stiffness change (creep, temperature) [-]
+    grasp_position_jitter: float = 0.002    #: std of the grasp point along/across the container [m]
+    container_yaw_jitter_deg: float = 4.0   #: std of the container yaw in the gripper [deg]
+    residual_angle_rad: float = 0.004       #: std of the initial deflection per bending DOF [rad]
+    residual_rate_rad_s: float = 0.04       #: std of the initial angular rate per DOF [rad/s]
+    # gauges (per trial)
+    gauge_offset_v: float = 0.030           #: std of the per-trial offset per channel [V]
+    gauge_common_offset_v: float = 0.015    #: std of a per-trial offset shared by all channels [V]
+    gauge_drift_v_per_s: float = 0.006      #: std of a per-trial linear drift rate [V/s]
+    gauge_gain_rel: float = 0.01            #: per-trial gain change (temperature) [-]
+    # camera (per trial)
+    camera_shift_px: float = 1.0            #: std of a per-trial image shift (tripod, tracker) [px]
+    camera_marker_offset_px: float = 0.4    #: std of a per-trial per-marker centroid bias [px]
+    camera_drift_px_per_s: float = 0.1      #: std of a per-trial drift of the image shift [px/s]
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            _check(math.isfinite(v) and v >= 0, f"variability.{f.name} must be >= 0, got {v!r}")
+
+    def scaled(self, factor: float) -> "VariabilityParams":
+        """All variability scaled by ``factor`` (0 gives the ideal, noise-free rig)."""
+        return VariabilityParams(**{f.name: getattr(self, f.name) * factor
+                                    for f in dataclasses.fields(self)})
+
+
+@dataclass
+class SimParams:
+    """The complete parameter set of one simulated rig."""
+
+    arm_variant: str = "bending"
+    arm: ArmParams = field(default_factory=ArmParams)
+    container: ContainerParams = field(default_factory=ContainerParams)
+    gauges: GaugeParams = field(default_factory=GaugeParams)
+    camera: CameraParams = field(default_factory=CameraParams)
+    timing: TimingParams = field(default_factory=TimingParams)
+    variability: VariabilityParams = field(default_factory=VariabilityParams)
+    #: stamp of sample 0 on the sim clock [ns since the Unix epoch] (2026-12-01T00:00:00Z)
+    epoch_ns: int = 1_796_083_200_000_000_000
+    #: regrasp displacement of the Task III demo, toward the inferred COM [cells]
+    regrasp_cells: float = 2.0
+
+    @classmethod
+    def default(cls, arm_variant: str = "bending") -> "SimParams":
+        """Calibrated defaults of one arm variant ("bending": 4 modules, "camera": 3 modules)."""
+        _check(arm_variant in ARM_VARIANTS,
+               f"unknown arm variant {arm_variant!r}; expected one of {ARM_VARIANTS}")
+        p = cls(arm_variant=arm_variant)
+        p.arm.n_modules = 4 if arm_variant == "bending" else 3
+        return p
+
+    def validate(self) -> "SimParams":
+        _check(self.arm_variant in ARM_VARIANTS,
+               f"unknown arm variant {self.arm_variant!r}; expected one of {ARM_VARIANTS}")
+        self.arm.validate()
+        self.container.validate()
+        self.gauges.validate()
+        self.camera.validate()
+        self.timing.validate()
+        self.variability.validate()
+        _check(abs(self.gauges.rate_hz * self.timing.timestep - 1.0) < 1e-9,
+               "gauges.rate_hz must equal 1 / timing.timestep")
+        return self
+
+    # ---------------------------------------------------------------- (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "SimParams":
+        d = dict(d)
+        sub = {"arm": ArmParams, "container": ContainerParams, "gauges": GaugeParams,
+               "camera": CameraParams, "timing": TimingParams, "variability": VariabilityParams}
+        kw: dict[str, Any] = {}
+        for k, v in d.items():
+            if k in sub:
+                known = {f.name for f in dataclasses.fields(sub[k])}
+                bad = set(v) - known
+                _check(not bad, f"unknown parameter(s) {sorted(bad)} in section {k!r}")
+                vals = {kk: (tuple(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}
+                kw[k] = sub[k](**vals)
+            else:
+                _check(k in {f.name for f in dataclasses.fields(cls)}, f"unknown parameter {k!r}")
+                kw[k] = v
+        return cls(**kw)
+
+    def copy(self) -> "SimParams":
+        return SimParams.from_dict(self.to_dict())
+
+    @property
+    def n_gauges(self) -> int:
+        return self.arm.n_modules * len(self.gauges.angles_deg)
+
+    def gauge_channel_names(self) -> list[str]:
+        """``gauge_m<module>_<a|b|c>``: module 1 is the top one, a/b/c the gauges at angles_deg."""
+        letters = "abcdefgh"
+        return [f"gauge_m{i + 1}_{letters[j]}" for i in range(self.arm.n_modules)
+                for j in range(len(self.gauges.angles_deg))]
+
+    def marker_ids(self) -> list[str]:
+        return [f"m{j:02d}" for j in range(self.camera.n_markers)]
+
+
+# --------------------------------------------------------------------------------------------
+# Trials
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TrialSpec:
+    """What is hidden in the container for one trial (the ground truth).
+
+    container      "cross" or "bar"
+    payload_mass_g payload mass [g] (>= 0)
+    label          cross: "coor1".."coor4"; bar: offset o of the payload cell from the grasp
+                   point in cells, "-4".."+4" (an int is accepted and formatted)
+    grasp_cell     bar only: where the gripper closes, in cells from the bar's centre (float);
+                   the payload cell is grasp_cell + o and must lie on the bar
+    radius         cross only: "outer" (tips, the paper's) or "near"
+    """
+
+    container: str
+    payload_mass_g: float
+    label: str
+    grasp_cell: float = 0.0
+    radius: str = "outer"
+
+    @staticmethod
+    def make(container: str, payload_mass_g: float, label: Any, grasp_cell: float = 0.0,
+             radius: str = "outer", params: SimParams | None = None) -> "TrialSpec":
+        _check(container in CONTAINERS,
+               f"unknown container {container!r}; expected one of {CONTAINERS}")
+        if container == "bar":
+            label = format_bar_label(label)
+        spec = TrialSpec(container, float(payload_mass_g), str(label), float(grasp_cell), radius)
+        spec.validate(params)
+        return spec
+
+    def validate(self, params: SimParams | None = None) -> None:
+        cp = params.container if params is not None else ContainerParams()
+        _check(self.container in CONTAINERS,
+               f"unknown container {self.container!r}; expected one of {CONTAINERS}")
+        _check(math.isfinite(self.payload_mass_g) and self.payload_mass_g >= 0,
+               f"payload mass must be >= 0 g, got {self.payload_mass_g!r}")
+        _check(self.payload_mass_g <= 1000, f"payload mass {self.payload_mass_g} g exceeds 1000 g")
+        if self.container == "cross":
+            _check(self.label in CROSS_LABELS,
+                   f"position {self.label!r} is not on the cross; expected one of {CROSS_LABELS}")
+            _check(self.radius in ("outer", "near"),
+                   f"cross radius must be 'outer' or 'near', got {self.radius!r}")
+            _check(self.grasp_cell == 0.0, "grasp_cell applies to the bar only")
+        else:
+            o = parse_bar_label(self.label)
+            h = cp.bar_half_cells
+            _check(math.isfinite(self.grasp_cell) and abs(self.grasp_cell) <= h,
+                   f"grasp cell {self.grasp_cell} is outside the bar (cells -{h}..+{h})")
+            cell = self.grasp_cell + o
+            _check(abs(cell) <= h + 1e-9,
+                   f"position o={self.label} with the grasp at cell {self.grasp_cell:+g} puts the "
+                   f"payload at cell {cell:+g}, outside the bar (cells -{h}..+{h})")
+
+    @property
+    def offset(self) -> float:
+        """Bar: o in cells. Cross: NaN."""
+        return float(parse_bar_label(self.label)) if self.container == "bar" else float("nan")
+
+    @property
+    def payload_cell(self) -> float:
+        return self.grasp_cell + self.offset
+
+    def payload_position(self, cp: ContainerParams) -> tuple[float, float]:
+        """Payload centre (x, y) in the container frame [m] (origin at the geometric centre)."""
+        if self.container == "cross":
+            r = cp.cross_outer_radius if self.radius == "outer" else cp.cross_near_radius
+            dx, dy = CROSS_DIRECTIONS[self.label]
+            return r * dx, r * dy
+        return self.payload_cell * cp.bar_cell_pitch, 0.0
+
+
+def format_bar_label(o: Any) -> str:
+    """-4 -> "-4", 0 -> "0", 3 -> "+3"; accepts "+3", "3", 3, 3.0."""
+    try:
+        v = float(str(o).strip())
+    except ValueError:
+        raise SimParamError(f"bar position {o!r} is not an integer offset in -4..+4") from None
+    _check(v == int(v), f"bar position {o!r} must be a whole number of cells")
+    v = int(v)
+    return "0" if v == 0 else f"{v:+d}"
+
+
+def parse_bar_label(label: str) -> int:
+    s = format_bar_label(label)
+    return int(s)
+
+
+def labels_for(container: str) -> tuple[str, ...]:
+    _check(container in CONTAINERS, f"unknown container {container!r}; expected one of {CONTAINERS}")
+    return CROSS_LABELS if container == "cross" else BAR_LABELS
+
+
+def target_for(container: str, label: str) -> tuple[float, float]:
+    """The paper's readout target c for a label: cross c_k, bar [o, 0]."""
+    if container == "cross":
+        return CROSS_DIRECTIONS[label]
+    return (float(parse_bar_label(label)), 0.0)

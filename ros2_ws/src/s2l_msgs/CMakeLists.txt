@@ -1,0 +1,28 @@
+cmake_minimum_required(VERSION 3.8)
+project(s2l_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(ament_cmake_python REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/SensorBlock.msg"
+  "msg/MarkerFrame.msg"
+  "msg/TrialEvent.msg"
+  "msg/ComEstimate.msg"
+  "msg/TaskState.msg"
+  "msg/SimTruth.msg"
+  "srv/LoadReadout.srv"
+  "action/Regrasp.action"
+  "action/CollectTrials.action"
+  DEPENDENCIES std_msgs geometry_msgs
+)
+
+# The topic contract (names, types, QoS) as a small ROS-free Python module, shipped with the
+# interfaces because every package uses both.
+ament_python_install_package(s2l_topics)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

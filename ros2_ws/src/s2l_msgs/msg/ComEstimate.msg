@@ -1,0 +1,43 @@
+# The decoded centre-of-mass estimate for one trial, published by inference_node on
+# /s2l/com/estimate once the ringdown window is complete (or with status != "ok" when not).
+#
+# header.stamp  time of the LAST sample of the ringdown window.
+
+std_msgs/Header header
+
+string trial_id
+
+# Id of the readout that produced the estimate (ReadoutModel.model_id in the model file).
+string model_id
+
+# Sensing stream(s) the readout used: "bending", "camera", or "bending+camera".
+string sensing
+
+# Readout representation: "raw" (frame-averaged) or "summary" (dynamic summary xi).
+string representation
+
+# The readout output y_bar (length k, the target dimension; k = 2 for cross and bar targets).
+# For the bar, output[0] is the offset o in cells (positive toward the container's +x end).
+float32[] output
+
+# Nearest target label among the candidates (e.g. "coor2", "+3"). Empty when status != "ok".
+string label
+
+# output[0] for the bar: the continuous offset estimate [cells]; NaN for the cross.
+float32 offset
+
+# Candidate targets considered for nearest-target decoding and the Euclidean distance from
+# output to each, in the same order.
+string[] target_labels
+float32[] target_distances
+
+# Second-nearest minus nearest distance (>= 0); larger = more confident. NaN when fewer than
+# two candidates.
+float32 margin
+
+# Time spent computing features + readout [ms], excluding waiting for samples.
+float32 compute_ms
+
+# "ok", or the reason there is no estimate, e.g. "gap: 40 samples lost at index 1234",
+# "nan in window", "saturated: gauge_m2_b", "channels do not match readout: ...".
+string status

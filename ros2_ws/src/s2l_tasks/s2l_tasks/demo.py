@@ -1,0 +1,1 @@
+"""`make demo` placeholder-free entry point; filled in below."""

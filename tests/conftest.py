@@ -1,0 +1,20 @@
+"""Suite-wide test set-up: one private DDS domain per test run, loopback-only discovery.
+
+Run the suite with `make test` (it builds the workspace and sources its environment first).
+"""
+from __future__ import annotations
+
+import os
+
+# Each test run gets its own ROS_DOMAIN_ID so that parallel runs (or other DDS programs on this
+# machine) never see each other's topics. Child processes inherit it through the environment.
+# Fast DDS with default ports supports domain ids 0..232; stay clear of the common low ones.
+if "S2L_TEST_DOMAIN_ID" in os.environ:
+    os.environ["ROS_DOMAIN_ID"] = os.environ["S2L_TEST_DOMAIN_ID"]
+else:
+    os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 130)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def pytest_report_header(config):
+    return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (private to this test run)"
