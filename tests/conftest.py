@@ -18,3 +18,16 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (private to this test run)"
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    """A test node on its own context and executor; stops every launched executable after."""
+    from ros_harness import RosHarness
+
+    harness = RosHarness()
+    yield harness
+    harness.close()

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = "s2l_drivers"
@@ -9,6 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -21,6 +24,7 @@ setup(
         "console_scripts": [
             # executables are installed to lib/s2l_drivers (setup.cfg): `ros2 run s2l_drivers <exe>`
             "s2l-sim = s2l_drivers.sim.cli:main",
+            "servo_driver = s2l_drivers.servo_driver:main",
         ],
     },
 )

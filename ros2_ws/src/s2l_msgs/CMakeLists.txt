@@ -22,7 +22,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 
 # The topic contract (names, types, QoS) as a small ROS-free Python module, shipped with the
 # interfaces because every package uses both.
-ament_python_install_package(s2l_topics)
+ament_python_install_package(s2l_common)
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

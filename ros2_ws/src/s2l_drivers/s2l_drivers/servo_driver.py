@@ -1,0 +1,118 @@
+"""servo_driver: JointTrajectory commands -> Pololu Maestro over pyserial -> JointState.
+
+Subscribes /s2l/servo/command (trajectory_msgs/JointTrajectory, played with its timing; a new
+trajectory replaces the running one) and publishes /s2l/servo/state (sensor_msgs/JointState):
+names `shake, bend_left, bend_right, gripper` carry the read-back positions (the board's ramped
+pulse, rad) and `<name>/commanded` the commanded ones. Targets outside the servo map's limits are
+clamped with a warning. A missing or unplugged port is a diagnostic and a retry with backoff,
+never a crash; nothing stale is replayed after a reconnect.
+
+    ros2 run s2l_drivers servo_driver --ros-args -p port:=/dev/ttyACM0
+"""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
+from s2l_common.node_main import run_node
+from s2l_common.params import Param, ParameterError, ParamSchema
+from s2l_common.topics import DIAGNOSTICS, qos_profile
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from .servo_bus import ServoBus, TrajectoryPlayer
+from .servo_map import ServoMapError, load_servo_map
+
+PARAMS = ParamSchema(
+    Param("port", "/dev/ttyACM0", "serial device of the Maestro's command port (or the simulated "
+          "rig's pseudo-terminal path)", read_only=True),
+    Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
+    Param("state_rate_hz", 50.0, "rate of /s2l/servo/state", min=1.0, max=500.0, read_only=True),
+    Param("control_rate_hz", 100.0, "rate at which trajectory targets are sent", min=1.0, max=1000.0,
+          read_only=True),
+    Param("read_timeout_s", 0.05, "serial read/write timeout", min=0.001, max=2.0, read_only=True),
+    Param("reconnect_min_s", 0.2, "first reconnect delay (doubles up to reconnect_max_s)", min=0.01, max=60.0),
+    Param("reconnect_max_s", 5.0, "longest reconnect delay", min=0.01, max=600.0),
+)
+
+
+class ServoDriver(Node):
+    def __init__(self):
+        super().__init__("servo_driver")
+        self.p = PARAMS.declare(self)
+        try:
+            servos = load_servo_map(self.p.servo_map or None)
+        except ServoMapError as exc:
+            raise ParameterError(f"parameter 'servo_map': {exc}") from None
+        clock = lambda: self.get_clock().now().nanoseconds * 1e-9  # noqa: E731 - sim time aware
+        self.bus = ServoBus(servos, self.p.port, timeout_s=self.p.read_timeout_s,
+                            min_backoff_s=self.p.reconnect_min_s, max_backoff_s=self.p.reconnect_max_s,
+                            log=self.get_logger().warning)
+        self.player = TrajectoryPlayer()
+        self._now = clock
+        self.state_pub = self.create_publisher(JointState, "/s2l/servo/state", qos_profile("/s2l/servo/state"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
+        self.create_subscription(JointTrajectory, "/s2l/servo/command", self.on_command,
+                                 qos_profile("/s2l/servo/command"))
+        self.state_rate = RateMeter(clock)
+        self.create_timer(1.0 / self.p.control_rate_hz, self.on_control)
+        self.create_timer(1.0 / self.p.state_rate_hz, self.on_state)
+        self.create_timer(1.0, self.on_diagnostics)
+        self.bus.ensure_connected()
+        self.get_logger().info(f"servo_driver on {self.p.port}: {', '.join(servos)}")
+
+    def on_command(self, msg: JointTrajectory) -> None:
+        times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        start = stamp if stamp > 0 else self._now()
+        try:
+            self.player.load(list(msg.joint_names), times, [list(p.positions) for p in msg.points],
+                             start, self.bus.commanded)
+        except ValueError as exc:
+            self.get_logger().error(f"rejected /s2l/servo/command: {exc}")
+            return
+        self.on_control()
+
+    def on_control(self) -> None:
+        target = self.player.sample(self._now())
+        if target is not None:
+            for warning in self.bus.set_angles(target):
+                self.get_logger().warning(warning, throttle_duration_sec=1.0)
+        if not self.bus.send() and self.player.active:
+            # Disconnected: drop the running trajectory instead of replaying it late.
+            self.player.cancel()
+            self.get_logger().warning("trajectory dropped: Maestro not connected")
+
+    def on_state(self) -> None:
+        readback = self.bus.read()
+        msg = JointState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        names = list(self.bus.servos)
+        msg.name = names + [n + "/commanded" for n in names]
+        nan = float("nan")
+        msg.position = [readback[n] if readback else nan for n in names] + [self.bus.commanded[n] for n in names]
+        self.state_pub.publish(msg)
+        self.state_rate.tick()
+
+    def on_diagnostics(self) -> None:
+        s = self.bus.stats
+        errors = self.bus.poll_errors()
+        level = "ok" if s.connected and not errors else ("error" if not s.connected else "warn")
+        message = ("connected" if s.connected else f"disconnected: {s.last_error}") + \
+                  (f"; board errors: {', '.join(errors)}" if errors else "")
+        self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
+            "s2l/servo_driver", self.p.port, level, message,
+            {"state_rate_hz": f"{self.state_rate.rate():.1f}", "connects": s.connects,
+             "serial_errors": s.serial_errors, "timeouts": s.timeouts, "clamped": s.clamped,
+             "targets_sent": s.targets_sent})))
+
+    def close(self) -> None:
+        self.bus.close()
+
+
+def main(args=None):
+    return run_node(ServoDriver, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,6 @@
+"""Shared, ROS-light pieces of the s2l contract, installed with the interfaces (s2l_msgs).
+
+- `s2l_common.topics`: the /s2l topic names, types, QoS and rates (ROS-free to import).
+- `s2l_common.params`: typed, documented, validated node parameters in one schema.
+- `s2l_common.node_main`: the one way an s2l node executable starts and shuts down.
+"""

@@ -1,0 +1,39 @@
+"""Building /diagnostics messages the same way in every driver."""
+from __future__ import annotations
+
+
+def diagnostic_status(name: str, hardware_id: str, level: str, message: str, values: dict):
+    """A diagnostic_msgs/DiagnosticStatus; level is "ok", "warn", "error" or "stale"."""
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    levels = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+              "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
+    return DiagnosticStatus(level=levels[level], name=name, hardware_id=hardware_id, message=message,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
+def diagnostic_array(node, *statuses):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    msg = DiagnosticArray(status=list(statuses))
+    msg.header.stamp = node.get_clock().now().to_msg()
+    return msg
+
+
+class RateMeter:
+    """Messages per second over the last reporting period (call tick() per message)."""
+
+    def __init__(self, clock):
+        self._clock = clock
+        self._count = 0
+        self._since = clock()
+
+    def tick(self, n: int = 1) -> None:
+        self._count += n
+
+    def rate(self) -> float:
+        now = self._clock()
+        dt = now - self._since
+        r = self._count / dt if dt > 0 else 0.0
+        self._count, self._since = 0, now
+        return r

@@ -1,0 +1,49 @@
+"""The one way an s2l node executable starts, spins and shuts down.
+
+    def main(args=None):
+        run_node(MyNode, args)
+
+- a bad parameter (`ParameterError`) or a missing device (`StartupError`) is logged as one clear
+  line and the process exits with status 2 instead of a traceback;
+- Ctrl-C (KeyboardInterrupt) and `ExternalShutdownException` end the node cleanly (status 0);
+- the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices.
+"""
+from __future__ import annotations
+
+import sys
+from typing import Callable, Optional
+
+from .params import ParameterError
+
+
+class StartupError(RuntimeError):
+    """The node cannot start (device missing, driver not installed, ...): the message says why
+    and what to do instead."""
+
+
+def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
+             executor_factory: Optional[Callable[[], object]] = None) -> int:
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        executor = (executor_factory or SingleThreadedExecutor)()
+        executor.add_node(node)
+        executor.spin()
+    except (ParameterError, StartupError) as exc:
+        print(f"[{getattr(factory, '__name__', 'node')}] cannot start: {exc}", file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,58 @@
+"""servo_driver as its own process (the `ros2 run` executable) against the Maestro emulator's
+pseudo-terminal, commanded over DDS."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from s2l_drivers.maestro import SET_TARGET, MaestroEmulator
+
+pytestmark = pytest.mark.ros
+
+
+def test_trajectory_reaches_the_wire_and_state_is_published(ros, tmp_path):
+    from builtin_interfaces.msg import Duration
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    board = MaestroEmulator(str(tmp_path / "ttyACM0"))
+    try:
+        states = ros.collect(JointState, "/s2l/servo/state")
+        proc = ros.launch("s2l_drivers", "servo_driver", port=board.path)
+        assert ros.spin_until(lambda: len(states) >= 5, timeout=30), ros.stop(proc)
+        names = states[-1].name
+        assert names[:4] == ["shake", "bend_left", "bend_right", "gripper"]
+        assert names[4:] == [n + "/commanded" for n in names[:4]]
+
+        pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=20)
+        traj = JointTrajectory(joint_names=["shake", "gripper"])
+        traj.points = [JointTrajectoryPoint(positions=[0.3, 0.6], time_from_start=Duration(sec=0, nanosec=100_000_000)),
+                       JointTrajectoryPoint(positions=[9.0, 0.6], time_from_start=Duration(sec=0, nanosec=300_000_000))]
+        pub.publish(traj)
+        shake_ch = 0
+        final_q = 2000 * 4  # 9 rad is far past the limit: clamped to max_us
+        assert ros.spin_until(lambda: any(c[0] == SET_TARGET and c[1] == shake_ch and (c[2] | c[3] << 7) == final_q
+                                          for c in board.received), timeout=10)
+        sent = [(t, c[2] | c[3] << 7) for c, t in zip(board.received, board.received_at)
+                if c[0] == SET_TARGET and c[1] == shake_ch]
+        ramp = [(t, q) for t, q in sent if q != 6000]   # after the neutral target at connect
+        # played with its timing: intermediate targets spread over the ~110 ms until the clamp
+        assert len({q for _, q in ramp}) >= 3, ramp
+        assert ramp[-1][0] - ramp[0][0] > 0.05, ramp
+        assert max(q for _, q in sent) <= final_q
+        assert ros.spin_until(lambda: math.isclose(states[-1].position[0], math.pi / 4, abs_tol=1e-3), timeout=10)
+        output = ros.stop(proc)
+        assert proc.returncode == 0, output
+        assert "clamped" in output
+    finally:
+        board.unplug()
+
+
+def test_invalid_parameter_refuses_to_start_naming_it(ros):
+    proc = ros.launch("s2l_drivers", "servo_driver", state_rate_hz=0.0)
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2
+    assert "state_rate_hz" in out and "[1, 500]" in out
