@@ -25,6 +25,7 @@ setup(
             # executables are installed to lib/s2l_drivers (setup.cfg): `ros2 run s2l_drivers <exe>`
             "s2l-sim = s2l_drivers.sim.cli:main",
             "servo_driver = s2l_drivers.servo_driver:main",
+            "daq_driver = s2l_drivers.daq_driver:main",
         ],
     },
 )

@@ -3,4 +3,6 @@
 - `s2l_common.topics`: the /s2l topic names, types, QoS and rates (ROS-free to import).
 - `s2l_common.params`: typed, documented, validated node parameters in one schema.
 - `s2l_common.node_main`: the one way an s2l node executable starts and shuts down.
+- `s2l_common.blocks`: SensorBlock data <-> numpy.
+- `s2l_common.diagnostics`: /diagnostics messages and rate meters.
 """
