@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Benchmark of the readout core's balanced leave-one-trial-per-group LOO.
+
+Compares the fast engine (features / raw sufficient statistics computed once, exact per-fold
+refit) against the naive reference (recompute features and refit with np.linalg.pinv on the
+stacked design for every fold) on seeded synthetic ringdowns, checks they agree to 1e-9, and
+times single-trial prediction (the live-node path). Exit status 1 if any target is missed.
+
+    PYTHONPATH=ros2_ws/src/s2l_inference python bench/bench_readout.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from s2l_inference.core import Readout, __version__, balanced_loo, cross_scheme
+
+TARGETS_S = {"summary": 0.1, "raw": 2.0}
+PREDICT_TARGET_S = 1e-3
+TOL = 1e-9
+
+
+def make_trials(n_trials: int, n_frames: int, n_channels: int, fs: float, seed: int, noise: float):
+    """Damped multi-channel ringdowns whose offset, amplitude and frequency depend on the COM
+    direction through a fixed random coupling; 4 classes in round-robin order."""
+    scheme = cross_scheme()
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(n_channels, 2))
+    f0 = rng.uniform(1.5, 6.0, n_channels)
+    tau = rng.uniform(0.4, 1.5, n_channels)
+    t = np.arange(n_frames)[:, None] / fs
+    labels = [scheme.labels[i % 4] for i in range(n_trials)]
+    trials = []
+    for lab in labels:
+        eff = M @ scheme.vector(lab)
+        phase = rng.uniform(0, 0.3, n_channels)
+        x = (0.3 * eff + (1 + 0.2 * eff) * np.exp(-t / tau) * np.sin(2 * np.pi * (f0 + 0.1 * eff) * t + phase)
+             + noise * rng.normal(size=(n_frames, n_channels)))
+        trials.append(x)
+    return trials, labels
+
+
+def timed(fn, repeats: int):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, times
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=80)
+    ap.add_argument("--frames", type=int, default=3000)
+    ap.add_argument("--channels", type=int, default=12)
+    ap.add_argument("--fs", type=float, default=1000.0)
+    ap.add_argument("--noise", type=float, default=3.0,
+                    help="noise std; 3.0 leaves some summary errors, so label agreement covers mistakes too")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=7, help="timed runs of the fast engine (median reported)")
+    ap.add_argument("--naive-repeats", type=int, default=1, help="timed runs of the naive reference")
+    ap.add_argument("--predict-calls", type=int, default=300)
+    args = ap.parse_args(argv)
+
+    trials, labels = make_trials(args.trials, args.frames, args.channels, args.fs, args.seed, args.noise)
+    threads = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ}
+    print(f"s2l_inference.core {__version__} | numpy {np.__version__} | Python {platform.python_version()} | "
+          f"{os.cpu_count()} CPUs | BLAS thread env: {threads or 'default'}")
+    print(f"balanced LOO: {args.trials} trials x {args.frames} frames x {args.channels} channels, "
+          f"4 classes -> {args.trials // 4} folds; fast = median of {args.repeats} runs, "
+          f"naive = median of {args.naive_repeats}\n")
+
+    rows, ok = [], True
+    for rep in ("summary", "raw"):
+        run = lambda e: balanced_loo(trials, labels, cross_scheme(), representation=rep, engine=e)
+        run("fast")  # warm-up (page faults of the first large allocations, lazy imports)
+        fast, ft = timed(lambda: run("fast"), args.repeats)
+        naive, nt = timed(lambda: run("naive"), args.naive_repeats)
+        diff = float(np.abs(fast.outputs - naive.outputs).max())
+        same = fast.predicted == naive.predicted
+        f_med, n_med = statistics.median(ft), statistics.median(nt)
+        passed = f_med < TARGETS_S[rep] and diff <= TOL and same
+        ok &= passed
+        rows.append((rep, f"{f_med * 1e3:.1f}", f"{min(ft) * 1e3:.1f}", f"{n_med * 1e3:.0f}",
+                     f"{n_med / f_med:.0f}x", f"{diff:.1e}", f"{fast.counts} / {naive.counts}",
+                     f"< {TARGETS_S[rep] * 1e3:.0f} ms", "PASS" if passed else "FAIL"))
+
+    head = ("repr", "fast ms", "fast min", "naive ms", "speed-up", "max|diff|", "correct fast/naive", "target", "")
+    widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
+    line = lambda r: "  ".join(str(v).rjust(w) for v, w in zip(r, widths))
+    print(line(head))
+    print("  ".join("-" * w for w in widths))
+    for r in rows:
+        print(line(r))
+
+    # live path: one 12 x 3000 window -> xi -> readout
+    Y = cross_scheme().targets_for(labels)
+    ro = Readout("summary").fit(trials, Y)
+    x = trials[0]
+    ro.predict_one(x)
+    _, pt = timed(lambda: ro.predict_one(x), args.predict_calls)
+    p_med = statistics.median(pt)
+    p_ok = p_med < PREDICT_TARGET_S
+    ok &= p_ok
+    print(f"\nsingle-trial summary predict ({args.frames} x {args.channels}): median {p_med * 1e6:.0f} us, "
+          f"p95 {np.percentile(pt, 95) * 1e6:.0f} us (target < {PREDICT_TARGET_S * 1e3:.0f} ms) "
+          f"{'PASS' if p_ok else 'FAIL'}")
+    print(f"\noverall: {'PASS' if ok else 'FAIL'} (agreement tolerance {TOL:g})")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,464 @@
+"""The linear readout: z-score, prepend a bias, Moore-Penrose pseudoinverse (paper eq.
+``eq-readout-training``), optionally ridge-regularised.
+
+Conventions (docs/readout.md has the derivation):
+
+* Features are z-scored with statistics of the *training rows only* (rows are trials for
+  ``summary``, frames for ``raw``); std is the population std (ddof=0).
+* Constant-feature rule: a feature whose training std is <= ``CONSTANT_RTOL`` times its largest
+  training magnitude (exactly 0 for an all-zero column) is "constant". Its scale is set to 1, its
+  z-scored value is defined as 0 and its weight is exactly 0 - which is precisely what the
+  minimum-norm pseudoinverse solution gives an all-zero column. So no NaN/inf, and a test trial
+  whose constant feature differs from training does not move the output.
+* ``coef_`` is ``(1 + D, k)``: row 0 is the bias, so ``y = [1, z] @ coef_``; the paper's
+  ``(W_out*)^T`` is ``coef_.T``.
+* ``ridge`` (lambda >= 0, default 0 = the paper) minimises
+  ``(1/n)||Y - [1 Z] C||^2 + lambda ||C[1:]||^2`` (bias unpenalised, n = training rows), so one
+  lambda means the same for both representations whatever the number of rows.
+
+``summary`` is fitted literally with ``np.linalg.pinv`` of the (N, 1 + D) design. ``raw`` has
+N * T rows (240 000 for 80 trials); it is fitted from per-trial sufficient statistics (frame
+count, frame mean, centred scatter), which is exact: the z-scored columns are centred, hence
+orthogonal to the bias column, so ``[1 Z]^+ Y = [ybar; Z^+ Y]`` and ``Z^+ Y = (Z^T Z)^+ Z^T Y``
+(true for any matrix). ``Z^T Z`` is assembled from the scatters with the parallel-axis rule
+(no catastrophic cancellation) and solved by an eigen-decomposition with a relative cut-off of
+``GRAM_RTOL`` (only exactly/near collinear features fall below it). The trial output of the raw
+readout, the frame average ybar of the paper, equals the readout applied to the trial's mean
+frame because the readout is affine - also exact.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import scipy.linalg
+
+from ._version import __version__
+from .errors import InsufficientDataError, ModelCompatibilityError, NotFittedError, S2LConfigError, S2LDataError
+from .features import (
+    Prepared, StreamLayout, describe_channel_mismatch, feature_names, layout_mismatch, prepare,
+    prepare_one, raw_frames, segment_lengths, summary_features,
+)
+from .targets import Decoding, TargetScheme, as_scheme
+from .trials import WindowSpec
+
+CONSTANT_RTOL = 1e-10
+GRAM_RTOL = 1e-12
+REPRESENTATIONS = ("summary", "raw")
+HASH_RECIPE = "s2l-train-sha256-v1"
+
+
+# ----------------------------------------------------------------------------------------------
+# Numerical kernels shared by Readout.fit and the validation protocols (one implementation).
+
+
+@dataclass(frozen=True, eq=False)
+class LinearParams:
+    """A fitted readout: ``y = bias + ((f - mean) / scale) @ weights`` (weights 0 where inactive)."""
+
+    mean: np.ndarray     # (D,)
+    scale: np.ndarray    # (D,)
+    active: np.ndarray   # (D,) bool, False = constant feature
+    coef: np.ndarray     # (1 + D, k)
+
+    def predict(self, f: np.ndarray) -> np.ndarray:
+        return self.coef[0] + ((f - self.mean) / self.scale) @ self.coef[1:]
+
+
+def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """Apply the constant-feature rule -> (scale, active)."""
+    active = std > CONSTANT_RTOL * maxabs
+    return np.where(active, std, 1.0), active
+
+
+def _check_ridge(ridge: float) -> float:
+    r = float(ridge)
+    if not (np.isfinite(r) and r >= 0):
+        raise S2LConfigError(f"ridge must be a finite number >= 0 (0 = the paper's OLS), got {ridge!r}")
+    return r
+
+
+def pinv_rcond(shape: Tuple[int, int]) -> float:
+    """Relative singular-value cut-off of the pseudoinverse: ``max(M, N) * eps`` (MATLAB's
+    ``pinv`` default and numpy's ``rtol=None``); numpy's legacy 1e-15 is too close to the
+    rounding level of exactly collinear columns such as xi's drift = late mean - early mean."""
+    return max(shape) * np.finfo(np.float64).eps
+
+
+def pinv_solve(A: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """``A^+ @ Y`` through one SVD.
+
+    LAPACK ``gesvd`` rather than numpy's ``gesdd``: same pseudoinverse, but on this shared 2-core
+    machine multi-threaded OpenBLAS ``gesdd`` calls stall intermittently for ~100 ms even for a
+    76 x 97 matrix, which would dominate a 20-fold LOO.
+    """
+    try:
+        U, s, Vt = scipy.linalg.svd(A, full_matrices=False, lapack_driver="gesvd", check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):  # gesvd did not converge: fall back to gesdd
+        return np.linalg.pinv(A, rcond=pinv_rcond(A.shape)) @ Y
+    if s.size == 0 or s[0] == 0.0:
+        return np.zeros((A.shape[1], Y.shape[1]))
+    keep = s > pinv_rcond(A.shape) * s[0]
+    return Vt[keep].T @ ((U[:, keep].T @ Y) / s[keep][:, None])
+
+
+def fit_design(F: np.ndarray, Y: np.ndarray, ridge: float = 0.0) -> LinearParams:
+    """Fit on a per-row feature matrix ``F`` (n, D) and targets ``Y`` (n, k): the paper's eq.
+
+    With ``ridge == 0`` this is literally ``pinv([1, Z]) @ Y`` (the minimum-norm least-squares
+    solution when D + 1 > n).
+    """
+    n, d = F.shape
+    mean = F.mean(axis=0)
+    std = F.std(axis=0)
+    scale, active = normalisation(mean, std, np.abs(F).max(axis=0))
+    Z = (F[:, active] - mean[active]) / scale[active]
+    coef = np.zeros((1 + d, Y.shape[1]))
+    rows = np.concatenate([[0], 1 + np.flatnonzero(active)])
+    if ridge == 0.0:
+        A = np.hstack([np.ones((n, 1)), Z])
+        coef[rows] = pinv_solve(A, Y)
+    else:
+        ybar = Y.mean(axis=0)
+        W = np.linalg.solve(Z.T @ Z / n + ridge * np.eye(Z.shape[1]), Z.T @ (Y - ybar) / n)
+        coef[rows[1:]] = W
+        coef[0] = ybar - Z.mean(axis=0) @ W
+    return LinearParams(mean, scale, active, coef)
+
+
+@dataclass(frozen=True, eq=False)
+class RawStats:
+    """Per-trial sufficient statistics of raw frames (computed once, reused by every fold)."""
+
+    n: np.ndarray        # (N,) frame counts
+    mean: np.ndarray     # (N, D) frame means
+    scatter: np.ndarray  # (N, D, D) centred scatter sum_t (x_t - mean)(x_t - mean)^T
+    maxabs: np.ndarray   # (N, D) largest |x| per feature
+
+    def take(self, idx: np.ndarray) -> "RawStats":
+        return RawStats(self.n[idx], self.mean[idx], self.scatter[idx], self.maxabs[idx])
+
+
+def raw_stats(frames: Sequence[np.ndarray]) -> RawStats:
+    shapes = {f.shape for f in frames}
+    if len(shapes) == 1:  # one batched pass for equal-length windows (the usual case)
+        X = np.stack(frames)
+        mu = X.mean(axis=1)
+        Xc = X - mu[:, None, :]
+        S = np.matmul(Xc.transpose(0, 2, 1), Xc)
+        return RawStats(np.full(len(frames), X.shape[1], dtype=np.int64), mu, S, np.abs(X).max(axis=1))
+    n, mus, Ss, mx = [], [], [], []
+    for f in frames:
+        mu = f.mean(axis=0)
+        fc = f - mu
+        n.append(f.shape[0]); mus.append(mu); Ss.append(fc.T @ fc); mx.append(np.abs(f).max(axis=0))
+    return RawStats(np.array(n, dtype=np.int64), np.array(mus), np.array(Ss), np.array(mx))
+
+
+def gram_solve(R: np.ndarray, c: np.ndarray, ridge: float) -> np.ndarray:
+    """``R^+ c`` (ridge 0) or ``(R + ridge I)^-1 c`` for a symmetric PSD ``R``, via eigh."""
+    if R.shape[0] == 0:
+        return np.zeros((0, c.shape[1]))
+    lam, V = np.linalg.eigh(R)
+    if ridge == 0.0:
+        keep = lam > GRAM_RTOL * max(lam[-1], 0.0)
+        inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+    else:
+        inv = 1.0 / (np.maximum(lam, 0.0) + ridge)
+    return V @ (inv[:, None] * (V.T @ c))
+
+
+def fit_raw_stats(st: RawStats, Y: np.ndarray, ridge: float = 0.0) -> LinearParams:
+    """Exact raw-frame readout from per-trial statistics; ``Y`` is (N, k), one row per trial."""
+    n = float(st.n.sum())
+    w = st.n.astype(np.float64)
+    mean = (w[:, None] * st.mean).sum(axis=0) / n
+    dmu = st.mean - mean
+    S = st.scatter.sum(axis=0) + np.einsum("i,id,ie->de", w, dmu, dmu)
+    std = np.sqrt(np.maximum(np.diag(S), 0.0) / n)
+    scale, active = normalisation(mean, std, st.maxabs.max(axis=0))
+    a = np.flatnonzero(active)
+    sa = scale[a]
+    R = S[np.ix_(a, a)] / np.outer(sa, sa) / n          # z-scored Gram / n
+    zbar = dmu[:, a] / sa                               # per-trial mean z-scored frame
+    ybar = (w[:, None] * Y).sum(axis=0) / n
+    c = np.einsum("i,id,ik->dk", w, zbar, Y - ybar) / n  # Z^T Y / n
+    coef = np.zeros((1 + mean.size, Y.shape[1]))
+    coef[0] = ybar
+    coef[1 + a] = gram_solve(R, c, ridge)
+    return LinearParams(mean, scale, active, coef)
+
+
+# ----------------------------------------------------------------------------------------------
+
+
+def training_data_hash(trials: Sequence[Any], targets: Any) -> str:
+    """SHA-256 of the training inputs (recipe ``s2l-train-sha256-v1``).
+
+    For every trial in order and every stream in order: the shape as two little-endian int64,
+    then the samples as C-ordered little-endian float64; finally the targets the same way.
+    """
+    h = hashlib.sha256()
+    for p in prepare(trials):
+        for a in p.arrays:
+            h.update(np.asarray(a.shape, dtype="<i8").tobytes())
+            h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    y = np.atleast_2d(np.asarray(targets, dtype="<f8"))
+    h.update(np.asarray(y.shape, dtype="<i8").tobytes())
+    h.update(np.ascontiguousarray(y).tobytes())
+    return h.hexdigest()
+
+
+def as_targets(targets: Any, n: int) -> np.ndarray:
+    try:
+        Y = np.asarray(targets, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise S2LDataError("targets must be a numeric (N, k) array; for labels use fit_labels()") from None
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    if Y.ndim != 2 or Y.shape[0] != n or Y.shape[1] == 0:
+        raise S2LDataError(f"targets must have shape ({n}, k) - one target vector per trial - got {Y.shape}")
+    if not np.isfinite(Y).all():
+        raise S2LDataError("targets contain NaN/inf; every trial needs a finite target vector")
+    return Y
+
+
+class Readout:
+    """Linear readout over the ``summary`` (xi) or ``raw`` (frame) representation.
+
+    >>> ro = Readout("summary").fit(trials, targets)      # trials: list of (T, C) arrays / Trials
+    >>> y = ro.predict(new_trials)                         # (N, k)
+    >>> ro.save("readout.npz"); ro2 = Readout.load("readout.npz", channels=names, sample_rate=fs)
+    """
+
+    def __init__(self, representation: str = "summary", ridge: float = 0.0,
+                 early: float = 0.35, late: float = 0.35) -> None:
+        if representation not in REPRESENTATIONS:
+            raise S2LConfigError(f"representation must be one of {REPRESENTATIONS}, got {representation!r}")
+        self.representation = representation
+        self.ridge = _check_ridge(ridge)
+        segment_lengths(1000, early, late)  # validates the fractions
+        self.early = float(early)
+        self.late = float(late)
+        self._params: Optional[LinearParams] = None
+        self.layout: Tuple[StreamLayout, ...] = ()
+        self.n_frames: Optional[Tuple[int, ...]] = None
+        self.window: Optional[WindowSpec] = None
+        self.scheme: Optional[TargetScheme] = None
+        self.train_targets: Optional[np.ndarray] = None
+        self.train_trial_ids: List[str] = []
+        self.train_data_sha256: str = ""
+        self.created_utc: str = ""
+        self.library_version: str = __version__
+        self.metadata: Dict[str, Any] = {}   # the JSON metadata after Readout.load
+
+    # -- fitting ---------------------------------------------------------------------------
+
+    def fit(self, trials: Sequence[Any], targets: Any, *, trial_ids: Optional[Sequence[str]] = None,
+            scheme: Optional[Any] = None, window: Optional[WindowSpec] = None) -> "Readout":
+        """Fit on ``trials`` (list of (T, C) arrays, :class:`Trial` s, or tuples of Trials for
+        fused streams) and ``targets`` (N, k). ``scheme`` (optional) is stored for decoding."""
+        prep = prepare(trials, what="training trials")
+        n = len(prep)
+        if n < 2:
+            raise InsufficientDataError(
+                f"a readout needs at least 2 training trials, got {n}; collect more trials")
+        Y = as_targets(targets, n)
+        if scheme is not None:
+            scheme = as_scheme(scheme)
+            if scheme.dim != Y.shape[1]:
+                raise S2LConfigError(f"scheme '{scheme.name}' has {scheme.dim}-D targets but targets are {Y.shape[1]}-D")
+        self._params = self._fit_prepared(prep, Y)
+        self.layout = prep[0].layout
+        lengths = {p.n_frames for p in prep}
+        self.n_frames = lengths.pop() if len(lengths) == 1 else None
+        windows = {p.window for p in prep}
+        self.window = window if window is not None else (windows.pop() if len(windows) == 1 else None)
+        self.scheme = scheme
+        self.train_targets = Y.copy()
+        if trial_ids is not None:
+            if len(trial_ids) != n:
+                raise S2LDataError(f"{len(trial_ids)} trial ids for {n} trials")
+            ids = [str(t) for t in trial_ids]
+        else:
+            ids = [p.trial_id or f"#{i}" for i, p in enumerate(prep)]
+        self.train_trial_ids = ids
+        self.train_data_sha256 = training_data_hash(prep, Y)
+        self.created_utc = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        self.library_version = __version__
+        return self
+
+    def fit_labels(self, trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
+                   **kw: Any) -> "Readout":
+        """Fit from class labels; ``labels=None`` takes each Trial's ``label``."""
+        scheme = as_scheme(targets_by_label)
+        prep = prepare(trials, what="training trials")
+        labels = [p.label for p in prep] if labels is None else list(labels)
+        if len(labels) != len(prep):
+            raise S2LDataError(f"{len(labels)} labels for {len(prep)} trials")
+        return self.fit(prep, scheme.targets_for(labels), scheme=scheme, **kw)
+
+    def _fit_prepared(self, prep: Sequence[Prepared], Y: np.ndarray) -> LinearParams:
+        if self.representation == "summary":
+            return fit_design(summary_features(prep, self.early, self.late), Y, self.ridge)
+        return fit_raw_stats(raw_stats([raw_frames(p) for p in prep]), Y, self.ridge)
+
+    # -- prediction ------------------------------------------------------------------------
+
+    @property
+    def is_fitted(self) -> bool:
+        return self._params is not None
+
+    @property
+    def params(self) -> LinearParams:
+        if self._params is None:
+            raise NotFittedError("this Readout is not fitted; call fit() or Readout.load() first")
+        return self._params
+
+    @property
+    def coef_(self) -> np.ndarray:
+        return self.params.coef
+
+    @property
+    def bias_(self) -> np.ndarray:
+        return self.params.coef[0]
+
+    @property
+    def weights_(self) -> np.ndarray:
+        return self.params.coef[1:]
+
+    @property
+    def n_features(self) -> int:
+        return int(self.params.mean.size)
+
+    @property
+    def n_outputs(self) -> int:
+        return int(self.params.coef.shape[1])
+
+    @property
+    def channels(self) -> Optional[List[str]]:
+        if any(s.channels is None for s in self.layout):
+            return None
+        if len(self.layout) == 1:
+            return list(self.layout[0].channels)
+        return [f"{s.sensing or f's{i}'}/{c}" for i, s in enumerate(self.layout) for c in s.channels]
+
+    @property
+    def sample_rate(self) -> Optional[float]:
+        rates = [s.sample_rate for s in self.layout]
+        return rates[0] if len(rates) == 1 else (min(rates) if None not in rates else None)
+
+    @property
+    def feature_names(self) -> List[str]:
+        return feature_names(self.layout, self.representation)
+
+    def _check_input(self, p: Prepared, i: int, check_length: bool) -> None:
+        msg = layout_mismatch(self.layout, p.layout)
+        if msg:
+            raise ModelCompatibilityError(f"trial {i} does not match the readout: {msg}")
+        if check_length and self.n_frames is not None and p.n_frames != self.n_frames:
+            w = f" ({self.window.window_s:g} s windows)" if self.window else ""
+            raise ModelCompatibilityError(
+                f"trial {i} has {p.n_frames} frames per stream, the readout was trained on "
+                f"{self.n_frames}{w}; window the trial like the training data, or pass "
+                "check_length=False if the difference is intended")
+
+    def features(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
+        """Per-trial feature rows the readout is applied to: xi, or the mean raw frame."""
+        self.params
+        prep = prepare(trials, what="trials")
+        for i, p in enumerate(prep):
+            self._check_input(p, i, check_length)
+        return self._features_prepared(prep)
+
+    def _features_prepared(self, prep: Sequence[Prepared]) -> np.ndarray:
+        if self.representation == "summary":
+            return summary_features(prep, self.early, self.late)
+        return np.array([raw_frames(p).mean(axis=0) for p in prep])
+
+    def predict(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
+        """Trial outputs ybar, shape (N, k)."""
+        F = self.features(trials, check_length=check_length)
+        return self.params.predict(F)
+
+    def predict_one(self, trial: Any, *, check_length: bool = True) -> np.ndarray:
+        """Output of one trial, shape (k,) - the live-node path (no list building)."""
+        params = self.params
+        p = prepare_one(trial)
+        self._check_input(p, 0, check_length)
+        return params.predict(self._features_prepared([p]))[0]
+
+    def decode(self, outputs: Any, candidates: Optional[Sequence[Any]] = None) -> Decoding:
+        """Nearest-target decoding of ``outputs`` with the stored scheme."""
+        if self.scheme is None:
+            raise S2LConfigError("this readout has no target scheme; fit it with scheme=... or fit_labels()")
+        return self.scheme.decode(outputs, candidates)
+
+    def predict_labels(self, trials: Sequence[Any], candidates: Optional[Sequence[Any]] = None,
+                       **kw: Any) -> Decoding:
+        return self.decode(self.predict(trials, **kw), candidates)
+
+    # -- compatibility & files --------------------------------------------------------------
+
+    def check_compatible(self, channels: Optional[Sequence[str]] = None,
+                         sample_rate: Optional[Union[float, Sequence[float]]] = None,
+                         n_channels: Optional[int] = None) -> None:
+        """Raise :class:`ModelCompatibilityError` naming every mismatch with a stream."""
+        self.params
+        problems = []
+        mine = self.channels
+        total = sum(s.n_channels for s in self.layout)
+        if channels is not None:
+            channels = [str(c) for c in channels]
+            if mine is not None:
+                m = describe_channel_mismatch(mine, channels)
+                if m:
+                    problems.append(m)
+            elif len(channels) != total:
+                problems.append(f"{total} channels expected, got {len(channels)}")
+        if n_channels is not None and int(n_channels) != total:
+            problems.append(f"{total} channels expected, got {int(n_channels)}")
+        if sample_rate is not None:
+            got = [float(r) for r in np.atleast_1d(sample_rate)]
+            want = [s.sample_rate for s in self.layout]
+            if len(got) == 1 and len(want) > 1:
+                problems.append(f"the readout fuses {len(want)} streams; give one sample rate per stream")
+            elif len(got) != len(want):
+                problems.append(f"{len(want)} sample rates expected, got {len(got)}")
+            else:
+                for i, (w, g) in enumerate(zip(want, got)):
+                    if w is not None and not np.isclose(w, g, rtol=1e-9, atol=0.0):
+                        tag = f" (stream {i})" if len(want) > 1 else ""
+                        problems.append(f"trained at {w:g} Hz{tag}, stream is at {g:g} Hz; "
+                                        "resample the stream or retrain at its rate")
+        if problems:
+            raise ModelCompatibilityError("readout does not match the stream: " + " | ".join(problems))
+
+    def save(self, path: Union[str, Path]) -> Path:
+        from .model_file import save_readout
+        return save_readout(self, path)
+
+    @classmethod
+    def load(cls, path: Union[str, Path], *, channels: Optional[Sequence[str]] = None,
+             sample_rate: Optional[Union[float, Sequence[float]]] = None) -> "Readout":
+        from .model_file import load_readout
+        ro = load_readout(path)
+        if channels is not None or sample_rate is not None:
+            ro.check_compatible(channels=channels, sample_rate=sample_rate)
+        return ro
+
+    def __repr__(self) -> str:
+        state = (f"fitted: {self.n_features} features -> {self.n_outputs} outputs, "
+                 f"{len(self.train_trial_ids)} trials") if self.is_fitted else "not fitted"
+        return f"Readout(representation={self.representation!r}, ridge={self.ridge}, {state})"
+
+
+__all__ = [
+    "Readout", "LinearParams", "RawStats", "fit_design", "fit_raw_stats", "raw_stats",
+    "gram_solve", "training_data_hash", "CONSTANT_RTOL", "GRAM_RTOL",
+]

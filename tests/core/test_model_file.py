@@ -1,0 +1,184 @@
+"""Model file: round trip, provenance, compatibility checks, corrupt / foreign files."""
+
+import datetime as dt
+import io
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from s2l_inference.core import (
+    MODEL_FORMAT_VERSION, ModelCompatibilityError, ModelFileError, ModelVersionError,
+    NotFittedError, Readout, __version__, read_model_file, window_trials,
+)
+
+
+@pytest.fixture
+def fitted(synth):
+    labels = [f"coor{1 + i % 4}" for i in range(12)]
+    full = synth(labels, T=130, C=3, fs=100.0, seed=21, as_trial=True, shake_s=0.2)
+    win = window_trials(full, window_s=1.0, delay_s=0.05)
+    return Readout("summary").fit_labels(win, None, "cross"), win
+
+
+def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
+    """Copy a model file, optionally editing metadata/arrays (re-signing unless keep_digests)."""
+    from s2l_inference.core.model_file import _array_digest
+    with np.load(src, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(arrays.pop("metadata").tobytes())
+    if edit_arrays:
+        edit_arrays(arrays)
+    if not keep_digests:
+        meta["arrays_sha256"] = {k: _array_digest(v) for k, v in arrays.items()}
+    if edit_meta:
+        edit_meta(meta)
+    arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    with open(dst, "wb") as fh:
+        np.savez(fh, **arrays)
+    return dst
+
+
+@pytest.mark.parametrize("representation", ["summary", "raw"])
+def test_round_trip_reproduces_predictions_exactly(tmp_path, synth, representation):
+    labels = [f"coor{1 + i % 4}" for i in range(12)]
+    tr = synth(labels, T=90, C=3, seed=22, as_trial=True)
+    ro = Readout(representation, ridge=0.01).fit_labels(tr, None, "cross")
+    path = ro.save(tmp_path / "model")        # no suffix added, written atomically
+    assert path == tmp_path / "model" and path.is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["model"]
+    back = Readout.load(path)
+    assert np.array_equal(back.predict(tr), ro.predict(tr))
+    assert back.representation == representation and back.ridge == 0.01
+    assert back.scheme.labels == ro.scheme.labels and back.predict_labels(tr).labels == ro.predict_labels(tr).labels
+
+
+def test_metadata_carries_provenance(tmp_path, fitted):
+    ro, win = fitted
+    ro.save(tmp_path / "m.npz")
+    arrays, meta = read_model_file(tmp_path / "m.npz")
+    assert meta["format"] == "s2l-readout" and meta["format_version"] == MODEL_FORMAT_VERSION
+    assert meta["library_version"] == __version__
+    assert dt.datetime.fromisoformat(meta["created_utc"]).tzinfo is not None
+    assert meta["channels"] == ["bend0", "bend1", "bend2"] and meta["sample_rate"] == 100.0
+    assert meta["window"] == {"window_s": 1.0, "delay_s": 0.05} and meta["n_frames"] == [100]
+    assert meta["early"] == 0.35 and meta["late"] == 0.35 and meta["representation"] == "summary"
+    assert meta["train"]["trial_ids"] == [w.trial_id for w in win]
+    assert meta["train"]["data_sha256"] == ro.train_data_sha256 and len(ro.train_data_sha256) == 64
+    assert meta["targets"]["labels"] == ["coor1", "coor2", "coor3", "coor4"]
+    assert meta["feature_names"][:2] == ["bend0:mean", "bend0:std"]
+    assert all(a.dtype != object for a in arrays.values())
+    back = Readout.load(tmp_path / "m.npz")
+    assert back.train_trial_ids == ro.train_trial_ids and back.window == ro.window
+    assert back.metadata["n_features"] == 24
+
+
+def test_load_checks_channels_and_sample_rate(tmp_path, fitted):
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    Readout.load(p, channels=["bend0", "bend1", "bend2"], sample_rate=100.0)
+    with pytest.raises(ModelCompatibilityError, match=r"missing \['bend2'\].*unexpected \['bend9'\]"):
+        Readout.load(p, channels=["bend0", "bend1", "bend9"])
+    with pytest.raises(ModelCompatibilityError, match="3 channels expected, got 2"):
+        Readout.load(p, channels=["bend0", "bend1"])
+    with pytest.raises(ModelCompatibilityError, match="different order.*column 0"):
+        Readout.load(p, channels=["bend1", "bend0", "bend2"])
+    with pytest.raises(ModelCompatibilityError, match="trained at 100 Hz, stream is at 1000 Hz"):
+        Readout.load(p, sample_rate=1000.0)
+    with pytest.raises(ModelCompatibilityError) as e:      # both problems in one message
+        Readout.load(p, channels=["x"], sample_rate=50.0)
+    assert "channels" in str(e.value) and "50 Hz" in str(e.value)
+
+
+def test_newer_format_version_is_refused(tmp_path, fitted):
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    q = _rewrite(p, tmp_path / "v99.npz", edit_meta=lambda m: m.update(format_version=99))
+    with pytest.raises(ModelVersionError, match="format version 99.*reads format version <= 1.*upgrade"):
+        Readout.load(q)
+    r = _rewrite(p, tmp_path / "v0.npz", edit_meta=lambda m: m.update(format_version="1"))
+    with pytest.raises(ModelVersionError, match="invalid format_version"):
+        Readout.load(r)
+
+
+def test_corrupt_and_foreign_files(tmp_path, fitted):
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    data = p.read_bytes()
+    (tmp_path / "trunc.npz").write_bytes(data[: len(data) // 2])
+    (tmp_path / "junk.npz").write_bytes(b"not a model at all" * 10)
+    np.save(tmp_path / "single.npy", np.zeros(3))
+    for name, match in [("trunc.npz", "corrupt, truncated"), ("junk.npz", "corrupt, truncated"),
+                        ("single.npy", "single .npy array"), ("absent.npz", "no model file")]:
+        with pytest.raises(ModelFileError, match=match):
+            Readout.load(tmp_path / name)
+    # a flipped byte anywhere must either be refused or be harmless (e.g. a zip timestamp)
+    x = np.random.default_rng(0).normal(size=(1, 100, 3))
+    refused = 0
+    for pos in np.linspace(0, len(data) - 1, 40).astype(int):
+        flipped = bytearray(data)
+        flipped[pos] ^= 0xFF
+        (tmp_path / "flip.npz").write_bytes(bytes(flipped))
+        try:
+            back = Readout.load(tmp_path / "flip.npz")
+        except ModelFileError:
+            refused += 1
+            continue
+        assert np.array_equal(back.predict(list(x), check_length=False), ro.predict(list(x), check_length=False))
+    assert refused >= 30
+
+
+def test_edited_missing_or_foreign_members(tmp_path, fitted):
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+
+    def scale_coef(a):
+        a["coef"] = a["coef"] * 2
+    with pytest.raises(ModelFileError, match="'coef' does not match its checksum"):
+        Readout.load(_rewrite(p, tmp_path / "edit.npz", edit_arrays=scale_coef, keep_digests=True))
+
+    def drop(a):
+        del a["scale"]
+    with pytest.raises(ModelFileError, match=r"missing \['scale'\]"):
+        Readout.load(_rewrite(p, tmp_path / "drop.npz", edit_arrays=drop))
+    with pytest.raises(ModelFileError, match="is not 's2l-readout'"):
+        Readout.load(_rewrite(p, tmp_path / "fmt.npz", edit_meta=lambda m: m.update(format="other")))
+    with pytest.raises(ModelFileError, match="inconsistent model file"):
+        Readout.load(_rewrite(p, tmp_path / "nf.npz", edit_meta=lambda m: m.update(n_features=7)))
+
+    def nan_coef(a):
+        a["coef"] = np.full_like(a["coef"], np.nan)
+    with pytest.raises(ModelFileError, match="non-finite"):
+        Readout.load(_rewrite(p, tmp_path / "nan.npz", edit_arrays=nan_coef))
+
+
+def test_pickled_member_is_never_unpickled(tmp_path):
+    buf = io.BytesIO()
+    np.save(buf, np.array([{"evil": 1}], dtype=object), allow_pickle=True)
+    with zipfile.ZipFile(tmp_path / "pk.npz", "w") as z:
+        z.writestr("metadata.npy", buf.getvalue())
+    with pytest.raises(ModelFileError, match="missing"):
+        Readout.load(tmp_path / "pk.npz")
+    with zipfile.ZipFile(tmp_path / "pk2.npz", "w") as z:
+        for n in ("coef", "mean", "scale", "active", "train_targets", "target_vectors", "metadata"):
+            z.writestr(f"{n}.npy", buf.getvalue())
+    with pytest.raises(ModelFileError, match="allow_pickle|Object arrays"):
+        Readout.load(tmp_path / "pk2.npz")
+
+
+def test_save_unfitted_and_fused_round_trip(tmp_path, synth):
+    with pytest.raises(NotFittedError):
+        Readout().save(tmp_path / "x.npz")
+    labels = ["coor1", "coor2", "coor3", "coor4"] * 2
+    cam = synth(labels, T=30, C=2, fs=30.0, seed=1, as_trial=True, sensing="cam")
+    bend = synth(labels, T=100, C=3, fs=100.0, seed=2, as_trial=True, sensing="bend")
+    fused = list(zip(cam, bend))
+    for rep in ("summary", "raw"):
+        ro = Readout(rep).fit_labels(fused, labels, "cross")
+        back = Readout.load(ro.save(tmp_path / f"{rep}.npz"), sample_rate=[30.0, 100.0])
+        assert np.array_equal(back.predict(fused), ro.predict(fused))
+        with pytest.raises(ModelCompatibilityError, match=r"stream 1 \(bend\)"):
+            back.predict([(cam[0], bend[0].replace(sample_rate=50.0))])
+        with pytest.raises(ModelCompatibilityError, match="one sample rate per stream"):
+            back.check_compatible(sample_rate=100.0)
