@@ -26,6 +26,7 @@ setup(
             "s2l-sim = s2l_drivers.sim.cli:main",
             "servo_driver = s2l_drivers.servo_driver:main",
             "daq_driver = s2l_drivers.daq_driver:main",
+            "camera_tracker = s2l_drivers.camera_tracker:main",
         ],
     },
 )

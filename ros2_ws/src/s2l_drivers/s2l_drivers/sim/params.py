@@ -54,11 +54,11 @@ class ArmParams:
     bend_stiffness: float = 0.55
     #: torsional stiffness of one module ("slightly in torsion": stiffer than bending) [N*m/rad]
     torsion_stiffness: float = 1.6
-    bend_damping: float = 0.0009        #: joint damping per bending DOF [N*m*s/rad]
-    torsion_damping: float = 0.0009     #: joint damping of the torsion DOF [N*m*s/rad]
+    bend_damping: float = 0.00015       #: joint damping per bending DOF [N*m*s/rad]
+    torsion_damping: float = 0.00015    #: joint damping of the torsion DOF [N*m*s/rad]
     #: mass-proportional drag rate applied to every moving body [1/s] (see model.py: it is what
     #: gives the pendulum and the bending modes a common ~2-3 s ringdown).
-    drag_rate: float = 1.5
+    drag_rate: float = 0.2
     mount_length: float = 0.025         #: servo horn / mount plate below the shake axis [m]
     mount_mass: float = 0.020           #: horn + mount plate [kg]
     #: azimuth of the shake servo's horizontal axis from world +x [deg]; 90 shakes in x-z.
@@ -69,8 +69,10 @@ class ArmParams:
     jaw_travel: float = 0.018           #: jaw stroke from open to closed [m]
 
     # --- compliant grasp (the container pivots in the fingers) ---
-    grasp_pitch_stiffness: float = 0.0205  #: about the container's y axis (bar tilt) [N*m/rad]
-    grasp_roll_stiffness: float = 0.060    #: about the container's x axis [N*m/rad]
+    #: about the container's y axis (bar tilt) [N*m/rad]; tuned with container.bar_mass so the
+    #: Task III demo tilts 43.15 deg (o=+4) -> 21.51 deg (regrasp by 2 cells), see calibrate.py
+    grasp_pitch_stiffness: float = 0.042085
+    grasp_roll_stiffness: float = 0.080    #: about the container's x axis [N*m/rad]
     grasp_damping: float = 0.0003          #: of both grasp hinges [N*m*s/rad]
     grasp_drop: float = 0.012              #: container centre plane below the grasp axis [m]
 
@@ -82,7 +84,7 @@ class ArmParams:
     bend_speed: float = 6.2             #: side MG996R speed [rad/s]
     bend_horn_radius: float = 0.018     #: tendon spool radius on the side servos [m]
     tendon_kp: float = 400.0            #: tendon servo stiffness (position actuator) [N/m]
-    tendon_force: float = 40.0          #: max tendon tension [N]
+    tendon_force: float = 15.0          #: max tendon tension [N]
     tendon_anchor_x: float = 0.09       #: side servos at x = -/+ this on the frame [m]
     tendon_slack: float = 0.004         #: tendon slack at servo angle 0 [m]
     gripper_speed: float = 10.5         #: MG90S 0.1 s/60 deg [rad/s]
@@ -117,7 +119,7 @@ class ContainerParams:
     cross_outer_radius: float = 0.060   #: payload centre at the outer tips [m]
     cross_near_radius: float = 0.030    #: payload centre at the near radius [m]
     # bar: n_cells cells along x; cell 0 is the geometric centre; cells -4..+4 for n_cells=9
-    bar_mass: float = 0.016             #: empty bar [kg]
+    bar_mass: float = 0.0128            #: empty bar [kg] (tuned, see grasp_pitch_stiffness)
     bar_cells: int = 9                  #: number of payload cells (odd) [-]
     bar_cell_pitch: float = 0.020       #: centre-to-centre distance of two cells [m]
     payload_radius: float = 0.008       #: payload modelled as a sphere of this radius [m]
@@ -152,7 +154,7 @@ class GaugeParams:
     gain_spread: float = 0.05           #: build spread of the gains (relative std) [-]
     offset_v: float = 0.0               #: nominal bridge offset [V]
     offset_spread_v: float = 1.0        #: build spread of the bridge offsets (std) [V]
-    nonlinearity: float = 0.8           #: quadratic term: v = g*(e + a*e^2/e_ref) [-]
+    nonlinearity: float = 0.05          #: quadratic term: v = g*(e + a*e^2/e_ref) [-]
     nonlin_ref: float = 0.05            #: strain-proxy reference of the quadratic term [-]
     torsion_coupling: float = 0.08      #: share of module torsion seen by every gauge [-]
     range_v: float = 10.0               #: NI 9205 input range +-[V]
@@ -245,14 +247,20 @@ class VariabilityParams:
     residual_angle_rad: float = 0.004       #: std of the initial deflection per bending DOF [rad]
     residual_rate_rad_s: float = 0.04       #: std of the initial angular rate per DOF [rad/s]
     # gauges (per trial)
-    gauge_offset_v: float = 0.030           #: std of the per-trial offset per channel [V]
+    gauge_offset_v: float = 0.33            #: std of the per-trial offset per channel [V]
     gauge_common_offset_v: float = 0.015    #: std of a per-trial offset shared by all channels [V]
     gauge_drift_v_per_s: float = 0.006      #: std of a per-trial linear drift rate [V/s]
     gauge_gain_rel: float = 0.01            #: per-trial gain change (temperature) [-]
     # camera (per trial)
-    camera_shift_px: float = 1.0            #: std of a per-trial image shift (tripod, tracker) [px]
-    camera_marker_offset_px: float = 0.4    #: std of a per-trial per-marker centroid bias [px]
+    camera_shift_px: float = 0.5            #: std of a per-trial image shift (tripod, tracker) [px]
+    camera_marker_offset_px: float = 0.2    #: std of a per-trial per-marker centroid bias [px]
     camera_drift_px_per_s: float = 0.1      #: std of a per-trial drift of the image shift [px/s]
+    # occasional bad trials (a bumped tripod, a tracker locking onto a reflection, a gauge
+    # connector that moved): with this probability a trial gets an extra offset of this std
+    camera_outlier_prob: float = 0.08       #: probability of a bad camera trial [-]
+    camera_outlier_px: float = 5.0          #: std of the extra shift / per-marker bias [px]
+    gauge_outlier_prob: float = 0.0         #: probability of a bad gauge trial [-]
+    gauge_outlier_v: float = 1.0            #: std of the extra per-channel offset [V]
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):
@@ -280,6 +288,9 @@ class SimParams:
     epoch_ns: int = 1_796_083_200_000_000_000
     #: regrasp displacement of the Task III demo, toward the inferred COM [cells]
     regrasp_cells: float = 2.0
+    #: seed of the simulated rig's build asymmetries (stiffness spread, gauge gains/offsets);
+    #: fixed so that datasets of different seeds and the live sim are the same physical rig
+    rig_seed: int = 20261201
 
     @classmethod
     def default(cls, arm_variant: str = "bending") -> "SimParams":

@@ -1,0 +1,195 @@
+"""``s2l-sim``: command line of the simulated rig (also ``python -m s2l_drivers.sim.cli``).
+
+    s2l-sim generate --arm bending --container cross --mass 100 40 20 --trials 20 --seed 1 --out data/cross_bend
+    s2l-sim generate --arm bending --container bar --mass 60 --positions -3 +3 --trials 14 --out data/bar_pm3
+    s2l-sim info --arm camera --container cross          # modes, static tilt, channels, markers
+    s2l-sim params --arm bending > my_params.yaml        # dump the parameter set (edit, --params)
+    s2l-sim mjcf --arm bending --container bar > rig.xml # the generated MuJoCo model
+    s2l-sim calibrate                                    # Task I: paper vs simulation table
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .params import ARM_VARIANTS, CONTAINERS, SimParamError, SimParams
+
+
+def load_params(arm: str, path: str | None) -> SimParams:
+    if path is None:
+        return SimParams.default(arm)
+    import yaml
+
+    d = yaml.safe_load(Path(path).read_text()) or {}
+    if "params" in d and isinstance(d["params"], dict):  # a dataset's sim_params.yaml
+        d = d["params"]
+    p = SimParams.from_dict(d)
+    if arm and p.arm_variant != arm:
+        raise SimParamError(f"--params is for the {p.arm_variant!r} arm, but --arm {arm!r} was given")
+    return p.validate()
+
+
+def _positions(container: str, vals):
+    if not vals:
+        return None
+    if container == "bar":
+        from .params import format_bar_label
+        return [format_bar_label(v) for v in vals]
+    return list(vals)
+
+
+def cmd_generate(a) -> int:
+    from .dataset import dataset_specs, generate_bag
+
+    p = load_params(a.arm, a.params)
+    if a.window_delay is not None:
+        p.timing.window_delay_s = a.window_delay
+        p.timing.ringdown_s = max(p.timing.ringdown_s, p.timing.window_delay_s + p.timing.window_s)
+    if a.variability is not None:
+        p.variability = p.variability.scaled(a.variability)
+    p.validate()
+    specs = dataset_specs(p, a.container, a.mass, _positions(a.container, a.positions), a.trials,
+                          grasp_cell=a.grasp_cell, radius=a.radius, order=a.order, seed=a.seed)
+    out = Path(a.out)
+    if out.exists():
+        raise SimParamError(f"output folder {out} already exists; choose a new one")
+    bar = None
+    if not a.no_progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(specs), unit="trial", desc=f"s2l-sim {out.name}", file=sys.stderr)
+    try:
+        res = generate_bag(out, p, specs, seed=a.seed, progress=bar.update if bar else None,
+                           nthread=a.threads, sensors=tuple(a.sensors))
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {res.n_trials} trials ({res.n_trials * p.timing.trial_s:.1f} s of rig time) to "
+          f"{res.path} in {res.seconds:.1f} s")
+    for t, n in sorted(res.counts.items()):
+        print(f"  {t:24s} {n:8d} messages")
+    return 0
+
+
+def cmd_info(a) -> int:
+    import math
+
+    import numpy as np
+
+    from .model import RigModel
+    from .physics import linear_modes, rest_state
+    from .params import TrialSpec
+
+    p = load_params(a.arm, a.params)
+    rig = RigModel(p, a.container)
+    lab = a.position or ("coor1" if a.container == "cross" else "+4")
+    spec = TrialSpec.make(a.container, a.mass, lab, grasp_cell=a.grasp_cell, params=p)
+    m, d, q = rest_state(rig, spec)
+    f, tau = linear_modes(rig, m, d, q)
+    print(f"arm {p.arm_variant}: {p.arm.n_modules} modules, {p.n_gauges} gauges, "
+          f"{p.camera.n_markers} markers; model nq={m.nq} nu={m.nu}")
+    print(f"trial: {p.timing.trial_s:.3f} s = rest {p.timing.rest_s} + impulse {p.timing.impulse_s}"
+          f" + ringdown {p.timing.ringdown_s} + tail {p.timing.tail_s}; window {p.timing.window_s} s"
+          f" after SHAKE_END + {p.timing.window_delay_s} s")
+    print(f"holding {spec.container} {spec.payload_mass_g:g} g at {spec.label} "
+          f"(grasp cell {spec.grasp_cell:+g}): static tilt {rig_tilt(rig, d):.2f} deg")
+    sel = f < 15
+    print("modes [Hz]:      " + " ".join(f"{x:6.2f}" for x in f[sel]))
+    print("decay tau [s]:   " + " ".join(f"{x:6.2f}" for x in tau[sel]))
+    print("channels: " + " ".join(p.gauge_channel_names()))
+    return 0
+
+
+def rig_tilt(rig, d) -> float:
+    import math
+    cx = d.sensordata[rig.layout.container_x]
+    return math.degrees(math.asin(max(-1.0, min(1.0, -cx[2]))))
+
+
+def cmd_params(a) -> int:
+    import yaml
+
+    from .dataset import _plain
+    p = load_params(a.arm, a.params)
+    sys.stdout.write(yaml.safe_dump(_plain(p.to_dict()), sort_keys=False))
+    return 0
+
+
+def cmd_mjcf(a) -> int:
+    from .model import build_mjcf
+    sys.stdout.write(build_mjcf(load_params(a.arm, a.params), a.container))
+    return 0
+
+
+def cmd_calibrate(a) -> int:
+    from . import calibrate
+    argv = ["--seeds", *[str(x) for x in a.seeds]]
+    if a.quick:
+        argv.append("--quick")
+    return calibrate.main(argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="s2l-sim", description="shake2learn simulated rig (MuJoCo)")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def common(sp, container=True):
+        sp.add_argument("--arm", choices=ARM_VARIANTS, default="bending",
+                        help="bending: 4 modules + 12 gauges; camera: 3 modules + 19 markers")
+        if container:
+            sp.add_argument("--container", choices=CONTAINERS, default="cross")
+        sp.add_argument("--params", help="parameter file (YAML from `s2l-sim params` or a dataset's sim_params.yaml)")
+
+    g = sub.add_parser("generate", help="simulate trials and write a rosbag2 MCAP bag")
+    common(g)
+    g.add_argument("--mass", type=float, nargs="+", default=[100.0], help="payload mass(es) [g]")
+    g.add_argument("--positions", nargs="+", help="cross: coor1..coor4; bar: offsets o (-4..+4); default all")
+    g.add_argument("--trials", type=int, default=20, help="trials per position and mass")
+    g.add_argument("--grasp-cell", type=float, default=0.0, help="bar: grasp point [cells from the centre]")
+    g.add_argument("--radius", choices=("outer", "near"), default="outer", help="cross: payload radius")
+    g.add_argument("--order", choices=("interleaved", "blocked", "shuffled"), default="interleaved")
+    g.add_argument("--seed", type=int, default=0, help="dataset seed (trial i uses (seed, i))")
+    g.add_argument("--window-delay", type=float, help="window delay after SHAKE_END [s]")
+    g.add_argument("--variability", type=float, help="scale all variability (0 = ideal rig)")
+    g.add_argument("--threads", type=int, help="rollout threads (default: 2)")
+    g.add_argument("--sensors", nargs="+", choices=("gauges", "markers"), default=["gauges", "markers"],
+                   help="streams to record (the real bending arm has only gauges, the camera arm only markers)")
+    g.add_argument("--out", required=True, help="new bag folder")
+    g.add_argument("--no-progress", action="store_true")
+    g.set_defaults(func=cmd_generate)
+
+    i = sub.add_parser("info", help="model summary: modes, ringdown time constants, static tilt")
+    common(i)
+    i.add_argument("--mass", type=float, default=60.0)
+    i.add_argument("--position")
+    i.add_argument("--grasp-cell", type=float, default=0.0)
+    i.set_defaults(func=cmd_info)
+
+    pp = sub.add_parser("params", help="print the parameter set as YAML")
+    common(pp, container=False)
+    pp.set_defaults(func=cmd_params)
+
+    mj = sub.add_parser("mjcf", help="print the generated MJCF model")
+    common(mj)
+    mj.set_defaults(func=cmd_mjcf)
+
+    c = sub.add_parser("calibrate", help="Task I calibration: paper vs simulation (takes minutes)")
+    c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    c.add_argument("--quick", action="store_true", help="100 g and 20 g only")
+    c.set_defaults(func=cmd_calibrate)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    try:
+        return int(a.func(a) or 0)
+    except SimParamError as exc:
+        print(f"s2l-sim: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

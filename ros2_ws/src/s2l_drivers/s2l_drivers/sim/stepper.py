@@ -1,0 +1,283 @@
+"""Step-wise real-time API of the simulated rig (for the live sim node of a later issue).
+
+    sim = RigSim(SimParams.default("bending"), "bar", seed=0)
+    sim.set_object(payload_mass_g=60, label="+4")   # what is in the bar (the hidden truth)
+    sim.set_targets(gripper=sim.gripper_closed)     # close the gripper: it grasps at grasp_cell
+    out = sim.step(500)                              # 0.5 s: lift and settle
+    ev = sim.start_impulse()                         # the fixed shake; ev.shake_end_sample ...
+    out = sim.step(3200)                             # ringdown
+    out.gauges            # (n, 12) float32 [V], out.first_sample_index
+    out.frames            # camera frames that fell into these steps (MarkerFrame content)
+    sim.servo_positions() # {"shake":..., "bend_left":..., "bend_right":..., "gripper":...} [rad]
+    sim.truth()           # COM, tilt, label, grasp cell
+    sim.set_targets(gripper=0.0); sim.step(300)     # release: the bar is set down
+    sim.grasp_cell += 2.0                             # the approach puts the gripper 2 cells over
+    sim.set_targets(gripper=sim.gripper_closed); sim.step(800)  # regrasp: tilt ~43 -> ~21.5 deg
+
+Servo commands are angles [rad]; each hobby servo slews toward its command at its rated speed
+(the JointState reports the servo angle). Closing the gripper beyond 90 % of its closed angle
+grasps the container at ``grasp_cell`` (the bar's cell under the gripper; o = payload cell -
+grasp cell); opening it below that sets the container down (its weight is then carried by the
+table: the arm no longer carries its weight). Each grasp draws new grasp and
+sensor variability from (seed, grasp count), the same generator as the batch trials.
+One sim step = 1 ms = one gauge sample; the camera samples the global 30 Hz grid.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _gl  # noqa: F401
+import mujoco
+
+from .batch import BatchSimulator  # noqa: F401  (re-exported convenience)
+from .model import RigModel, set_holding_masses, static_equilibrium
+from .params import SERVO_NAMES, SimParams, TrialSpec, _check
+from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
+from .variability import build_draws, nominal_draws, trial_draws
+
+
+@dataclass
+class CameraFrame:
+    frame_index: int
+    sample_index: int       # exposure at this sample (stamp = epoch + sample * dt)
+    stamp_ns: int
+    xy: np.ndarray          # (2 * n_markers,) float32 [px], NaN when not visible
+    visible: np.ndarray     # (n_markers,) bool
+
+
+@dataclass
+class StepOutput:
+    first_sample_index: int
+    gauges: np.ndarray      # (n, n_gauges) float32 [V]
+    frames: list = field(default_factory=list)   # CameraFrame
+    servo: np.ndarray | None = None              # (4,) servo angles at the end [rad]
+
+
+@dataclass
+class ImpulseEvents:
+    shake_start_sample: int
+    shake_end_sample: int
+    window_end_sample: int
+
+
+class RigSim:
+    """The simulated rig advanced step by step (1 ms), with servos, gauges and the camera."""
+
+    def __init__(self, params: SimParams | None = None, container: str = "bar", seed: int = 0,
+                 noise: bool = True, spec: TrialSpec | None = None):
+        self.params = (params or SimParams.default("bending")).validate()
+        p = self.params
+        self.container = container
+        self.rig = RigModel(p, container)
+        self.gauge_model = GaugeModel(p)
+        self.camera = PinholeCamera(p)
+        self.build = build_draws(p)
+        self.seed = int(seed)
+        self.noise = bool(noise)
+        self.dt = p.timing.timestep
+        self.dt_ns = int(round(self.dt * 1e9))
+        self._rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(4,)))
+        self.spec = spec or TrialSpec.make(container, 0.0, "coor1" if container == "cross" else "0",
+                                           params=p)
+        self.grasp_cell = self.spec.grasp_cell
+        self.m = self.rig.trial_model(self.spec, self.build.stiffness_scale, self.build.grasp_scale)
+        set_holding_masses(self.rig, self.m, False, self.spec)
+        self.d = mujoco.MjData(self.m)
+        self.holding = False
+        self.n_grasps = 0
+        self.draws = nominal_draws(p)
+        self._grasp_sample = 0
+        a = p.arm
+        self.gripper_closed = a.gripper_closed_angle
+        self._speed = np.array([a.shake_speed, a.bend_speed, a.bend_speed, a.gripper_speed])
+        self.cmd = np.zeros(4)
+        self.servo = np.zeros(4)
+        self._shake_schedule: list[tuple[int, float]] = []
+        self.sample = 0
+        per = 1.0 / (p.camera.rate_hz * self.dt)
+        self._frame_per = per
+        self._next_frame = 0
+        self._frame_step = 0
+        q = static_equilibrium(self.m, self.d, self._ctrl())
+        self.d.qpos[:] = q
+        self.d.ctrl[:] = self._ctrl()
+        mujoco.mj_forward(self.m, self.d)
+        # marker ids from the reference frame (same as the batch generator)
+        self.marker_perm = marker_order(self.camera, self.d.sensordata[self.rig.layout.markers].reshape(-1, 3))
+        self._renderer = None
+
+    # ------------------------------------------------------------------ commands
+    def set_targets(self, shake: float | None = None, bend_left: float | None = None,
+                    bend_right: float | None = None, gripper: float | None = None) -> None:
+        """Servo commands [rad] (None keeps a command)."""
+        for i, v in enumerate((shake, bend_left, bend_right, gripper)):
+            if v is not None:
+                _check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
+                self.cmd[i] = float(v)
+
+    def set_object(self, payload_mass_g: float, label, grasp_cell: float | None = None,
+                   radius: str = "outer") -> None:
+        """Put the hidden payload into the container (only while it is not held)."""
+        _check(not self.holding, "open the gripper (set the container down) before changing its contents")
+        gc = self.grasp_cell if grasp_cell is None else grasp_cell
+        self.spec = TrialSpec.make(self.container, payload_mass_g, label, grasp_cell=gc,
+                                   radius=radius, params=self.params)
+        self.grasp_cell = self.spec.grasp_cell
+
+    def start_impulse(self) -> ImpulseEvents:
+        """Run the fixed impulse profile on the shake servo, starting now (SHAKE_START)."""
+        p = self.params
+        t = p.timing
+        dr = self.draws
+        s0 = self.sample
+        lat = int(round(dr.latency_s / self.dt))
+        out = int(round(dr.out_s / self.dt))
+        amp = math.radians(t.impulse_amplitude_deg) * dr.impulse_gain
+        self._shake_schedule = [(s0 + lat, amp), (s0 + lat + out, 0.0)]
+        end = s0 + int(round(t.impulse_s / self.dt))
+        w1 = end + int(round((t.window_delay_s + t.window_s) / self.dt))
+        return ImpulseEvents(s0, end, w1)
+
+    @property
+    def stamp_ns(self) -> int:
+        return self.params.epoch_ns + self.sample * self.dt_ns
+
+    @property
+    def time_s(self) -> float:
+        return self.sample * self.dt
+
+    # ------------------------------------------------------------------ grasp logic
+    def _update_grasp(self) -> None:
+        closed = self.servo[3] >= 0.9 * self.gripper_closed
+        if closed and not self.holding:
+            self._attach()
+        elif not closed and self.holding:
+            self._detach()
+
+    def _attach(self) -> None:
+        p = self.params
+        self.n_grasps += 1
+        self.spec = TrialSpec.make(self.container, self.spec.payload_mass_g, self._label_now(),
+                                   grasp_cell=self.grasp_cell, radius=self.spec.radius, params=p)
+        self.draws = (trial_draws(p, self.build, self.seed, 10_000 + self.n_grasps) if self.noise
+                      else nominal_draws(p))
+        dr = self.draws
+        m2 = self.rig.trial_model(self.spec, dr.stiffness_scale, dr.grasp_scale, dr.grasp_offset,
+                                  dr.yaw_rad)
+        # copy the changed fields into the live model (same sizes; MjData stays valid)
+        for f in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "body_iquat",
+                  "body_gravcomp", "jnt_stiffness"):
+            getattr(self.m, f)[:] = getattr(m2, f)
+        gq = self.m.jnt_qposadr[self.rig.grasp_joint_ids]
+        self.d.qpos[gq] = 0.0  # the container is picked up level
+        self.d.qvel[self.m.jnt_dofadr[self.rig.grasp_joint_ids]] = 0.0
+        self.holding = True
+        self._grasp_sample = self.sample
+
+    def _detach(self) -> None:
+        set_holding_masses(self.rig, self.m, False, self.spec)
+        self.holding = False
+
+    def _label_now(self) -> str:
+        if self.container == "cross":
+            return self.spec.label
+        o = self.spec.payload_cell - self.grasp_cell
+        _check(abs(o - round(o)) < 1e-9, f"grasp cell {self.grasp_cell} is not a whole number of "
+               "cells from the payload; o must be an integer")
+        return f"{int(round(o)):+d}" if round(o) != 0 else "0"
+
+    # ------------------------------------------------------------------ stepping
+    def _ctrl(self) -> np.ndarray:
+        return self.rig.ctrl_from_servo(*self.servo)
+
+    def step(self, n: int = 1) -> StepOutput:
+        """Advance n steps (n ms); returns the gauge samples and camera frames of these steps."""
+        _check(int(n) >= 1, "step(n) needs n >= 1")
+        n = int(n)
+        p = self.params
+        m, d, lay = self.m, self.d, self.rig.layout
+        nj = lay.joints.stop
+        q = np.empty((n, nj))
+        first = self.sample
+        frames_raw = []
+        lim = self._speed * self.dt
+        for k in range(n):
+            s = self.sample
+            while self._shake_schedule and self._shake_schedule[0][0] <= s:
+                self.cmd[0] = self._shake_schedule.pop(0)[1]
+            self.servo += np.clip(self.cmd - self.servo, -lim, lim)
+            self._update_grasp()
+            d.ctrl[:] = self._ctrl()
+            mujoco.mj_step(m, d)
+            sd = d.sensordata
+            q[k] = sd[:nj]
+            if s == self._frame_step_of(self._next_frame):
+                frames_raw.append((self._next_frame, s, sd[lay.markers].copy()))
+                self._next_frame += 1
+            self.sample += 1
+        gauges = self._gauges(q, first)
+        frames = [self._frame(fi, s, pts) for fi, s, pts in frames_raw]
+        return StepOutput(first, gauges, frames, self.servo.copy())
+
+    def _frame_step_of(self, k: int) -> int:
+        return int(math.floor(k * self._frame_per + 0.5))
+
+    def _gauges(self, q: np.ndarray, first: int) -> np.ndarray:
+        p = self.params
+        n = q.shape[0]
+        e = self.gauge_model.strain(q.reshape(n, p.arm.n_modules, 3))
+        dr = self.draws
+        t = (np.arange(first, first + n) - self._grasp_sample) * self.dt
+        noise = p.gauges.noise_v * self._rng.standard_normal(e.shape) if self.noise else 0.0
+        return self.gauge_model.volts(e, t, dr.gauge_offset, dr.gauge_drift, dr.gauge_gain, noise)
+
+    def _frame(self, fi: int, s: int, pts: np.ndarray) -> CameraFrame:
+        p = self.params
+        dr = self.draws
+        uv, front = self.camera.project(pts.reshape(-1, 3)[self.marker_perm])
+        ft = (s - self._grasp_sample) * self.dt
+        uv = uv + dr.cam_shift + dr.cam_drift * ft + dr.cam_marker_offset[self.marker_perm]
+        if self.noise:
+            uv = uv + p.camera.pixel_noise_px * self._rng.standard_normal(uv.shape)
+        vis = self.camera.visible(uv, front)
+        uv = np.where(vis[:, None], uv, np.nan)
+        return CameraFrame(fi, s, p.epoch_ns + s * self.dt_ns, uv.reshape(-1).astype(np.float32), vis)
+
+    # ------------------------------------------------------------------ readouts
+    def servo_positions(self) -> dict:
+        return dict(zip(SERVO_NAMES, (float(x) for x in self.servo)))
+
+    def truth(self) -> dict:
+        """Ground truth now: object COM (world) [m], tilt [deg], label, grasp cell, holding."""
+        lay = self.rig.layout
+        # sensordata holds the pre-step state; recompute positions for the current state
+        mujoco.mj_kinematics(self.m, self.d)
+        mujoco.mj_comPos(self.m, self.d)
+        b = self.rig.container_body
+        xz = self.d.xmat[b].reshape(3, 3)[:, 0]
+        return {
+            "container": self.container,
+            "payload_mass_g": self.spec.payload_mass_g,
+            "label": self._label_now() if self.holding or self.container == "cross" else self.spec.label,
+            "com_world": self.d.subtree_com[b].copy(),
+            "tilt_deg": math.degrees(math.asin(max(-1.0, min(1.0, -xz[2])))),
+            "grasp_cell": float(self.grasp_cell),
+            "holding": self.holding,
+            "stamp_ns": self.stamp_ns,
+        }
+
+    def render(self, width: int | None = None, height: int | None = None) -> np.ndarray:
+        """RGB image of the tracker camera (raises sensors.RenderUnavailable without EGL/OSMesa)."""
+        if self._renderer is None:
+            self._renderer = Renderer(self.m, width, height)
+        mujoco.mj_forward(self.m, self.d)
+        return self._renderer.render(self.d)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

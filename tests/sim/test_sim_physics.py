@@ -1,0 +1,130 @@
+"""Physics sanity of the simulated rig (real MuJoCo physics, no mocks)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from s2l_drivers.sim.batch import BatchSimulator
+from s2l_drivers.sim.model import RigModel
+from s2l_drivers.sim.params import CROSS_DIRECTIONS, SimParams, TrialSpec
+from s2l_drivers.sim.physics import linear_modes, rest_state, static_tilt_deg
+
+
+@pytest.fixture(scope="module")
+def bend_params():
+    return SimParams.default("bending")
+
+
+@pytest.fixture(scope="module")
+def cross_rig(bend_params):
+    return RigModel(bend_params, "cross")
+
+
+def module_bend(rig, spec):
+    _, _, q = rest_state(rig, spec)
+    return q[rig.module_qpos]  # (n_modules, 3): bend_x, bend_y, twist
+
+
+@pytest.mark.parametrize("label", ["coor1", "coor2", "coor3", "coor4"])
+def test_static_bending_bias_points_toward_com(cross_rig, label):
+    empty = module_bend(cross_rig, TrialSpec.make("cross", 0, label))
+    q = module_bend(cross_rig, TrialSpec.make("cross", 100, label)) - empty
+    # bending direction of a module: the direction its lower end is rotated down toward
+    # (rotation vector (tx, ty) rotated by -90 deg: (ty, -tx))
+    d = np.stack([q[:, 1], -q[:, 0]], axis=1)
+    u = np.array(CROSS_DIRECTIONS[label])
+    along = d @ u
+    across = d @ np.array([-u[1], u[0]])
+    assert np.all(along > 1e-3), (label, d)
+    assert np.all(np.abs(across) < 0.05 * along), (label, d)
+
+
+@pytest.mark.parametrize("axis_deg, rtol", [(90.0, 1e-6), (None, 5e-3)])
+def test_static_bias_mirror_symmetric(bend_params, axis_deg, rtol):
+    """coor1 and coor3 are mirror images (x -> -x). Exact when the shake axis is the y axis;
+    with the default 60 deg shake axis the servo's own compliance couples in slightly."""
+    p = bend_params.copy()
+    if axis_deg is not None:
+        p.arm.shake_axis_deg = axis_deg
+    rig = RigModel(p, "cross")
+    q1 = module_bend(rig, TrialSpec.make("cross", 60, "coor1"))
+    q3 = module_bend(rig, TrialSpec.make("cross", 60, "coor3"))
+    # mirror x -> -x: bend_y and twist flip sign, bend_x is unchanged
+    scale = np.abs(q1).max()
+    np.testing.assert_allclose(q1[:, 1], -q3[:, 1], rtol=rtol, atol=rtol * scale)
+    np.testing.assert_allclose(q1[:, 2], -q3[:, 2], rtol=rtol, atol=rtol * scale)
+    np.testing.assert_allclose(q1[:, 0], q3[:, 0], rtol=rtol, atol=rtol * scale)
+    t1 = static_tilt_deg(rig, TrialSpec.make("cross", 60, "coor1"))
+    t3 = static_tilt_deg(rig, TrialSpec.make("cross", 60, "coor3"))
+    assert t1 > 5 and t1 == pytest.approx(-t3, rel=rtol)
+
+
+def test_heavier_payload_lowers_dominant_frequency(cross_rig, bend_params):
+    f = {}
+    for m in (20, 100):
+        mm, d, q = rest_state(cross_rig, TrialSpec.make("cross", m, "coor1"))
+        fr, tau = linear_modes(cross_rig, mm, d, q)
+        f[m] = fr
+        band = fr[(fr > 0.5) & (fr < 10.0)]
+        assert len(band) >= 4, fr  # modes in the 1-10 Hz range
+    # every one of the four lowest modes (pendulum pair, first bending modes) is lower
+    assert np.all(f[100][:4] < f[20][:4]), (f[20][:4], f[100][:4])
+    # and in the simulated signal: the power-weighted mean frequency of the gauge ringdown
+    with BatchSimulator(bend_params, "cross", nthread=1) as sim:
+        tr = sim.simulate([TrialSpec.make("cross", m, "coor1") for m in (20, 100)], seed=0, nominal=True,
+                          sensors=("gauges",))
+    cent = []
+    for t in tr:
+        g = t.window_gauges().astype(float)
+        g = g - g.mean(0)
+        spec = (np.abs(np.fft.rfft(g, n=1 << 15, axis=0)) ** 2).sum(1)
+        fr = np.fft.rfftfreq(1 << 15, 1e-3)
+        sel = (fr > 0.5) & (fr < 15)
+        cent.append(float((spec[sel] * fr[sel]).sum() / spec[sel].sum()))
+        assert 1.0 < fr[sel][np.argmax(spec[sel])] < 10.0  # dominant ringdown mode in 1-10 Hz
+    assert cent[1] < cent[0] - 0.2, cent
+
+
+def test_ringdown_decays_over_two_to_three_seconds(bend_params):
+    with BatchSimulator(bend_params, "cross", nthread=1) as sim:
+        (t,) = sim.simulate([TrialSpec.make("cross", 60, "coor1")], seed=0, nominal=True,
+                            sensors=("gauges",))
+    g = t.window_gauges().astype(float)
+    g = g - g[-300:].mean(0)
+
+    def rms(a, b):
+        return float(np.sqrt((g[int(a * 1000):int(b * 1000)] ** 2).mean()))
+
+    r0, r2, r3 = rms(0.0, 0.5), rms(2.0, 2.5), rms(2.5, 2.9)
+    assert r0 > 0.05  # the shake excites a clearly visible response [V]
+    assert r2 < 0.2 * r0  # decayed after 2 s
+    assert r2 > 0.002 * r0  # ... but still ringing (not critically damped)
+    assert r3 < r2
+
+
+def test_bar_tilts_toward_heavy_side_and_less_after_regrasp(bend_params):
+    rig = RigModel(bend_params, "bar")
+    first = static_tilt_deg(rig, TrialSpec.make("bar", 60, "+4"))
+    mirror = static_tilt_deg(rig, TrialSpec.make("bar", 60, "-4"))
+    shift = bend_params.regrasp_cells
+    regrasp = static_tilt_deg(rig, TrialSpec.make("bar", 60, f"{4 - shift:+g}", grasp_cell=shift))
+    # +x end (heavy side) lower -> positive tilt; the paper's demo 43.15 -> 21.51 deg
+    assert first == pytest.approx(43.15, abs=0.3)
+    assert regrasp == pytest.approx(21.51, abs=0.3)
+    assert mirror == pytest.approx(-first, abs=0.01)  # exact up to the 60 deg shake axis
+    assert 0 < static_tilt_deg(rig, TrialSpec.make("bar", 60, "+1")) < regrasp
+    # heavier payload, more tilt; empty bar level
+    assert static_tilt_deg(rig, TrialSpec.make("bar", 100, "+4")) > first
+    assert abs(static_tilt_deg(rig, TrialSpec.make("bar", 0, "0"))) < 1e-3
+
+
+def test_payload_is_only_a_mass_body(bend_params):
+    """Nothing label-dependent in the signal path: a massless payload at coor1 or at coor3 is
+    physically the same rig, so trial i gives bit-identical sensor data under either label."""
+    with BatchSimulator(bend_params, "cross", nthread=1) as sim:
+        tr = sim.simulate([TrialSpec.make("cross", 0, lab) for lab in ("coor1", "coor3")], seed=5,
+                          first_index=0)
+        tr2 = sim.simulate([TrialSpec.make("cross", 0, "coor3")], seed=5, first_index=0)
+    np.testing.assert_array_equal(tr[0].gauges, tr2[0].gauges)
+    np.testing.assert_array_equal(tr[0].markers_xy, tr2[0].markers_xy)
