@@ -29,4 +29,7 @@ if [ -f "$_s2l_root/ros2_ws/install/setup.bash" ]; then
   export PATH
 fi
 export S2L_ROOT="$_s2l_root"
+# Single-threaded BLAS: the readout's small matrices gain nothing from threads, and threaded
+# OpenBLAS on 2 shared cores was seen to stall ~100 ms in a 76x97 pinv. Override if you need to.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 unset _s2l_root _s2l_venv _s2l_bin _s2l_had_u

@@ -32,6 +32,19 @@ if [ ${#missing[@]} -gt 0 ]; then
   fi
 fi
 
+# --- offscreen rendering (optional: the simulated camera; everything else works without) -------
+# EGL (libegl1, Mesa) or OSMesa; installed with apt when running as root, else only suggested.
+if ! ldconfig -p 2>/dev/null | grep -q -E 'libEGL_mesa\.so|libOSMesa\.so'; then
+  gl_pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6)
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    say "installing offscreen rendering libraries with apt: ${gl_pkgs[*]}"
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${gl_pkgs[@]}"; } ||
+      say "could not install ${gl_pkgs[*]}: the simulated camera will not render (markers are still projected)"
+  else
+    say "no EGL/OSMesa found: for rendered camera frames run: sudo apt-get install -y ${gl_pkgs[*]}"
+  fi
+fi
+
 # --- Python ----------------------------------------------------------------------------
 pyver=$("$PYTHON" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
 case "$pyver" in

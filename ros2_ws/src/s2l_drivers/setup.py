@@ -27,6 +27,8 @@ setup(
             "servo_driver = s2l_drivers.servo_driver:main",
             "daq_driver = s2l_drivers.daq_driver:main",
             "camera_tracker = s2l_drivers.camera_tracker:main",
+            "rig_sim = s2l_drivers.rig_sim:main",
+            "s2l-track = s2l_drivers.track_video:main",
         ],
     },
 )

@@ -18,6 +18,9 @@ setup(
     license="Apache-2.0",
     python_requires=">=3.10",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "inference_node = s2l_inference.inference_node:main",
+            "s2l-train = s2l_inference.offline.train:main",
+        ],
     },
 )

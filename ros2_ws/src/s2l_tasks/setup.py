@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = "s2l_tasks"
@@ -9,6 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -20,6 +24,11 @@ setup(
     entry_points={
         "console_scripts": [
             "s2l-demo = s2l_tasks.demo:main",
+            "sequencer_node = s2l_tasks.sequencer_node:main",
+            "recorder = s2l_tasks.recorder_node:main",
+            "player = s2l_tasks.player_node:main",
+            "s2l-bag = s2l_tasks.bagtool:main",
+            "s2l-graph = s2l_tasks.graph:main",
         ],
     },
 )
