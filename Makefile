@@ -1,7 +1,8 @@
 # shake2learn — the two commands:
 #     make demo    run the main job on the simulated rig (set-up and build included)
 #     make test    run the whole test suite              (set-up and build included)
-# plus `make bench` (speed/memory targets), `make build`, `make shell`, `make clean`.
+# plus `make bench` (speed/memory targets), `make paper` (the paper's experiments in simulation),
+# `make build`, `make shell`, `make clean`.
 # Everything is set up on first use: .venv from requirements/, then a colcon build of ros2_ws.
 
 SHELL := /bin/bash
@@ -18,7 +19,7 @@ PYTEST_ARGS ?=
 # Rebuild when any package file changes (colcon itself is incremental).
 WS_SOURCES := $(shell find $(WS)/src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: demo test bench build env shell lock clean distclean
+.PHONY: demo test bench paper build env shell lock clean distclean
 
 demo: build
 	$(RUN) s2l-demo $(if $(SCENARIO),--scenario $(SCENARIO),)
@@ -28,6 +29,10 @@ test: build
 
 bench: build
 	$(RUN) python bench/run_all.py
+
+# The paper's experiments on the simulated rig, beside the paper's numbers: docs/paper_report/.
+paper: build
+	$(RUN) s2l-paper --out docs/paper_report
 
 env: $(STAMP_ENV)
 build: $(STAMP_BUILD)
