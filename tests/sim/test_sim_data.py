@@ -80,8 +80,9 @@ def test_bag_reads_back_with_anyreader(small_bag, bend):
     nstep = bend.timing.nstep
     with AnyReader([out]) as r:  # types only from the definitions embedded in the bag
         topics = {c.topic: c.msgtype for c in r.connections}
-        assert topics == {k: v for k, v in bags.S2L_TOPICS.items()
-                          if k not in ("/s2l/com/estimate", "/s2l/task/state")}
+        generated = ("/s2l/bending/raw", "/s2l/camera/markers", "/s2l/servo/state",
+                     "/s2l/trial/events", "/s2l/sim/truth")   # what the rig's sensors + sequencer record
+        assert topics == {k: bags.S2L_TOPICS[k] for k in generated}
         blocks, events, frames, joints = [], [], [], []
         for c, t, raw in r.messages():
             msg = r.deserialize(raw, c.msgtype)

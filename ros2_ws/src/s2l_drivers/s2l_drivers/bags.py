@@ -33,17 +33,15 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
 
 from rosbags.rosbag2 import StoragePlugin, Writer
+from s2l_common.topics import DIAGNOSTICS as _DIAGNOSTICS
+from s2l_common.topics import TOPICS as _TOPICS
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-#: Topics of the live graph and their types (what a recording of the rig contains).
+#: Topics of the live graph and their types (what a recording of the rig contains), from the
+#: one topic table (s2l_common.topics), plus /diagnostics.
 S2L_TOPICS: dict[str, str] = {
-    "/s2l/bending/raw": "s2l_msgs/msg/SensorBlock",
-    "/s2l/camera/markers": "s2l_msgs/msg/MarkerFrame",
-    "/s2l/servo/state": "sensor_msgs/msg/JointState",
-    "/s2l/trial/events": "s2l_msgs/msg/TrialEvent",
-    "/s2l/sim/truth": "s2l_msgs/msg/SimTruth",
-    "/s2l/com/estimate": "s2l_msgs/msg/ComEstimate",
-    "/s2l/task/state": "s2l_msgs/msg/TaskState",
+    **{t.name: t.type for t in _TOPICS.values()},
+    _DIAGNOSTICS.name: _DIAGNOSTICS.type,
 }
 
 TRIAL_EVENT_KINDS = {"SHAKE_START": 0, "SHAKE_END": 1, "WINDOW_END": 2, "ABORTED": 3}
