@@ -105,3 +105,28 @@ def test_camera_tracker_on_images_over_dds(ros):
     k = m.header.stamp.sec - 100
     assert all(m.visible)
     assert np.abs(np.asarray(m.xy).reshape(-1, 2) - truth_positions(k)).max() < 0.6
+
+
+def test_s2l_track_turns_a_video_into_a_marker_bag(tmp_path):
+    import subprocess
+
+    from rosbags.highlevel import AnyReader
+
+    from ros_harness import executable_path
+
+    video = tmp_path / "ringdown.avi"
+    _write_video(video, [draw(truth_positions(k), hide={5} if k == 10 else ()) for k in range(30)])
+    out = tmp_path / "markers"
+    proc = subprocess.run([executable_path("s2l_drivers", "s2l-track"), str(video), "--out", str(out),
+                           "--start-time", "1000"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    with AnyReader([out]) as reader:
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
+    assert len(msgs) == 30 and [m.frame_index for m in msgs] == list(range(30))
+    assert msgs[3].header.stamp.sec == 1000 and msgs[3].header.stamp.nanosec == 100_000_000
+    assert not msgs[10].visible[5] and np.isnan(msgs[10].xy[10]) and all(msgs[11].visible)
+    xy = np.asarray(msgs[20].xy).reshape(-1, 2)
+    assert np.abs(xy - truth_positions(20)).max() < 1.5
+    bad = subprocess.run([executable_path("s2l_drivers", "s2l-track"), str(tmp_path / "none.avi"), "--out",
+                          str(tmp_path / "x")], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "cannot open video file" in bad.stderr
