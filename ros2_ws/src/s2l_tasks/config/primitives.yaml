@@ -1,0 +1,55 @@
+# Motion primitives of the grasp-shake-regrasp sequence (open loop, as in the paper, Sec. 3.3).
+#
+# A primitive is a list of waypoints: `t` is seconds from the primitive's start; servo angles are
+# radians in the servo map's convention (s2l_drivers/config/servo_map.yaml): shake 0 = neutral,
+# bend_left/bend_right 0 = tendon slack, gripper 0 = open .. 1.2 = closed. A waypoint that omits
+# a servo leaves it where it is. servo_driver plays each primitive with its timing.
+version: 1
+
+primitives:
+  standby:                        # arm straight and still, gripper open
+    - {t: 1.0, shake: 0.0, bend_left: 0.0, bend_right: 0.0, gripper: 0.0}
+  approach:                       # the container waits under the gripper: nothing to bend
+    - {t: 0.5, bend_left: 0.0, bend_right: 0.0}
+  grasp:                          # close the soft gripper (MG90S)
+    - {t: 0.6, gripper: 1.2}
+  lift:                           # straighten the arm and let the held object settle
+    - {t: 1.5, bend_left: 0.0, bend_right: 0.0}
+  shake:                          # THE fixed impulse: +14 deg for 70 ms, back to 0, hold (0.20 s)
+    - {t: 0.0, shake: 0.2443}
+    - {t: 0.07, shake: 0.2443}
+    - {t: 0.0701, shake: 0.0}
+    - {t: 0.20, shake: 0.0}
+  release:                        # open the gripper: the container is set down
+    - {t: 0.8, gripper: 0.0}
+  regrasp:                        # close again at the new place
+    - {t: 0.8, gripper: 1.2}
+
+# Bend toward the inferred COM before the regrasp, per inferred bar offset o (cells). The
+# gripper moves 2 cells toward the heavy side for |o| >= 3 and 1 cell for |o| <= 2 (o = 0: stay);
+# the side-servo angles that move the gripper by n cells come from `s2l-sim regrasp-table`.
+reposition:
+  "-4": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "-3": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "-2": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "-1": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "0":  [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "+1": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "+2": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "+3": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  "+4": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+
+settle_s: 0.5                     # wait after each motion before the next state [s]
+ringdown_s: 3.0                   # RINGDOWN lasts this long after SHAKE_END (the readout window) [s]
+
+timeouts:                         # every state has one [s]; on expiry -> ABORT (safe hold)
+  STANDBY: 5.0
+  APPROACH: 5.0
+  GRASP: 5.0
+  LIFT: 6.0
+  SHAKE: 3.0
+  RINGDOWN: 8.0
+  INFER: 10.0
+  RELEASE: 5.0
+  REPOSITION: 6.0
+  REGRASP: 5.0

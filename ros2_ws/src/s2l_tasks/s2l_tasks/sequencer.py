@@ -1,0 +1,227 @@
+"""The grasp -> lift -> shake -> infer -> regrasp state machine (ROS-free).
+
+    STANDBY -> APPROACH -> GRASP -> LIFT -> SHAKE -> RINGDOWN -> INFER -> RELEASE
+            -> REPOSITION (bend toward the inferred COM) -> REGRASP -> LIFT -> DONE
+    any state --(timeout, error, cancel)--> ABORT (safe hold: shake to neutral, others hold)
+
+`collect` runs STANDBY..RINGDOWN -> RELEASE `count` times (labelled training trials).
+
+The class never sleeps and never reads a clock: the node calls `tick(now)` (node clock, so sim
+time and replay work) and feeds `on_estimate()` / `on_tilt()`; every call returns the actions
+the node must carry out (send a motion, publish a TrialEvent, report a state, finish).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from .primitives import Primitive, Primitives
+
+# Trajectories are stamped this far ahead so that servo_driver has them before they start.
+MOTION_LEAD_S = 0.05
+
+REGRASP_SEQUENCE = ("STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER", "RELEASE",
+                    "REPOSITION", "REGRASP", "LIFT", "DONE")
+COLLECT_SEQUENCE = ("STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "RELEASE")
+
+
+@dataclass
+class SendMotion:
+    primitive: Primitive
+    start: float                  # node-clock time at which the trajectory starts
+    names: list
+    times: list
+    points: list
+
+
+@dataclass
+class PublishEvent:
+    kind: str                     # "SHAKE_START" | "SHAKE_END" | "WINDOW_END" | "ABORTED"
+    stamp: float
+    trial_id: str
+    detail: str = ""
+
+
+@dataclass
+class StateChange:
+    state: str
+    trial_id: str
+    detail: str
+
+
+@dataclass
+class Finished:
+    success: bool
+    message: str
+
+
+@dataclass
+class Estimate:
+    """What the sequencer needs from a ComEstimate."""
+    trial_id: str
+    status: str
+    label: str
+    offset: float
+    margin: float
+
+
+@dataclass
+class Outcome:
+    label: str = ""
+    offset: float = math.nan
+    margin: float = math.nan
+    tilt_before_deg: float = math.nan
+    tilt_after_deg: float = math.nan
+    trial_ids: list = field(default_factory=list)
+    completed: list = field(default_factory=list)   # trials whose ringdown window was recorded
+    message: str = ""
+
+
+class Sequencer:
+    def __init__(self, primitives: Primitives):
+        self.p = primitives
+        self.state = "STANDBY"
+        self.detail = "idle"
+        self.trial_id = ""
+        self.commanded = primitives.motion("STANDBY").final({})
+        self.outcome = Outcome()
+        self._plan: list[str] = []
+        self._step = 0
+        self._entered = 0.0
+        self._done_at: Optional[float] = None
+        self._shake_end: Optional[float] = None
+        self._estimate: Optional[Estimate] = None
+        self._tilt = math.nan
+        self._trial_queue: list[str] = []
+        self.busy = False
+
+    # --- starting ----------------------------------------------------------------------
+    def start_regrasp(self, now: float, trial_id: str) -> list:
+        return self._start(now, list(REGRASP_SEQUENCE), [trial_id])
+
+    def start_collect(self, now: float, trial_ids: list[str]) -> list:
+        if not trial_ids:
+            raise ValueError("collect needs at least one trial")
+        return self._start(now, list(COLLECT_SEQUENCE) * len(trial_ids) + ["DONE"], trial_ids)
+
+    def _start(self, now, plan, trial_ids) -> list:
+        if self.busy:
+            raise RuntimeError(f"sequencer busy in {self.state} (trial {self.trial_id})")
+        for state in set(plan) - {"DONE"}:
+            if state in ("RINGDOWN", "INFER"):
+                continue
+            need = (self.p.motion(state).duration if state != "REPOSITION" else
+                    max(p.duration for p in self.p.reposition.values())) + self.p.settle_s + MOTION_LEAD_S
+            if self.p.timeouts[state] <= need:
+                raise ValueError(f"timeout of {state} ({self.p.timeouts[state]} s) is shorter than its motion ({need:.2f} s)")
+        self.busy = True
+        self.outcome = Outcome(trial_ids=list(trial_ids))
+        self._trial_queue = list(trial_ids)
+        self._plan, self._step = plan, -1
+        self._estimate = None
+        return self._advance(now)
+
+    # --- inputs ------------------------------------------------------------------------
+    def on_estimate(self, estimate: Estimate) -> None:
+        if estimate.trial_id == self.trial_id:
+            self._estimate = estimate
+
+    def on_tilt(self, tilt_deg: float) -> None:
+        self._tilt = tilt_deg
+
+    def cancel(self, now: float, reason: str = "cancelled") -> list:
+        return self._abort(now, reason) if self.busy else []
+
+    # --- the machine -------------------------------------------------------------------
+    def tick(self, now: float) -> list:
+        if not self.busy:
+            return []
+        if now - self._entered > self.p.timeouts.get(self.state, math.inf):
+            return self._abort(now, f"timeout in {self.state} after {self.p.timeouts[self.state]:g} s")
+        if self.state == "INFER":
+            est = self._estimate
+            if est is None:
+                return []
+            if est.status != "ok":
+                return self._abort(now, f"no COM estimate: {est.status}")
+            self.outcome.label, self.outcome.offset, self.outcome.margin = est.label, est.offset, est.margin
+            if self._plan_contains_next("REPOSITION") and est.label not in self.p.reposition:
+                return self._abort(now, f"no reposition primitive for inferred label '{est.label}' "
+                                        f"(have: {', '.join(sorted(self.p.reposition))})")
+            return self._advance(now)
+        if self._done_at is not None and now >= self._done_at:
+            actions = []
+            if self.state == "RINGDOWN":
+                actions.append(PublishEvent("WINDOW_END", self._done_at, self.trial_id))
+                self.outcome.completed.append(self.trial_id)
+            return actions + self._advance(now)
+        return []
+
+    def _plan_contains_next(self, state: str) -> bool:
+        return self._step + 1 < len(self._plan) and self._plan[self._step + 1] == state
+
+    def _advance(self, now: float) -> list:
+        # leaving a LIFT: record the tilt the lift produced
+        if self.state == "LIFT" and self.busy:
+            if math.isnan(self.outcome.tilt_before_deg):
+                self.outcome.tilt_before_deg = self._tilt
+            else:
+                self.outcome.tilt_after_deg = self._tilt
+        self._step += 1
+        state = self._plan[self._step]
+        self._entered, self._done_at = now, None
+        actions: list = []
+        if state == "APPROACH":
+            self.trial_id = self._trial_queue.pop(0)
+            self._estimate = None
+        detail = ""
+        if state == "DONE":
+            self.state, self.detail = state, self._summary()
+            self.busy = False
+            return actions + [StateChange(state, self.trial_id, self.detail),
+                              Finished(True, self.detail)]
+        if state == "RINGDOWN":
+            self._done_at = self._shake_end + self.p.ringdown_s
+            detail = f"recording the {self.p.ringdown_s:g} s ringdown"
+        elif state == "INFER":
+            detail = "waiting for the COM estimate"
+        else:
+            prim = (self.p.reposition[self.outcome.label] if state == "REPOSITION"
+                    else self.p.motion(state))
+            start = now + MOTION_LEAD_S
+            names, times, points = prim.trajectory(self.commanded)
+            self.commanded = prim.final(self.commanded)
+            actions.append(SendMotion(prim, start, names, times, points))
+            if state == "SHAKE":
+                self._shake_end = start + prim.duration
+                self._done_at = self._shake_end
+                actions.append(PublishEvent("SHAKE_START", start, self.trial_id))
+                actions.append(PublishEvent("SHAKE_END", self._shake_end, self.trial_id))
+            else:
+                self._done_at = start + prim.duration + self.p.settle_s
+            detail = prim.name if state != "REPOSITION" else f"toward inferred {self.outcome.label}"
+        self.state, self.detail = state, detail
+        return [StateChange(state, self.trial_id, detail)] + actions
+
+    def _abort(self, now: float, reason: str) -> list:
+        actions = []
+        if self.trial_id and self.state not in ("DONE",):
+            actions.append(PublishEvent("ABORTED", now, self.trial_id, reason))
+        # safe hold: stop the shake servo at neutral, keep everything else where it is
+        hold = dict(self.commanded)
+        hold["shake"] = 0.0
+        names = list(hold)
+        actions.append(SendMotion(Primitive("hold", ()), now, names, [0.0], [[hold[n] for n in names]]))
+        self.commanded = hold
+        self.state, self.detail = "ABORT", reason
+        self.busy = False
+        self.outcome.message = reason
+        return [StateChange("ABORT", self.trial_id, reason)] + actions + [Finished(False, reason)]
+
+    def _summary(self) -> str:
+        o = self.outcome
+        if o.label:
+            return (f"inferred {o.label} (offset {o.offset:+.2f}, margin {o.margin:.2f}); "
+                    f"tilt {o.tilt_before_deg:.2f} -> {o.tilt_after_deg:.2f} deg")
+        return f"{len(o.trial_ids)} trial(s) done"

@@ -1,0 +1,202 @@
+"""sequencer_node: the grasp-shake-regrasp state machine (s2l_tasks.sequencer) on ROS 2.
+
+Action servers `/s2l/regrasp` (s2l_msgs/action/Regrasp: the paper's Task III) and
+`/s2l/collect_trials` (s2l_msgs/action/CollectTrials: labelled training trials); service
+`/s2l/sequencer/abort` (std_srvs/Trigger). Publishes /s2l/task/state, /s2l/trial/events and
+/s2l/servo/command; listens to /s2l/com/estimate and, in simulation, /s2l/sim/truth for the
+bar's tilt. The machine is ticked on the node clock, so it runs on sim time under use_sim_time.
+
+    ros2 run s2l_tasks sequencer_node --ros-args -p primitives:=my_primitives.yaml
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from builtin_interfaces.msg import Duration as DurationMsg
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.node import Node
+from rclpy.task import Future
+from s2l_common.node_main import run_node
+from s2l_common.params import Param, ParameterError, ParamSchema
+from s2l_common.topics import qos_profile
+from s2l_msgs.action import CollectTrials, Regrasp
+from s2l_msgs.msg import ComEstimate, SimTruth, TaskState, TrialEvent
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from .primitives import PrimitivesError, load_primitives
+from .sequencer import Estimate, Finished, PublishEvent, SendMotion, Sequencer, StateChange
+
+PARAMS = ParamSchema(
+    Param("primitives", "", "motion primitives YAML (empty: the package's config/primitives.yaml)",
+          read_only=True),
+    Param("tick_rate_hz", 50.0, "rate at which the state machine is advanced", min=1.0, max=1000.0,
+          read_only=True),
+    Param("state_rate_hz", 1.0, "rate of /s2l/task/state while a state lasts", min=0.1, max=100.0,
+          read_only=True),
+)
+
+EVENT_KINDS = {"SHAKE_START": TrialEvent.SHAKE_START, "SHAKE_END": TrialEvent.SHAKE_END,
+               "WINDOW_END": TrialEvent.WINDOW_END, "ABORTED": TrialEvent.ABORTED}
+
+
+def _to_time_msg(t: float):
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+class SequencerNode(Node):
+    def __init__(self, **node_kwargs):
+        super().__init__("sequencer_node", **node_kwargs)
+        self.p = PARAMS.declare(self)
+        try:
+            self.seq = Sequencer(load_primitives(self.p.primitives or None))
+        except PrimitivesError as exc:
+            raise ParameterError(f"parameter 'primitives': {exc}") from None
+        self.cmd_pub = self.create_publisher(JointTrajectory, "/s2l/servo/command", qos_profile("/s2l/servo/command"))
+        self.event_pub = self.create_publisher(TrialEvent, "/s2l/trial/events", qos_profile("/s2l/trial/events"))
+        self.state_pub = self.create_publisher(TaskState, "/s2l/task/state", qos_profile("/s2l/task/state"))
+        self.create_subscription(ComEstimate, "/s2l/com/estimate", self.on_estimate, qos_profile("/s2l/com/estimate"))
+        self.create_subscription(SimTruth, "/s2l/sim/truth", self.on_truth, qos_profile("/s2l/sim/truth"))
+        self.create_service(Trigger, "/s2l/sequencer/abort", self.on_abort)
+        self._goal = None            # the running goal handle
+        self._done: Future | None = None
+        self._goal_meta = ("", math.nan, "")   # container, payload mass, label for the events
+        self._counter = 0
+        ActionServer(self, Regrasp, "/s2l/regrasp", execute_callback=self.execute_regrasp,
+                     goal_callback=self.on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT)
+        ActionServer(self, CollectTrials, "/s2l/collect_trials", execute_callback=self.execute_collect,
+                     goal_callback=self.on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT)
+        self.create_timer(1.0 / self.p.tick_rate_hz, self.on_tick)
+        self.create_timer(1.0 / self.p.state_rate_hz, self.publish_state)
+        self.get_logger().info(f"sequencer ready, primitives from {self.seq.p.source}")
+
+    # --- time and ids ----------------------------------------------------------------------
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def new_trial_id(self) -> str:
+        self._counter += 1
+        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime(self.now()))
+        return f"{stamp}-{self._counter:04d}"
+
+    # --- inputs ----------------------------------------------------------------------------
+    def on_estimate(self, msg: ComEstimate) -> None:
+        self.seq.on_estimate(Estimate(msg.trial_id, msg.status, msg.label, msg.offset, msg.margin))
+
+    def on_truth(self, msg: SimTruth) -> None:
+        self.seq.on_tilt(msg.tilt_deg)
+
+    def on_goal(self, _request) -> GoalResponse:
+        if self.seq.busy:
+            self.get_logger().warning(f"goal rejected: busy in {self.seq.state}")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def on_abort(self, _req, response):
+        actions = self.seq.cancel(self.now(), "abort requested")
+        self.carry_out(actions)
+        response.success = bool(actions)
+        response.message = "aborted" if actions else "idle: nothing to abort"
+        return response
+
+    # --- actions ---------------------------------------------------------------------------
+    async def execute_regrasp(self, goal_handle):
+        self._goal_meta = (goal_handle.request.container, math.nan, "")
+        outcome = await self._run(goal_handle, lambda now: self.seq.start_regrasp(now, self.new_trial_id()))
+        result = Regrasp.Result(success=outcome[0], message=outcome[1], label=self.seq.outcome.label,
+                                offset=float(self.seq.outcome.offset),
+                                tilt_before_deg=float(self.seq.outcome.tilt_before_deg),
+                                tilt_after_deg=float(self.seq.outcome.tilt_after_deg),
+                                trial_id=self.seq.trial_id)
+        return result
+
+    async def execute_collect(self, goal_handle):
+        req = goal_handle.request
+        self._goal_meta = (req.container, req.payload_mass_g, req.label)
+        if req.count == 0:
+            goal_handle.abort()
+            return CollectTrials.Result(collected=0, trial_ids=[], message="count must be >= 1")
+        ids = [self.new_trial_id() for _ in range(req.count)]
+        _, message = await self._run(goal_handle, lambda now: self.seq.start_collect(now, ids))
+        done = list(self.seq.outcome.completed)
+        return CollectTrials.Result(collected=len(done), trial_ids=done, message=message)
+
+    async def _run(self, goal_handle, start):
+        self._goal = goal_handle
+        self._done = Future()
+        try:
+            self.carry_out(start(self.now()))
+        except (RuntimeError, ValueError) as exc:
+            goal_handle.abort()
+            return False, str(exc)
+        success, message = await self._done
+        if success:
+            goal_handle.succeed()
+        elif goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        self._goal = None
+        return success, message
+
+    def on_tick(self) -> None:
+        if self._goal is not None and self._goal.is_cancel_requested and self.seq.busy:
+            self.carry_out(self.seq.cancel(self.now(), "goal cancelled"))
+            return
+        self.carry_out(self.seq.tick(self.now()))
+
+    def carry_out(self, actions) -> None:
+        for action in actions:
+            if isinstance(action, SendMotion):
+                self.cmd_pub.publish(self._trajectory(action))
+            elif isinstance(action, PublishEvent):
+                self._publish_event(action)
+            elif isinstance(action, StateChange):
+                self.get_logger().info(f"{action.state}: {action.detail}")
+                self.publish_state()
+                self._feedback(action)
+            elif isinstance(action, Finished) and self._done is not None and not self._done.done():
+                self._done.set_result((action.success, action.message))
+
+    def _trajectory(self, motion: SendMotion) -> JointTrajectory:
+        msg = JointTrajectory(joint_names=list(motion.names))
+        msg.header.stamp = _to_time_msg(motion.start)
+        for t, positions in zip(motion.times, motion.points):
+            sec = math.floor(t)
+            msg.points.append(JointTrajectoryPoint(
+                positions=[float(p) for p in positions],
+                time_from_start=DurationMsg(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)))
+        return msg
+
+    def _publish_event(self, ev: PublishEvent) -> None:
+        container, mass, label = self._goal_meta
+        msg = TrialEvent(trial_id=ev.trial_id, kind=EVENT_KINDS[ev.kind], container=container,
+                         payload_mass_g=float(mass), label=label, detail=ev.detail)
+        msg.header.stamp = _to_time_msg(ev.stamp)
+        self.event_pub.publish(msg)
+
+    def _feedback(self, change: StateChange) -> None:
+        if self._goal is None:
+            return
+        if isinstance(self._goal.request, Regrasp.Goal):
+            self._goal.publish_feedback(Regrasp.Feedback(state=change.state, detail=change.detail))
+        else:
+            self._goal.publish_feedback(CollectTrials.Feedback(done=len(self.seq.outcome.completed),
+                                                               state=change.state))
+
+    def publish_state(self) -> None:
+        msg = TaskState(state=self.seq.state, trial_id=self.seq.trial_id, detail=self.seq.detail)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.state_pub.publish(msg)
+
+
+def main(args=None):
+    return run_node(SequencerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

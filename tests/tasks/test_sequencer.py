@@ -1,0 +1,125 @@
+"""The sequencer state machine (ROS-free): the paper's Task III order, timeouts -> ABORT, the
+shake's TrialEvents, and the primitives file validation."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from s2l_tasks.primitives import PrimitivesError, load_primitives
+from s2l_tasks.sequencer import (Estimate, Finished, PublishEvent, SendMotion, Sequencer,
+                                 StateChange)
+
+
+@pytest.fixture
+def prims():
+    return load_primitives()
+
+
+def run(seq, actions, t, until, dt=0.01, estimate=None, tilt=None):
+    """Tick the machine on a fake clock; feed the estimate when INFER is reached."""
+    log = list(actions)
+    while t < until and seq.busy:
+        t += dt
+        if tilt is not None:
+            seq.on_tilt(tilt(seq))
+        if estimate is not None and seq.state == "INFER":
+            seq.on_estimate(estimate(seq))
+        log += seq.tick(t)
+    return t, log
+
+
+def states(log):
+    return [a.state for a in log if isinstance(a, StateChange)]
+
+
+def test_regrasp_visits_the_papers_states_in_order(prims):
+    seq = Sequencer(prims)
+    est = lambda s: Estimate(s.trial_id, "ok", "+4", 3.9, 0.8)  # noqa: E731
+    regrasped = {"yes": False}
+
+    def tilt_fn(s):  # the rig's tilt: 43.15 deg until the regrasp, 21.51 deg after it
+        regrasped["yes"] |= s.state == "REGRASP"
+        return 21.51 if regrasped["yes"] else 43.15
+
+    t, log = run(seq, seq.start_regrasp(0.0, "trial-1"), 0.0, 60.0, estimate=est, tilt=tilt_fn)
+    assert states(log) == ["STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER", "RELEASE",
+                           "REPOSITION", "REGRASP", "LIFT", "DONE"]
+    assert isinstance(log[-1], Finished) and log[-1].success
+    o = seq.outcome
+    assert (o.label, o.offset, o.margin) == ("+4", 3.9, 0.8)
+    assert o.tilt_before_deg == 43.15 and o.tilt_after_deg == 21.51
+    reposition = [a for a in log if isinstance(a, SendMotion) and a.primitive.name == "reposition[+4]"]
+    assert len(reposition) == 1
+
+
+def test_shake_events_frame_the_impulse_and_the_window(prims):
+    seq = Sequencer(prims)
+    t, log = run(seq, seq.start_regrasp(0.0, "t1"), 0.0, 60.0,
+                 estimate=lambda s: Estimate(s.trial_id, "ok", "+4", 4.0, 1.0))
+    events = {e.kind: e for e in log if isinstance(e, PublishEvent)}
+    shake = [a for a in log if isinstance(a, SendMotion) and a.primitive.name == "shake"][0]
+    assert events["SHAKE_START"].stamp == shake.start
+    assert events["SHAKE_END"].stamp == pytest.approx(shake.start + 0.20)
+    assert events["WINDOW_END"].stamp == pytest.approx(events["SHAKE_END"].stamp + prims.ringdown_s)
+    assert all(e.trial_id == "t1" for e in events.values())
+    assert "ABORTED" not in events
+
+
+def test_missing_estimate_times_out_into_abort_with_safe_hold(prims):
+    seq = Sequencer(prims)
+    t, log = run(seq, seq.start_regrasp(0.0, "t2"), 0.0, 60.0)   # no estimate ever arrives
+    assert states(log)[-2:] == ["INFER", "ABORT"]
+    assert "timeout in INFER" in seq.detail
+    aborted = [e for e in log if isinstance(e, PublishEvent) and e.kind == "ABORTED"]
+    assert len(aborted) == 1 and aborted[0].trial_id == "t2"
+    hold = [a for a in log if isinstance(a, SendMotion)][-1]
+    assert hold.primitive.name == "hold" and hold.points[0][hold.names.index("shake")] == 0.0
+    assert isinstance(log[-1], Finished) and not log[-1].success and not seq.busy
+
+
+def test_estimate_without_result_aborts_with_its_status(prims):
+    seq = Sequencer(prims)
+    _, log = run(seq, seq.start_regrasp(0.0, "t3"), 0.0, 60.0,
+                 estimate=lambda s: Estimate(s.trial_id, "gap: 40 samples lost", "", math.nan, math.nan))
+    assert seq.state == "ABORT" and "gap: 40 samples lost" in seq.detail
+
+
+def test_estimate_of_another_trial_is_ignored(prims):
+    seq = Sequencer(prims)
+    _, log = run(seq, seq.start_regrasp(0.0, "mine"), 0.0, 60.0,
+                 estimate=lambda s: Estimate("other", "ok", "+4", 4.0, 1.0))
+    assert seq.state == "ABORT" and "timeout in INFER" in seq.detail
+
+
+def test_collect_repeats_trials_with_their_ids(prims):
+    seq = Sequencer(prims)
+    _, log = run(seq, seq.start_collect(0.0, ["a", "b", "c"]), 0.0, 120.0)
+    assert seq.state == "DONE" and isinstance(log[-1], Finished) and log[-1].success
+    ends = [e.trial_id for e in log if isinstance(e, PublishEvent) and e.kind == "WINDOW_END"]
+    assert ends == ["a", "b", "c"] == seq.outcome.completed
+    assert states(log).count("SHAKE") == 3 and "INFER" not in states(log)
+
+
+def test_busy_sequencer_refuses_a_second_goal(prims):
+    seq = Sequencer(prims)
+    seq.start_regrasp(0.0, "x")
+    with pytest.raises(RuntimeError, match="busy"):
+        seq.start_regrasp(0.1, "y")
+
+
+def test_bad_primitives_files_name_the_problem(tmp_path):
+    bad = tmp_path / "p.yaml"
+    bad.write_text("version: 1\nprimitives:\n  standby: [{t: 1.0, elbow: 0.3}]\n")
+    with pytest.raises(PrimitivesError, match="lacks approach"):
+        load_primitives(bad)
+    good = load_primitives().source
+    text = open(good).read().replace("  INFER: 10.0\n", "")
+    bad.write_text(text)
+    with pytest.raises(PrimitivesError, match="missing: INFER"):
+        load_primitives(bad)
+    bad.write_text(open(good).read().replace("{t: 0.6, gripper: 1.2}", "{t: 0.6, elbow: 1.2}"))
+    with pytest.raises(PrimitivesError, match="unknown servo"):
+        load_primitives(bad)
+    with pytest.raises(PrimitivesError, match="not found"):
+        load_primitives(tmp_path / "nope.yaml")
