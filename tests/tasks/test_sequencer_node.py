@@ -1,0 +1,102 @@
+"""sequencer_node as its own process: the Regrasp action over DDS, with the test playing the
+inference node (it answers SHAKE_END with a ComEstimate), and the ABORT path."""
+from __future__ import annotations
+
+import math
+import pathlib
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+
+def fast_primitives(tmp_path: pathlib.Path) -> str:
+    """The package's primitives with every motion shortened, so the test takes seconds."""
+    from s2l_tasks.primitives import default_primitives_path
+
+    doc = yaml.safe_load(default_primitives_path().read_text())
+    for name, wps in doc["primitives"].items():
+        if name != "shake":
+            for wp in wps:
+                wp["t"] = min(wp["t"], 0.2)
+    for wps in doc["reposition"].values():
+        for wp in wps:
+            wp["t"] = 0.2
+    doc["settle_s"], doc["ringdown_s"] = 0.05, 0.5
+    doc["timeouts"]["INFER"] = 2.0
+    path = tmp_path / "primitives.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return str(path)
+
+
+def _send_goal(ros, client, goal, feedback):
+    import rclpy
+
+    assert client.wait_for_server(timeout_sec=30)
+    fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
+    assert ros.spin_until(fut.done, timeout=20)
+    handle = fut.result()
+    assert handle.accepted
+    res = handle.get_result_async()
+    assert ros.spin_until(res.done, timeout=60)
+    return res.result()
+
+
+def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
+    from rclpy.action import ActionClient
+    from s2l_common.topics import qos_profile
+    from s2l_msgs.action import Regrasp
+    from s2l_msgs.msg import ComEstimate, TaskState, TrialEvent
+    from trajectory_msgs.msg import JointTrajectory
+
+    events = ros.collect(TrialEvent, "/s2l/trial/events")
+    commands = ros.collect(JointTrajectory, "/s2l/servo/command")
+    states = ros.collect(TaskState, "/s2l/task/state")
+    estimates = ros.publisher(ComEstimate, "/s2l/com/estimate")
+
+    def answer(ev):  # the test plays inference_node
+        if ev.kind == TrialEvent.SHAKE_END:
+            msg = ComEstimate(trial_id=ev.trial_id, status="ok", label="+4", offset=3.8, margin=0.9)
+            msg.header.stamp = ev.header.stamp
+            estimates.publish(msg)
+    ros.node.create_subscription(TrialEvent, "/s2l/trial/events", answer, qos_profile("/s2l/trial/events"))
+    ros.launch("s2l_tasks", "sequencer_node", primitives=fast_primitives(tmp_path))
+    feedback = []
+    result = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"), feedback)
+    assert result.status == 4, result.result.message          # GoalStatus.STATUS_SUCCEEDED
+    r = result.result
+    assert r.success and r.label == "+4" and math.isclose(r.offset, 3.8, abs_tol=1e-6)
+    assert [f.state for f in feedback] == ["STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER",
+                                           "RELEASE", "REPOSITION", "REGRASP", "LIFT", "DONE"]
+    kinds = [e.kind for e in events]
+    assert kinds == [TrialEvent.SHAKE_START, TrialEvent.SHAKE_END, TrialEvent.WINDOW_END]
+    assert all(e.trial_id == r.trial_id and e.container == "bar" for e in events)
+    shake = [c for c in commands if "shake" in c.joint_names and len(c.points) == 4]
+    assert len(shake) == 1
+    t_start = shake[0].header.stamp.sec + shake[0].header.stamp.nanosec * 1e-9
+    t_end = events[1].header.stamp.sec + events[1].header.stamp.nanosec * 1e-9
+    assert t_end - t_start == pytest.approx(0.20, abs=1e-6)
+    assert ros.spin_until(lambda: states and states[-1].state == "DONE", timeout=5)
+
+
+def test_regrasp_without_estimate_aborts(ros, tmp_path):
+    from rclpy.action import ActionClient
+    from s2l_msgs.action import Regrasp
+    from s2l_msgs.msg import TrialEvent
+
+    events = ros.collect(TrialEvent, "/s2l/trial/events")
+    ros.launch("s2l_tasks", "sequencer_node", primitives=fast_primitives(tmp_path))
+    result = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"), [])
+    assert result.status == 6 and not result.result.success   # STATUS_ABORTED
+    assert "timeout in INFER" in result.result.message
+    assert ros.spin_until(lambda: any(e.kind == TrialEvent.ABORTED for e in events), timeout=5)
+
+
+def test_bad_primitives_file_refuses_to_start(ros, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("version: 2\n")
+    proc = ros.launch("s2l_tasks", "sequencer_node", primitives=str(bad))
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "primitives" in out and "version: 1" in out
