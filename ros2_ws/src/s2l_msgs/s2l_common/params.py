@@ -108,12 +108,24 @@ class ParamSchema:
             if extra:
                 desc.additional_constraints = "; ".join(extra)
             default = list(p.default) if p.kind is list else p.default
+            if default == []:
+                # rclpy would type an empty list as a byte array and then reject ['/a']: declare
+                # it as a string array without a value (read back as [] below)
+                from rclpy.parameter import Parameter
+                default = Parameter.Type.STRING_ARRAY
             try:
                 node.declare_parameter(p.name, default, desc)
             except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
                 # rclpy applies the descriptor's range/type at declaration; say it our way
                 raise ParameterError(f"parameter '{p.name}' rejected ({exc}); allowed: {p.allowed()}") from None
-        values = {n: node.get_parameter(n).value for n in self.params}
+        from rclpy.exceptions import ParameterUninitializedException
+
+        values = {}
+        for n in self.params:
+            try:
+                values[n] = node.get_parameter(n).value
+            except ParameterUninitializedException:
+                values[n] = []     # an empty string array left unset
         result = self.check(values)
 
         def on_set(changes):

@@ -38,6 +38,11 @@ reposition:
   "+2": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
   "+3": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
   "+4": [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
+  # the cross is regrasped where it is (the paper regrasps only the bar)
+  coor1: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
+  coor2: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
+  coor3: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
+  coor4: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
 
 settle_s: 0.5                     # wait after each motion before the next state [s]
 ringdown_s: 3.0                   # RINGDOWN lasts this long after SHAKE_END (the readout window) [s]

@@ -14,7 +14,7 @@ arguments:
   render: "auto"               # rendered camera frames: auto | on | off
   camera: false                # start camera_tracker on the rendered frames
   readout: ""                  # readout model file for inference_node
-  candidates: []               # nearest-target candidate labels (empty: all of the readout's)
+  candidates: ""               # comma-separated candidate labels, e.g. "-3,+3" (empty: all of the readout's)
   bag_dir: out/bags            # recorder output folder
   maestro_port: /tmp/s2l_rig_sim/maestro
   primitives: ""               # motion primitives (empty: the package's config/primitives.yaml)

@@ -1,0 +1,124 @@
+"""Replay timing and selection of a bag (no rclpy): which messages, in which order, when.
+
+    replay = BagReplay("bags/run1", topics=["/s2l/bending/raw"], start_offset_s=2.0)
+    play(replay, publish=lambda topic, t_ns, raw: ..., publish_clock=lambda t_ns: ...,
+         rate=1.0, loop=False)
+
+Messages come in log-time order (rosbags AnyReader over every file of the rosbag2 folder) as the
+raw CDR bytes that were recorded, so they keep their original header stamps. The n-th message
+is due at wall time  start + (t_n - t_first) / rate;  rate 0 publishes as fast as possible.
+/clock follows the bag's log time: each message is preceded by a clock tick at its log time,
+and while waiting between messages the clock advances every clock_period_s (interpolated), so
+use_sim_time timers downstream run as they did live.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Iterator, Optional
+
+
+class PlaybackError(ValueError):
+    """The bag cannot be played as asked (missing, unreadable, unknown topic, ...)."""
+
+
+def message_class(type_name: str):
+    """The generated (rclpy) message class of a ROS type name, e.g. 's2l_msgs/msg/SensorBlock'."""
+    try:
+        pkg, kind, name = type_name.split("/")
+    except ValueError:
+        raise ValueError(f"{type_name!r} is not a ROS type name like pkg/msg/Type") from None
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+@dataclass
+class BagTopic:
+    name: str
+    type: str
+    count: int
+    #: offered QoS profiles recorded in the bag (rosbags Qos tuples; may be empty)
+    qos: list = field(default_factory=list)
+
+
+class BagReplay:
+    """A bag folder opened for replay; `messages()` can be iterated again for each loop."""
+
+    def __init__(self, path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
+                 start_offset_s: float = 0.0):
+        from rosbags.highlevel import AnyReader
+
+        self.path = Path(path)
+        if not (self.path / "metadata.yaml").is_file():
+            hint = " (a killed recording? run `s2l-bag recover PATH` first)" \
+                if self.path.is_dir() and any(self.path.glob("*.mcap")) else ""
+            raise PlaybackError(f"{self.path} is not a rosbag2 folder with metadata.yaml{hint}")
+        if start_offset_s < 0:
+            raise PlaybackError(f"start_offset_s must be >= 0, got {start_offset_s}")
+        self._reader_class = AnyReader
+        try:
+            with AnyReader([self.path]) as reader:
+                self.start_ns, self.end_ns = reader.start_time, reader.end_time
+                all_topics: dict[str, BagTopic] = {}
+                for c in reader.connections:
+                    t = all_topics.setdefault(c.topic, BagTopic(c.topic, c.msgtype, 0,
+                                                                list(getattr(c.ext, "offered_qos_profiles", []))))
+                    t.count += c.msgcount
+        except Exception as exc:  # noqa: BLE001 - rosbags raises several reader errors
+            raise PlaybackError(f"cannot read bag {self.path}: {exc}") from None
+        wanted = [t for t in (topics or []) if t]
+        unknown = sorted(set(wanted) - set(all_topics))
+        if unknown:
+            raise PlaybackError(f"topics {unknown} are not in {self.path}; it has {sorted(all_topics)}")
+        self.topics = {n: t for n, t in all_topics.items() if not wanted or n in wanted}
+        self.first_ns = self.start_ns + int(round(start_offset_s * 1e9))
+        if self.first_ns >= self.end_ns:
+            raise PlaybackError(f"start_offset_s={start_offset_s} is past the end of {self.path} "
+                                f"({(self.end_ns - self.start_ns) * 1e-9:.3f} s long)")
+
+    def messages(self) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log_time_ns, raw CDR) in log-time order, from start + start_offset_s."""
+        with self._reader_class([self.path]) as reader:
+            conns = [c for c in reader.connections if c.topic in self.topics]
+            for conn, t, raw in reader.messages(connections=conns, start=self.first_ns):
+                yield conn.topic, t, bytes(raw)
+
+
+def play(replay: BagReplay, publish: Callable[[str, int, bytes], None],
+         publish_clock: Optional[Callable[[int], None]] = None, rate: float = 1.0,
+         loop: bool = False, clock_period_s: float = 0.01,
+         now: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
+         should_stop: Callable[[], bool] = lambda: False) -> int:
+    """Publish the bag with its timing; returns the number of messages published.
+
+    rate > 0 scales the inter-message intervals by 1/rate; rate == 0 is as fast as possible."""
+    if rate < 0:
+        raise PlaybackError(f"rate must be >= 0, got {rate}")
+    published = 0
+    while True:
+        wall0 = now()
+        for topic, t_ns, raw in replay.messages():
+            if should_stop():
+                return published
+            if rate > 0:
+                due = wall0 + (t_ns - replay.first_ns) * 1e-9 / rate
+                while True:
+                    remaining = due - now()
+                    if remaining <= 0:
+                        break
+                    if publish_clock is not None and remaining > clock_period_s:
+                        sleep(clock_period_s)
+                        bag_now = replay.first_ns + int((now() - wall0) * rate * 1e9)
+                        publish_clock(min(bag_now, t_ns))
+                    else:
+                        sleep(remaining)
+                    if should_stop():
+                        return published
+            if publish_clock is not None:
+                publish_clock(t_ns)
+            publish(topic, t_ns, raw)
+            published += 1
+        if not loop or should_stop():
+            return published

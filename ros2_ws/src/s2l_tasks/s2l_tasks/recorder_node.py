@@ -1,0 +1,259 @@
+"""recorder: every /s2l topic and /diagnostics, as raw CDR, into rosbag2-layout MCAP bags.
+
+    ros2 run s2l_tasks recorder --ros-args -p output_dir:=bags          # bags/s2l_YYYYmmdd_HHMMSS
+    ros2 run s2l_tasks recorder --ros-args -p bag_path:=/tmp/run1 -p max_bag_duration_s:=60.0
+
+Subscribes (raw=True: nothing is deserialised) to every topic of s2l_common.topics.TOPICS and
+/diagnostics with the table's QoS (latched topics transient local, so events published before the
+recorder matched are still recorded), plus `topics`, plus any /s2l topic that appears later (the
+graph is polled every `graph_poll_s`). /clock is not recorded unless listed in `topics` (the
+player regenerates it from the log times). Log time = receive time on the node clock (sim time
+under use_sim_time). The bag files are written by a background thread (s2l_tasks.recording), so a
+callback never waits for the disk; chunks are closed every `flush_period_s`, so a SIGKILL loses
+well under 1 s (`s2l-bag recover PATH` makes the killed bag valid).
+
+Services (std_srvs/srv/Trigger): /s2l/recorder/start, /s2l/recorder/stop, /s2l/recorder/split.
+The bag's path is logged at start, returned by start, and published on /diagnostics (status
+"s2l/recorder", key "path").
+"""
+from __future__ import annotations
+
+import fnmatch
+import os
+import sys
+import time
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.node_main import StartupError, run_node
+from s2l_common.params import Param, ParamSchema
+from s2l_common.topics import CLOCK, DIAGNOSTICS, NAMESPACE, TOPICS, qos_profile
+from std_srvs.srv import Trigger
+
+from .playback import message_class
+from .recording import BackgroundWriter, Recording, RecordingError, TopicInfo, qos_dict, type_definition
+
+SERVICE_START = "/s2l/recorder/start"
+SERVICE_STOP = "/s2l/recorder/stop"
+SERVICE_SPLIT = "/s2l/recorder/split"
+
+PARAMS = ParamSchema(
+    Param("output_dir", "bags", "folder under which each recording gets a new folder named by its "
+          "start time (s2l_YYYYmmdd_HHMMSS)", read_only=True),
+    Param("bag_path", "", "exact bag folder for the (single) recording; must not exist; overrides "
+          "output_dir", read_only=True),
+    Param("autostart", True, "start recording at start-up (else wait for /s2l/recorder/start)",
+          read_only=True),
+    Param("max_bag_size_mb", 0.0, "split into the next .mcap file at this size [MB]; 0 = never",
+          min=0.0, max=1e6, read_only=True),
+    Param("max_bag_duration_s", 0.0, "split into the next .mcap file after this much log time [s]; "
+          "0 = never", min=0.0, max=1e7, read_only=True),
+    Param("topics", [], "extra topics to record besides /s2l/* and /diagnostics, e.g. ['/clock'] "
+          "(types from the graph); [] = none", read_only=True),
+    Param("exclude", [], "topics not to record, as fnmatch patterns, e.g. "
+          "['/s2l/camera/image_raw']; [] = none", read_only=True),
+    Param("flush_period_s", 0.25, "close the open chunk at least this often [s] (data lost on a "
+          "SIGKILL is about this much)", min=0.01, max=0.5, read_only=True),
+    Param("graph_poll_s", 1.0, "how often to look for new /s2l topics [s]", min=0.1, max=10.0,
+          read_only=True),
+)
+
+
+def _offered_qos(profile: QoSProfile) -> dict:
+    return qos_dict(
+        "reliable" if profile.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
+        "transient_local" if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile",
+        profile.depth)
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__("recorder")
+        self.p = PARAMS.declare(self)
+        self.extra_topics = [t for t in self.p.topics if t]
+        self.exclude = [t for t in self.p.exclude if t]
+        self.writer: BackgroundWriter | None = None
+        self.recording_started = False
+        self.subscriptions_by_topic: dict = {}
+        self.topic_infos: dict[str, TopicInfo] = {}
+        self.qos_by_topic: dict[str, QoSProfile] = {}
+        self.received: dict[str, int] = {}
+        self.skipped: set[str] = set()
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
+        if self.p.autostart:  # before subscribing, so that nothing received is missed
+            try:
+                self.start()
+            except (OSError, RecordingError) as exc:
+                raise StartupError(str(exc)) from None
+        for topic in [*TOPICS.values(), DIAGNOSTICS]:
+            if not self._excluded(topic.name):
+                self._subscribe(topic.name, topic.type, qos_profile(topic.name))
+        self.create_service(Trigger, SERVICE_START, self.on_start)
+        self.create_service(Trigger, SERVICE_STOP, self.on_stop)
+        self.create_service(Trigger, SERVICE_SPLIT, self.on_split)
+        self.create_timer(self.p.graph_poll_s, self.poll_graph)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self.poll_graph()
+
+    # -- topics ---------------------------------------------------------------------------------
+
+    def _excluded(self, name: str) -> bool:
+        return any(fnmatch.fnmatchcase(name, pattern) for pattern in self.exclude)
+
+    def _subscribe(self, name: str, type_name: str, qos: QoSProfile) -> None:
+        try:
+            info = TopicInfo(name, type_name, [_offered_qos(qos)])
+            msg_class = message_class(type_name)
+        except (KeyError, ImportError, AttributeError, ValueError) as exc:
+            if name not in self.skipped:
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name} ({type_name}): {exc}")
+            return
+        self.topic_infos[name] = info
+        self.qos_by_topic[name] = qos
+        self.received.setdefault(name, 0)
+        if self.writer is not None:
+            self.writer.add_topic(info)
+        self._create_subscription(name, msg_class, qos)
+
+    def _create_subscription(self, name: str, msg_class, qos: QoSProfile) -> None:
+        now_ns = self.get_clock().now
+
+        def on_message(data: bytes, topic: str = name) -> None:
+            self.received[topic] += 1
+            writer = self.writer
+            if writer is not None:
+                writer.put(topic, now_ns().nanoseconds, data)
+
+        self.subscriptions_by_topic[name] = self.create_subscription(msg_class, name, on_message, qos, raw=True)
+
+    def _adaptive_qos(self, name: str) -> QoSProfile:
+        """Reliable / transient local only when every publisher offers it (else we would not match)."""
+        pubs = self.get_publishers_info_by_topic(name)
+        reliable = bool(pubs) and all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+        latched = bool(pubs) and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in pubs)
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50 if latched else 200,
+                          reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+    def poll_graph(self) -> None:
+        """Subscribe to /s2l topics (and listed extras) that appeared since the last poll."""
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subscriptions_by_topic or name in self.skipped:
+                continue
+            wanted = name in self.extra_topics or (
+                name.startswith(NAMESPACE + "/") and name != CLOCK.name)
+            if not wanted or self._excluded(name):
+                continue
+            if len(types) != 1:
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name}: published with several types {types}")
+                continue
+            self.get_logger().info(f"recording new topic {name} ({types[0]})")
+            self._subscribe(name, types[0], self._adaptive_qos(name))
+
+    # -- recordings -----------------------------------------------------------------------------
+
+    def _new_folder(self) -> Path:
+        if self.p.bag_path:
+            return Path(self.p.bag_path)
+        base = Path(self.p.output_dir) / time.strftime("s2l_%Y%m%d_%H%M%S")
+        folder, n = base, 1
+        while folder.exists():
+            folder, n = Path(f"{base}_{n}"), n + 1
+        return folder
+
+    def start(self) -> Path:
+        if self.writer is not None:
+            raise RecordingError(f"already recording to {self.writer.folder}")
+        if self.p.bag_path and self.recording_started:
+            raise RecordingError(f"bag_path {self.p.bag_path} was already recorded; set output_dir "
+                                 "for one folder per recording")
+        recording = Recording(self._new_folder(), max_bytes=int(self.p.max_bag_size_mb * 1e6),
+                              max_duration_ns=int(self.p.max_bag_duration_s * 1e9))
+        for info in self.topic_infos.values():
+            recording.add_topic(info)
+        self.writer = BackgroundWriter(recording, self.p.flush_period_s,
+                                       on_error=lambda text: self.get_logger().error(text))
+        self.recording_started = True
+        self._resubscribe_latched()
+        self.get_logger().info(f"recording to {os.path.abspath(recording.folder)}")
+        return recording.folder
+
+    def _resubscribe_latched(self) -> None:
+        """A fresh transient-local subscription gets the publishers' latched history again, so a
+        bag started later (or after a stop) still holds the current task state and events."""
+        for name, qos in self.qos_by_topic.items():
+            if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL and name in self.subscriptions_by_topic:
+                old = self.subscriptions_by_topic.pop(name)
+                self.destroy_subscription(old)
+                self._create_subscription(name, message_class(self.topic_infos[name].type), qos)
+
+    def stop(self) -> Path:
+        writer, self.writer = self.writer, None
+        if writer is None:
+            raise RecordingError("not recording")
+        files = writer.close()
+        total = sum(f.message_count for f in files)
+        text = (f"recorded {total} messages in {len(files)} file(s) to {os.path.abspath(writer.folder)}"
+                + (f"; {writer.dropped} dropped after: {writer.error}" if writer.error else ""))
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # stopping on Ctrl-C: the context (and /rosout) is already shut down
+            print(f"[recorder] {text}", file=sys.stderr, flush=True)
+        return writer.folder
+
+    def _trigger(self, action, response, verb: str):
+        try:
+            folder = action()
+            response.success, response.message = True, f"{verb} {os.path.abspath(folder)}" if folder else verb
+        except (OSError, RecordingError) as exc:
+            response.success, response.message = False, str(exc)
+        return response
+
+    def on_start(self, _request, response):
+        return self._trigger(self.start, response, "recording to")
+
+    def on_stop(self, _request, response):
+        return self._trigger(self.stop, response, "stopped; bag at")
+
+    def on_split(self, _request, response):
+        def split():
+            if self.writer is None:
+                raise RecordingError("not recording")
+            self.writer.request_split()
+            return self.writer.folder
+        return self._trigger(split, response, "splitting")
+
+    # -- health ---------------------------------------------------------------------------------
+
+    def publish_diagnostics(self) -> None:
+        w = self.writer
+        if w is None:
+            level, message, path = "ok", "not recording", ""
+        elif w.error:
+            level, message, path = "error", w.error, os.path.abspath(w.folder)
+        else:
+            level, message, path = "ok", f"recording to {os.path.abspath(w.folder)}", os.path.abspath(w.folder)
+        values = {"path": path, "topics": len(self.subscriptions_by_topic),
+                  "received": sum(self.received.values())}
+        if w is not None:
+            values.update(written=w.written, queued=w.queued, dropped=w.dropped,
+                          file=w.recording.current.path.name if w.recording.current else "")
+        self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
+            "s2l/recorder", path or "recorder", level, message, values)))
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.stop()
+
+
+def main(args=None):
+    return run_node(Recorder, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

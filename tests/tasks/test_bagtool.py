@@ -1,0 +1,150 @@
+"""s2l-bag info / recover: a recorder killed with SIGKILL becomes a valid bag holding everything
+older than 1 s before the kill; truncated files at any byte recover to readable bags."""
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from s2l_drivers import bags
+from s2l_tasks.recording import Recording, TopicInfo, recover
+
+
+def s2l_bag(*args: str) -> subprocess.CompletedProcess:
+    from ros_harness import executable_path
+
+    return subprocess.run([executable_path("s2l_tasks", "s2l-bag"), *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def event_bytes(i: int) -> bytes:
+    msg = bags.make_msg("s2l_msgs/msg/TrialEvent", header=bags.header(i), trial_id=f"t{i}", kind=0,
+                        container="bar", payload_mass_g=60.0, label="+3", detail="")
+    return bags.serialize(msg, "s2l_msgs/msg/TrialEvent")
+
+
+def write_bag(folder: Path, n: int, flush_every: int = 10, **limits) -> Recording:
+    """A recording of n TrialEvents with a chunk closed every flush_every messages (left open)."""
+    rec = Recording(folder, **limits)
+    rec.add_topic(TopicInfo("/s2l/trial/events", "s2l_msgs/msg/TrialEvent"))
+    for i in range(n):
+        rec.write("/s2l/trial/events", 10**18 + i * 10**7, event_bytes(i))
+        if (i + 1) % flush_every == 0:
+            rec.flush()
+    return rec
+
+
+def trial_ids(folder: Path) -> list[str]:
+    return [m.trial_id for _, _, _, m in bags.read_messages(folder)]
+
+
+def test_truncated_file_recovers_every_closed_chunk_at_any_cut(tmp_path):
+    write_bag(tmp_path / "full", 100, flush_every=10).flush()  # "killed": no footer, no metadata
+    data = (tmp_path / "full" / "full_0.mcap").read_bytes()
+    previous = -1
+    for cut in sorted({8, 9, 40, len(data) // 7, len(data) // 3, len(data) // 2, len(data) - 1, len(data)}):
+        folder = tmp_path / f"cut{cut}"
+        folder.mkdir()
+        (folder / f"cut{cut}_0.mcap").write_bytes(data[:cut])
+        report = recover(folder)
+        ids = trial_ids(folder)  # rosbags reads it
+        assert ids == [f"t{i}" for i in range(len(ids))]  # a prefix, in order, nothing invented
+        assert len(ids) % 10 == 0 and len(ids) >= previous  # whole chunks; more data, more messages
+        assert report.message_count == len(ids)
+        previous = len(ids)
+    assert previous == 100  # the complete data section recovers everything
+
+
+def test_recover_after_a_split_keeps_complete_files_and_repairs_the_open_one(tmp_path):
+    folder = tmp_path / "bag"
+    rec = write_bag(folder, 50, flush_every=5, max_duration_ns=2 * 10**8)  # 20 messages per file
+    rec.flush()
+    before = {p.name: p.read_bytes() for p in folder.glob("*.mcap")}
+    assert len(before) == 3
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == ["bag_0.mcap", "bag_1.mcap"]  # written at the splits
+
+    out = tmp_path / "copy"
+    report = recover(folder, out)
+    assert {p.name: p.read_bytes() for p in folder.glob("*.mcap")} == before  # source untouched
+    assert [f.status for f in report.files] == ["complete", "complete", "recovered"]
+    assert trial_ids(out) == [f"t{i}" for i in range(50)]
+    assert (out / "bag_0.mcap").read_bytes() == before["bag_0.mcap"]
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == ["bag_0.mcap", "bag_1.mcap", "bag_2.mcap"]
+    assert [f["message_count"] for f in meta["files"]] == [20, 20, 10]
+
+
+def test_cli_errors_are_clear_and_change_nothing(tmp_path):
+    r = s2l_bag("recover", str(tmp_path / "missing"))
+    assert r.returncode == 1 and "does not exist" in r.stderr
+    (tmp_path / "empty").mkdir()
+    r = s2l_bag("recover", str(tmp_path / "empty"))
+    assert r.returncode == 1 and "no .mcap files" in r.stderr
+    write_bag(tmp_path / "killed", 30).flush()
+    r = s2l_bag("info", str(tmp_path / "killed"))
+    assert r.returncode == 1 and "s2l-bag recover" in r.stderr
+    existing = tmp_path / "exists"
+    existing.mkdir()
+    r = s2l_bag("recover", str(tmp_path / "killed"), "--out", str(existing))
+    assert r.returncode == 1 and "already exists" in r.stderr
+    assert not (tmp_path / "killed" / "metadata.yaml").exists()
+
+
+def test_info_on_a_generated_bag(tmp_path):
+    from ros_harness import executable_path
+
+    out = tmp_path / "sim"
+    subprocess.run([executable_path("s2l_drivers", "s2l-sim"), "generate", "--trials", "1", "--positions",
+                    "coor1", "--mass", "60", "--no-progress", "--out", str(out)], check=True,
+                   capture_output=True, timeout=120)
+    r = s2l_bag("info", str(out))
+    assert r.returncode == 0, r.stderr
+    counts = {}
+    for topic, _type, _t, _msg in bags.read_messages(out):
+        counts[topic] = counts.get(topic, 0) + 1
+    lines = {line.split()[0]: line.split() for line in r.stdout.splitlines() if line.startswith("/")}
+    assert {t: int(v[2]) for t, v in lines.items()} == counts
+    assert float(lines["/s2l/bending/raw"][3]) == pytest.approx(50.0, rel=0.02)
+    assert "duration: 3.300 s" in r.stdout
+
+
+@pytest.mark.ros
+def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_path):
+    from s2l_msgs.msg import SensorBlock
+
+    bag = tmp_path / "killed"
+    blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), max_bag_duration_s=1.0)
+    assert ros.spin_until(lambda: blocks.get_subscription_count() > 0, 30)
+    sent_at = []
+    t_end = time.time() + 2.5
+    k = 0
+    while time.time() < t_end:  # 50 blocks/s, as live
+        msg = SensorBlock(channel_names=["a"], num_samples=1, first_sample_index=k, data=[float(k)])
+        blocks.publish(msg)
+        sent_at.append(time.time())
+        k += 1
+        ros.spin_for(0.02)
+    proc.send_signal(signal.SIGKILL)
+    killed_at = time.time()
+    proc.wait(timeout=10)
+
+    r = s2l_bag("recover", str(bag))
+    assert r.returncode == 0, r.stderr
+    assert "recovered" in r.stdout and "/s2l/bending/raw" in r.stdout
+    got = [m.first_sample_index for _, _, _, m in bags.read_messages(bag, ["/s2l/bending/raw"])]
+    older = [i for i, t in enumerate(sent_at) if t < killed_at - 1.0]
+    assert got[:len(older)] == older, "lost data older than 1 s before the kill"
+    assert got == list(range(len(got)))  # in order, no holes
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(meta["relative_file_paths"]) >= 2  # the recorder had split by duration
+    from test_recorder import read_mcap  # the mcap reader opens the recovered files too
+
+    assert [m.first_sample_index for m in read_mcap(bag)["/s2l/bending/raw"]] == got
+    shutil.rmtree(bag)

@@ -1,0 +1,135 @@
+"""player as its own process republishing a bag made by `s2l-sim generate` over DDS: the same CDR
+bytes (original stamps), the bag's timing scaled by the rate, topic filter, start offset, /clock."""
+from __future__ import annotations
+
+import subprocess
+import time
+
+import pytest
+
+from s2l_drivers import bags
+
+pytestmark = pytest.mark.ros
+
+BENDING, EVENTS, MARKERS = "/s2l/bending/raw", "/s2l/trial/events", "/s2l/camera/markers"
+
+
+@pytest.fixture(scope="module")
+def sim_bag(tmp_path_factory):
+    from ros_harness import executable_path
+
+    out = tmp_path_factory.mktemp("player") / "sim"
+    subprocess.run([executable_path("s2l_drivers", "s2l-sim"), "generate", "--trials", "1", "--positions",
+                    "coor1", "--mass", "60", "--no-progress", "--out", str(out)], check=True,
+                   capture_output=True, timeout=120)
+    return out
+
+
+def bag_raw(path, topic):
+    """(log time, raw CDR) of one topic of a bag, with rosbags."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, bytes(raw)) for _, t, raw in reader.messages(connections=conns)]
+
+
+def same_bytes(received: list, recorded: list) -> bool:
+    """Received raw messages are the recorded ones, byte for byte (up to trailing padding)."""
+    if len(received) != len(recorded):
+        return False
+    for got, want in zip(received, recorded):
+        pad = got[len(want):]
+        if got[:len(want)] != want or len(pad) > 3 or pad.strip(b"\0"):
+            return False
+    return True
+
+
+def collect_raw(ros, msg_type, topic):
+    from s2l_common.topics import qos_profile
+
+    got: list = []
+    ros.node.create_subscription(msg_type, topic, lambda data: got.append((time.monotonic(), data)),
+                                 qos_profile(topic), raw=True)
+    return got
+
+
+def finish(ros, proc, timeout=60):
+    assert ros.spin_until(lambda: proc.poll() is not None, timeout), "player did not exit at the end"
+    out = proc.stdout.read()
+    assert proc.returncode == 0, out
+    ros.spin_for(0.1)  # deliver what is already in this process's DDS queues
+    return out
+
+
+def test_replays_bytes_with_timing_and_clock(ros, sim_bag):
+    from rosgraph_msgs.msg import Clock
+    from s2l_msgs.msg import SensorBlock, TrialEvent
+
+    rate = 2.0
+    blocks = collect_raw(ros, SensorBlock, BENDING)
+    events = collect_raw(ros, TrialEvent, EVENTS)
+    clock = ros.collect(Clock, "/clock")
+    proc = ros.launch("s2l_tasks", "player", bag=str(sim_bag), rate=rate,
+                      wait_for_subscribers=[BENDING, EVENTS, "/clock"])
+    finish(ros, proc)
+
+    expected = bag_raw(sim_bag, BENDING)
+    # unchanged bytes (the DDS layer may pad to 4 bytes), all of them
+    assert same_bytes([data for _, data in blocks], [data for _, data in expected])
+    assert same_bytes([data for _, data in events], [data for _, data in bag_raw(sim_bag, EVENTS)])
+    # timing: the intervals of the bag divided by the rate (3.3 s of bag in ~1.65 s)
+    bag_span = (expected[-1][0] - expected[0][0]) * 1e-9
+    live_span = blocks[-1][0] - blocks[0][0]
+    assert live_span == pytest.approx(bag_span / rate, abs=0.25)
+    mid = len(blocks) // 2
+    assert blocks[mid][0] - blocks[0][0] == pytest.approx((expected[mid][0] - expected[0][0]) * 1e-9 / rate, abs=0.25)
+    # /clock follows the bag's log time
+    ticks = [c.clock.sec * 10**9 + c.clock.nanosec for c in clock]
+    assert len(ticks) > 50 and ticks == sorted(ticks)
+    assert expected[0][0] - 10**9 <= ticks[0] and ticks[-1] <= expected[-1][0] + 10**9
+    assert ticks[-1] >= expected[-1][0] - 10**8
+
+
+def test_topic_filter_start_offset_and_fast_rate(ros, sim_bag):
+    from s2l_msgs.msg import MarkerFrame, SensorBlock
+
+    blocks = collect_raw(ros, SensorBlock, BENDING)
+    markers = collect_raw(ros, MarkerFrame, MARKERS)
+    proc = ros.launch("s2l_tasks", "player", bag=str(sim_bag), rate=0.0, start_offset_s=1.5,
+                      topics=[BENDING], publish_clock=False, wait_for_subscribers=[BENDING])
+    finish(ros, proc)
+    expected = bag_raw(sim_bag, BENDING)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([sim_bag]) as reader:
+        start = reader.start_time  # the offset counts from the start of the bag (all topics)
+    tail = [data for t, data in expected if t >= start + 1_500_000_000]
+    assert 0 < len(tail) < len(expected)
+    assert same_bytes([data for _, data in blocks], tail)
+    assert markers == []  # filtered out (the player never created that publisher)
+    assert ros.node.get_publishers_info_by_topic(MARKERS) == []
+
+
+def test_replayed_messages_deserialize_with_original_stamps(ros, sim_bag):
+    from s2l_msgs.msg import TrialEvent
+
+    events = ros.collect(TrialEvent, EVENTS)
+    proc = ros.launch("s2l_tasks", "player", bag=str(sim_bag), rate=0.0, topics=[EVENTS],
+                      wait_for_subscribers=[EVENTS])
+    finish(ros, proc)
+    recorded = [m for _, _, _, m in bags.read_messages(sim_bag, [EVENTS])]
+    assert [(e.trial_id, e.kind, e.label) for e in events] == [(m.trial_id, m.kind, m.label) for m in recorded]
+    assert [(e.header.stamp.sec, e.header.stamp.nanosec) for e in events] == \
+        [(m.header.stamp.sec, m.header.stamp.nanosec) for m in recorded]
+
+
+def test_bad_bag_or_topic_refuses_to_start(ros, sim_bag, tmp_path):
+    proc = ros.launch("s2l_tasks", "player", bag=str(tmp_path / "nope"))
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "metadata.yaml" in out, out
+    proc = ros.launch("s2l_tasks", "player", bag=str(sim_bag), topics=["/s2l/not/there"])
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "/s2l/not/there" in out and BENDING in out, out

@@ -1,0 +1,229 @@
+"""recorder as its own process (the real executable) recording this test's publishers over DDS;
+the bags are read back with rosbags' AnyReader and with the mcap reader + mcap-ros2-support."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+
+CHANNELS = [f"gauge_{i}" for i in range(12)]
+
+
+def sensor_block(k: int):
+    from s2l_common.blocks import pack
+    import numpy as np
+
+    from s2l_msgs.msg import SensorBlock
+
+    msg = SensorBlock(channel_names=CHANNELS, sample_rate_hz=1000.0, num_samples=20,
+                      first_sample_index=20 * k, unit="V")
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1000 + k, 7
+    msg.data = pack(np.arange(240, dtype=np.float32).reshape(20, 12) + k)
+    return msg
+
+
+def read_mcap(folder: Path) -> dict[str, list]:
+    """topic -> decoded messages of every file of the bag (mcap reader, ros2 decoder), checking
+    the profile and the embedded ros2msg schemas on the way."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    out: dict[str, list] = {}
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    for name in meta["relative_file_paths"]:
+        with open(folder / name, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            assert reader.get_header().profile == "ros2"
+            summary = reader.get_summary()
+            assert all(s.encoding == "ros2msg" and s.data for s in summary.schemas.values())
+            assert all(c.message_encoding == "cdr" for c in summary.channels.values())
+            for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+                out.setdefault(channel.topic, []).append(decoded)
+    return out
+
+
+def read_rosbags(folder: Path) -> dict[str, list]:
+    from s2l_drivers.bags import read_messages
+
+    out: dict[str, list] = {}
+    for topic, _type, _t, msg in read_messages(folder):
+        out.setdefault(topic, []).append(msg)
+    return out
+
+
+def wait_matched(ros, *publishers, timeout=30.0):
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in publishers), timeout), \
+        "the recorder's subscriptions did not match"
+
+
+def wait_acked(*publishers):
+    from rclpy.duration import Duration
+
+    for p in publishers:
+        assert p.wait_for_all_acked(Duration(seconds=10))
+
+
+def test_records_raw_messages_readable_by_rosbags_and_mcap(ros, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from s2l_msgs.msg import SensorBlock, TrialEvent
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from s2l_drivers.bags import typestore
+
+    bag = tmp_path / "bag"
+    # A latched event published before the recorder exists must still be recorded.
+    events = ros.publisher(TrialEvent, "/s2l/trial/events")
+    events.publish(TrialEvent(trial_id="t-early", kind=TrialEvent.SHAKE_START, label="+3",
+                              container="bar", payload_mass_g=60.0))
+    blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+    states = ros.publisher(JointState, "/s2l/servo/state")
+    diags = ros.publisher(DiagnosticArray, "/diagnostics")
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), flush_period_s=0.1, graph_poll_s=0.2)
+    extra = ros.publisher(String, "/s2l/extra/note", qos=10)  # not in the topic table: found by polling
+    wait_matched(ros, events, blocks, states, diags, extra)
+
+    for k in range(120):
+        blocks.publish(sensor_block(k))
+        if k % 2 == 0:
+            states.publish(JointState(name=["shake"], position=[0.01 * k]))
+    diags.publish(DiagnosticArray(status=[DiagnosticStatus(name="test", hardware_id="hw-1", message="hi")]))
+    extra.publish(String(data="hello"))
+    wait_acked(blocks, states, diags, extra)
+    output = ros.stop(proc)
+    assert proc.returncode == 0, output
+    assert f"recording to {bag}" in output
+
+    for got in (read_rosbags(bag), read_mcap(bag)):
+        assert [m.first_sample_index for m in got["/s2l/bending/raw"]] == [20 * k for k in range(120)]
+        last = got["/s2l/bending/raw"][-1]
+        assert list(last.data[:3]) == [119.0, 120.0, 121.0] and list(last.channel_names) == CHANNELS
+        assert (last.header.stamp.sec, last.header.stamp.nanosec) == (1119, 7)  # original stamp
+        assert [round(m.position[0], 6) for m in got["/s2l/servo/state"]] == [round(0.01 * k, 6) for k in range(0, 120, 2)]
+        assert [m.trial_id for m in got["/s2l/trial/events"]] == ["t-early"]
+        assert [m.data for m in got["/s2l/extra/note"]] == ["hello"]
+        ours = [s for m in got["/diagnostics"] for s in m.status if s.hardware_id == "hw-1"]
+        assert len(ours) == 1 and ours[0].message == "hi"
+        # the recorder reports itself (and the bag's path) on /diagnostics
+        assert any(s.name == "s2l/recorder" for m in got["/diagnostics"] for s in m.status)
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["relative_file_paths"] == ["bag_0.mcap"]
+    by_topic = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert by_topic["/s2l/bending/raw"]["message_count"] == 120
+    assert by_topic["/s2l/bending/raw"]["topic_metadata"]["type_description_hash"] == \
+        typestore().hash_rihs01("s2l_msgs/msg/SensorBlock")
+    assert by_topic["/s2l/trial/events"]["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    assert "/clock" not in by_topic  # not recorded by default
+    assert meta["message_count"] == sum(t["message_count"] for t in meta["topics_with_message_count"])
+
+
+def test_splits_by_duration_and_by_size(ros, tmp_path):
+    from s2l_msgs.msg import SensorBlock
+
+    from s2l_drivers.bags import read_messages
+
+    blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+    by_time = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "t"), max_bag_duration_s=0.5)
+    by_size = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "s"), max_bag_size_mb=0.02)
+    assert ros.spin_until(lambda: blocks.get_subscription_count() >= 2, 30)
+    n = 80
+    for k in range(n):  # 1.6 s at 50 Hz
+        blocks.publish(sensor_block(k))
+        ros.spin_for(0.02)
+    wait_acked(blocks)
+    for proc in (by_time, by_size):
+        out = ros.stop(proc)
+        assert proc.returncode == 0, out
+
+    for name, limit in (("t", "time"), ("s", "size")):
+        folder = tmp_path / name
+        meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        files = meta["relative_file_paths"]
+        assert files == [f"{name}_{i}.mcap" for i in range(len(files))]
+        assert sorted(p.name for p in folder.glob("*.mcap")) == sorted(files)
+        assert len(files) >= 3, (limit, files)
+        assert sum(f["message_count"] for f in meta["files"]) == meta["message_count"]
+        counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+        assert counts["/s2l/bending/raw"] == n
+        assert [m.first_sample_index for _, _, _, m in read_messages(folder, ["/s2l/bending/raw"])] == \
+            [20 * k for k in range(n)]
+        for f in meta["files"]:
+            if limit == "time":
+                assert f["duration"]["nanoseconds"] < 500_000_000
+            else:  # split after the message that crossed 20 kB (~1 kB blocks); then the file's
+                # summary (schemas, channels, indexes: a few kB) is appended
+                assert (folder / f["path"]).stat().st_size < 20_000 + 1_500 + 8_000
+        assert sum(len(v) for v in read_mcap(folder).values()) == meta["message_count"]
+
+
+def call(ros, client, timeout=20.0):
+    from std_srvs.srv import Trigger
+
+    assert client.wait_for_service(timeout_sec=timeout), f"{client.srv_name} not available"
+    future = client.call_async(Trigger.Request())
+    assert ros.spin_until(future.done, timeout)
+    return future.result()
+
+
+def test_start_stop_split_services(ros, tmp_path):
+    from s2l_msgs.msg import SensorBlock, TaskState
+    from std_srvs.srv import Trigger
+
+    out_dir = tmp_path / "bags"
+    state = ros.publisher(TaskState, "/s2l/task/state")
+    state.publish(TaskState(state="STANDBY"))
+    blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+    proc = ros.launch("s2l_tasks", "recorder", output_dir=str(out_dir), autostart=False)
+    start, stop, split = (ros.node.create_client(Trigger, f"/s2l/recorder/{s}") for s in ("start", "stop", "split"))
+    wait_matched(ros, blocks, state)
+
+    assert not call(ros, stop).success  # not recording yet
+    blocks.publish(sensor_block(0))  # not recording: not in any bag
+    wait_acked(blocks)
+
+    folders = []
+    for run in range(2):
+        r = call(ros, start)
+        assert r.success, r.message
+        folder = Path(r.message.split("recording to ", 1)[1])
+        assert folder.parent == out_dir and folder.is_dir()
+        folders.append(folder)
+        assert not call(ros, start).success  # already recording
+        blocks.publish(sensor_block(1 + 10 * run))
+        wait_acked(blocks)
+        r = call(ros, split)
+        assert r.success, r.message
+        blocks.publish(sensor_block(2 + 10 * run))
+        wait_acked(blocks)
+        r = call(ros, stop)
+        assert r.success and str(folder) in r.message
+    out = ros.stop(proc)
+    assert proc.returncode == 0, out
+
+    assert folders[0] != folders[1]
+    for run, folder in enumerate(folders):
+        meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert len(meta["relative_file_paths"]) == 2  # split in the middle
+        got = read_rosbags(folder)
+        assert [m.first_sample_index for m in got["/s2l/bending/raw"]] == [20 * (1 + 10 * run), 20 * (2 + 10 * run)]
+        # the latched task state is in each bag, though it was published before either started
+        assert [m.state for m in got["/s2l/task/state"]] == ["STANDBY"]
+
+
+def test_bad_parameters_refuse_to_start(ros, tmp_path):
+    existing = tmp_path / "exists"
+    existing.mkdir()
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(existing))
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "already exists" in out, out
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "x"), flush_period_s=2.0)
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "flush_period_s" in out, out
+    assert not (tmp_path / "x").exists()
