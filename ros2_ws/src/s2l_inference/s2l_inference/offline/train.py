@@ -1,0 +1,288 @@
+"""``s2l-train BAG...``: bags -> trials -> a readout model file plus a JSON report.
+
+    s2l-train data/task1_bend --mass 100 --representation raw --model task1.npz
+    s2l-train data/task3_train data/task3_test --protocol train-test --train-labels -3 +3 \
+        --test-labels +4 --model task3.npz
+    s2l-train recorded/ --labels labels.csv --sensing both --window 2.5 --delay 0.1
+
+The trials are cut by :mod:`.bag_trials`; validation and fitting are the readout core's
+(``s2l_inference.core``). The chosen protocol measures the readout on held-out trials; the saved
+model is then fitted on all selected trials (for ``train-test``: on the training-label trials),
+which is the model a live run would use. See docs/offline.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import hashlib
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from ..core import (
+    Readout, S2LError, ValidationResult, as_scheme, balanced_loo, kfold, leave_one_out,
+    train_test_by_label,
+)
+from ..core._version import __version__
+from ..core.errors import S2LConfigError
+from .bag_trials import SENSINGS, Extraction, load_trials
+
+PROTOCOLS = ("balanced-loo", "loo", "kfold", "train-test")
+
+
+def default_scheme(extraction: Extraction) -> str:
+    """The target scheme of the trials' container (cross -> "cross", bar -> "bar")."""
+    containers = extraction.containers()
+    if len(containers) != 1 or containers[0] not in ("cross", "bar"):
+        raise S2LConfigError(
+            f"cannot choose the target scheme from the container(s) {containers or ['unknown']} "
+            "of the trials; pass --scheme cross, --scheme bar or --scheme FILE (custom targets)")
+    return containers[0]
+
+
+def default_protocol(scheme_name: str) -> str:
+    """Balanced LOO for the cross (Task I), plain LOO otherwise (Task II)."""
+    return "balanced-loo" if scheme_name == "cross" else "loo"
+
+
+def run_protocol(trials: Sequence[Any], labels: Sequence[Any], scheme: Any, protocol: str, *,
+                 representation: str = "summary", candidates: Optional[Sequence[Any]] = None,
+                 ridge: float = 0.0, k: int = 5, kfold_seed: Optional[int] = None,
+                 train_labels: Optional[Sequence[Any]] = None,
+                 test_labels: Optional[Sequence[Any]] = None) -> ValidationResult:
+    """One of the paper's protocols, by its CLI name, on already cut trials."""
+    kw = dict(representation=representation, candidates=candidates, ridge=ridge)
+    if protocol == "balanced-loo":
+        return balanced_loo(trials, labels, scheme, **kw)
+    if protocol == "loo":
+        return leave_one_out(trials, labels, scheme, **kw)
+    if protocol == "kfold":
+        return kfold(trials, labels, scheme, k=k, seed=kfold_seed, **kw)
+    if protocol == "train-test":
+        if not train_labels or not test_labels:
+            raise S2LConfigError("--protocol train-test needs --train-labels and --test-labels")
+        return train_test_by_label(trials, labels, scheme, train_labels, test_labels, **kw)
+    raise S2LConfigError(f"unknown protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}")
+
+
+def result_report(res: ValidationResult, extraction: Optional[Extraction] = None) -> Dict[str, Any]:
+    """ValidationResult.to_dict() plus regression statistics (and exact-cell accuracy for
+    numeric targets), with each per-trial row joined to its bag record."""
+    d = res.to_dict()
+    d["regression"] = {l: {"true": r.true_value, "mean": r.mean, "std": r.std, "n": r.n}
+                       for l, r in res.regression().items()}
+    try:
+        cell = res.exact_cell_accuracy()
+        d["exact_cell_accuracy"] = {"correct": cell.correct, "total": cell.total,
+                                    "accuracy": cell.accuracy, "cells": cell.cells.tolist()}
+    except S2LError:   # targets that are not offsets on the bar's cell grid (e.g. the cross)
+        d["exact_cell_accuracy"] = None
+    if extraction is not None:
+        for row in d["trials"]:
+            rec = extraction.records[row["index"]]
+            row.update(bag=rec["bag"], payload_mass_g=rec["payload_mass_g"])
+    return d
+
+
+def _sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
+
+
+class _Progress:
+    """tqdm on stderr (or nothing with --no-progress) for the bag reading, plus stage lines."""
+
+    def __init__(self, enabled: bool, desc: str = "s2l-train: reading bags"):
+        self.enabled = enabled
+        self.bar = None
+        self.desc = desc
+
+    def messages(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total or None, unit="msg", unit_scale=True, desc=self.desc,
+                            file=sys.stderr, leave=True)
+        self.bar.update(done - self.bar.n)
+
+    def stage(self, text: str) -> None:
+        self.close()
+        if self.enabled:
+            print(f"s2l-train: {text}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="s2l-train",
+        description="Cut the trials of rosbag2 bags (recorded or from s2l-sim generate) at their "
+                    "TrialEvents, validate a linear readout with one of the paper's protocols and "
+                    "save the readout (model file) plus a JSON report.")
+    ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 folder(s) (metadata.yaml + .mcap)")
+    ap.add_argument("--model", "-o", default="readout.npz", help="model file to write (default: readout.npz)")
+    ap.add_argument("--report", help="JSON report to write (default: the model path with .json)")
+    g = ap.add_argument_group("trials")
+    g.add_argument("--sensing", choices=SENSINGS, default="bending",
+                   help="bending gauges, camera markers, or both fused (default: bending)")
+    g.add_argument("--window", type=float, default=3.0, help="observation window [s] (default 3.0)")
+    g.add_argument("--delay", type=float, default=0.0, help="window start after SHAKE_END [s] (default 0)")
+    g.add_argument("--labels", metavar="FILE", help="label override file (CSV or YAML keyed by trial_id)")
+    g.add_argument("--mass", type=float, nargs="+", metavar="G", help="use only trials with these payload masses [g]")
+    g.add_argument("--select-labels", nargs="+", metavar="L", help="use only trials with these labels")
+    g.add_argument("--camera-rate", type=float, metavar="HZ",
+                   help="camera frame rate (default: measured from the frame stamps)")
+    g.add_argument("--skip-bad-trials", action="store_true",
+                   help="leave out trials with gaps, too short a recording or NaN samples (noted in the report)")
+    r = ap.add_argument_group("readout and validation")
+    r.add_argument("--representation", choices=("summary", "raw"), default="summary",
+                   help="dynamic summary (default) or raw frames")
+    r.add_argument("--ridge", type=float, default=0.0, help="ridge penalty (default 0 = the paper's OLS)")
+    r.add_argument("--scheme", help="target scheme: cross, bar or a targets file (default: from the container)")
+    r.add_argument("--candidates", nargs="+", metavar="L", help="labels to decode to (default: the labels present)")
+    r.add_argument("--protocol", choices=PROTOCOLS,
+                   help="default: balanced-loo for the cross, loo otherwise")
+    r.add_argument("--k", type=int, default=5, help="k-fold: number of folds (default 5)")
+    r.add_argument("--kfold-seed", type=int, help="k-fold: shuffle with this seed (default: contiguous folds)")
+    r.add_argument("--train-labels", nargs="+", metavar="L", help="train-test: training labels")
+    r.add_argument("--test-labels", nargs="+", metavar="L", help="train-test: test labels")
+    ap.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
+    return ap
+
+
+def _labels_arg(vals: Optional[Sequence[str]]) -> Optional[List[Any]]:
+    from .bag_trials import _label_value
+    return None if vals is None else [_label_value(v) for v in vals]
+
+
+def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
+    """Run s2l-train for parsed arguments; returns the report (also written to disk)."""
+    t_start = time.perf_counter()
+    prog = _Progress(not a.no_progress)
+    model_path = Path(a.model)
+    report_path = Path(a.report) if a.report else model_path.with_suffix(".json")
+    for p in (model_path, report_path):
+        if p.parent and not p.parent.exists():
+            raise S2LConfigError(f"output folder {p.parent} does not exist; create it first")
+    if a.window is not None and not (math.isfinite(a.window) and a.window > 0):
+        raise S2LConfigError(f"--window must be a positive number of seconds, got {a.window}")
+    try:
+        ex = load_trials(a.bags, sensing=a.sensing, window_s=a.window, delay_s=a.delay,
+                         label_file=a.labels, masses_g=a.mass, select_labels=_labels_arg(a.select_labels),
+                         camera_rate=a.camera_rate, skip_bad=a.skip_bad_trials, progress=prog.messages)
+    finally:
+        prog.close()
+    t_read = time.perf_counter()
+    scheme_arg = a.scheme or default_scheme(ex)
+    scheme = as_scheme(scheme_arg)
+    protocol = a.protocol or default_protocol(scheme.name if scheme_arg in ("cross", "bar") else "")
+    labels = ex.labels
+    resolved = scheme.resolve_all(labels)
+    by_label = {l: resolved.count(l) for l in scheme.labels if l in resolved}
+    masses = sorted({r["payload_mass_g"] for r in ex.records if r["payload_mass_g"] is not None})
+    prog.stage(f"{len(ex.trials)} trials from {len(ex.bags)} bag(s) ({', '.join(f'{l}: {n}' for l, n in by_label.items())}"
+               f"; payload {', '.join(f'{m:g}' for m in masses) or '?'} g); {len(ex.skipped)} skipped")
+    for s in ex.skipped:
+        prog.stage(f"  skipped {s['trial_id']}: {s['reason']}")
+    if len(masses) > 1 and a.mass is None:
+        prog.stage(f"note: the trials mix payload masses {masses} g; use --mass to train on one")
+    candidates = _labels_arg(a.candidates)
+    prog.stage(f"validating: {protocol}, {a.representation}, scheme {scheme.name}, "
+               f"{a.window:g} s window from SHAKE_END + {a.delay:g} s")
+    res = run_protocol(ex.trials, labels, scheme, protocol, representation=a.representation,
+                       candidates=candidates, ridge=a.ridge, k=a.k, kfold_seed=a.kfold_seed,
+                       train_labels=_labels_arg(a.train_labels), test_labels=_labels_arg(a.test_labels))
+    t_val = time.perf_counter()
+    prog.stage(f"{res.counts} correct ({100 * res.accuracy:.1f} %), {res.n_folds} folds")
+    if protocol == "train-test":
+        train_set = set(scheme.resolve_all(_labels_arg(a.train_labels)))
+        idx = [i for i, l in enumerate(resolved) if l in train_set]
+    else:
+        idx = list(range(len(ex.trials)))
+    ro = Readout(a.representation, ridge=a.ridge)
+    ro.fit_labels([ex.trials[i] for i in idx], [labels[i] for i in idx], scheme,
+                  window=ex.window)
+    ro.save(model_path)
+    t_fit = time.perf_counter()
+    prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
+    label_file = None
+    if a.labels:
+        label_file = {"path": str(a.labels), "sha256": _sha256_file(Path(a.labels))}
+    report = {
+        "tool": "s2l-train",
+        "library_version": __version__,
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "command": ["s2l-train", *(argv if argv is not None else sys.argv[1:])],
+        "bags": [vars(b) for b in ex.bags],
+        "parameters": {
+            "sensing": a.sensing, "representation": a.representation, "window_s": a.window,
+            "delay_s": a.delay, "scheme": scheme.to_dict(), "candidates": list(res.candidates),
+            "protocol": protocol, "ridge": a.ridge, "k": a.k if protocol == "kfold" else None,
+            "kfold_seed": a.kfold_seed if protocol == "kfold" else None,
+            "train_labels": a.train_labels, "test_labels": a.test_labels, "masses_g": a.mass,
+            "select_labels": a.select_labels, "label_file": label_file,
+            "skip_bad_trials": a.skip_bad_trials,
+        },
+        "streams": ex.streams(),
+        "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
+                   "skipped": ex.skipped, "records": ex.records},
+        "validation": result_report(res, ex),
+        "model": {"path": str(model_path), "sha256": _sha256_file(model_path),
+                  "n_training_trials": len(idx), "n_features": ro.n_features,
+                  "train_data_sha256": ro.train_data_sha256},
+        "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,
+                     "total": time.perf_counter() - t_start},
+    }
+    report = _jsonable(report)
+    tmp = report_path.with_name(report_path.name + ".tmp")
+    tmp.write_text(json.dumps(report, indent=1))
+    tmp.replace(report_path)
+    prog.stage(f"report -> {report_path} ({report['timing_s']['total']:.2f} s)")
+    return report
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    try:
+        rep = train(a, argv)
+    except S2LError as exc:
+        print(f"s2l-train: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    v = rep["validation"]
+    print(f"{v['protocol']} ({v['representation']}): {v['counts']} correct; model {rep['model']['path']}; "
+          f"report {Path(a.report) if a.report else Path(a.model).with_suffix('.json')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

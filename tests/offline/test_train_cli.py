@@ -1,0 +1,95 @@
+"""s2l-train end to end: the installed executable as a subprocess on real bags."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from s2l_inference.core import Readout, balanced_loo, train_test_by_label
+from s2l_inference.offline.bag_trials import load_trials
+
+
+def s2l_train() -> str:
+    """The executable where `ros2 run s2l_inference s2l-train` finds it (else on PATH)."""
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        exe = Path(get_package_prefix("s2l_inference")) / "lib" / "s2l_inference" / "s2l-train"
+        if exe.exists():
+            return str(exe)
+    except Exception:  # noqa: BLE001 - fall back to PATH below
+        pass
+    exe = shutil.which("s2l-train")
+    assert exe, "s2l-train is not installed: run `make build` (tests run inside scripts/s2l-run)"
+    return exe
+
+
+def run(*args, cwd=None):
+    return subprocess.run([s2l_train(), *map(str, args)], capture_output=True, text=True, cwd=cwd,
+                          timeout=120, env=dict(os.environ))
+
+
+def test_train_cross_bag_end_to_end(cross_bag, tmp_path):
+    path, specs = cross_bag
+    model = tmp_path / "task1.npz"
+    p = run(path, "--representation", "raw", "--model", model)
+    assert p.returncode == 0, p.stderr
+    assert "reading bags" in p.stderr and "12 trials from 1 bag(s)" in p.stderr  # progress
+    rep = json.loads(model.with_suffix(".json").read_text())
+    v = rep["validation"]
+    # the report is the core's own protocol result on the same trials
+    ex = load_trials([path], "bending", 3.0)
+    ref = balanced_loo(ex.trials, None, "cross", representation="raw")
+    assert v["protocol"] == "balanced_loo" and v["counts"] == ref.counts
+    assert [r["predicted"] for r in v["trials"]] == list(ref.predicted)
+    np.testing.assert_allclose([r["output"] for r in v["trials"]], ref.outputs, rtol=0, atol=1e-12)
+    assert int(np.trace(np.array(v["confusion"]["matrix"]))) == ref.correct
+    assert rep["bags"][0]["sha256"] and len(rep["bags"][0]["sha256"]) == 64
+    assert rep["parameters"]["window_s"] == 3.0 and rep["trials"]["by_label"] == {
+        "coor1": 3, "coor2": 3, "coor3": 3, "coor4": 3}
+    ro = Readout.load(model, channels=rep["streams"]["bending"]["channels"], sample_rate=1000.0)
+    assert ro.representation == "raw" and tuple(ro.n_frames) == (3000,) and len(ro.train_trial_ids) == 12
+    # the saved model is fitted on all trials: it reproduces a fit done here
+    direct = Readout("raw").fit_labels(ex.trials, None, "cross")
+    np.testing.assert_allclose(ro.predict(ex.trials), direct.predict(ex.trials), atol=1e-12)
+
+
+def test_train_test_protocol_on_two_bags(bar_bag, tmp_path):
+    path, _ = bar_bag
+    model = tmp_path / "t3.npz"
+    report = tmp_path / "t3_report.json"
+    p = run(path, "--protocol", "train-test", "--train-labels", "-3", "+3", "--test-labels", "+4",
+            "--candidates", "-4", "-3", "-2", "+2", "+3", "+4", "--model", model, "--report", report,
+            "--no-progress")
+    assert p.returncode == 0, p.stderr
+    assert p.stderr == ""                                             # --no-progress
+    rep = json.loads(report.read_text())
+    v = rep["validation"]
+    ex = load_trials([path], "bending")
+    ref = train_test_by_label(ex.trials, None, "bar", ["-3", "+3"], ["+4"],
+                              candidates=["-4", "-3", "-2", "+2", "+3", "+4"])
+    assert v["counts"] == ref.counts and v["total"] == 3
+    assert v["regression"]["+4"]["n"] == 3
+    assert v["regression"]["+4"]["mean"] == pytest.approx(float(ref.outputs[:, 0].mean()), abs=1e-12)
+    assert rep["model"]["n_training_trials"] == 6
+    assert Readout.load(model).scheme.name == "bar"
+
+
+def test_cli_errors_exit_2_with_the_fix(bar_bag, tmp_path):
+    path, _ = bar_bag
+    p = run(path, "--sensing", "camera", "--model", tmp_path / "m.npz")
+    assert p.returncode == 2
+    assert "s2l-train: error:" in p.stderr and "/s2l/camera/markers" in p.stderr
+    assert "Traceback" not in p.stderr
+    p = run(path, "--window", "3.5", "--model", tmp_path / "m.npz", "--no-progress")
+    assert p.returncode == 2 and "--window <= 3.000" in p.stderr
+    p = run(path, "--protocol", "train-test", "--model", tmp_path / "m.npz", "--no-progress")
+    assert p.returncode == 2 and "--train-labels" in p.stderr
+    p = run(path, "--model", tmp_path / "no" / "m.npz", "--no-progress")
+    assert p.returncode == 2 and "does not exist" in p.stderr
+    assert not (tmp_path / "m.npz").exists()
