@@ -35,9 +35,12 @@ nodes:
         parse_overrides(["mass=40"])
 
 
-def test_the_shipped_graphs_resolve():
-    _, nodes = load_graph(resolve_graph_path("sim_graph"))
-    assert {"rig_sim", "servo_driver", "inference_node", "sequencer_node", "recorder"} <= {n.name for n in nodes}
+@pytest.mark.parametrize("graph,drivers", [("sim_graph", {"rig_sim", "servo_driver"}),
+                                           ("rig_graph", {"daq_driver", "servo_driver"})])
+def test_the_shipped_graphs_resolve(graph, drivers):
+    _, nodes = load_graph(resolve_graph_path(graph), {"camera": True})
+    names = {n.name for n in nodes}
+    assert drivers | {"camera_tracker", "inference_node", "sequencer_node", "recorder"} <= names
     runner = GraphRunner(nodes)
     for spec in nodes:
         assert runner.command(spec)[0].endswith(f"/lib/{spec.package}/{spec.executable}")
