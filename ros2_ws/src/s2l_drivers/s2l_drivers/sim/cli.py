@@ -6,6 +6,7 @@
     s2l-sim params --arm bending > my_params.yaml        # dump the parameter set (edit, --params)
     s2l-sim mjcf --arm bending --container bar > rig.xml # the generated MuJoCo model
     s2l-sim calibrate                                    # Task I: paper vs simulation table
+    s2l-sim regrasp-table                                # side-servo angle per regrasp cell (YAML)
 """
 
 from __future__ import annotations
@@ -130,6 +131,23 @@ def cmd_calibrate(a) -> int:
     return calibrate.main(argv)
 
 
+def cmd_regrasp_table(a) -> int:
+    import yaml
+
+    from .stepper import side_servo_table
+    p = load_params(a.arm, a.params)
+    table = side_servo_table(p, "bar", range(-a.cells, a.cells + 1), max_angle=a.max_angle)
+    doc = {"regrasp_table": {
+        "description": "side-servo angle [rad] that displaces the open gripper by n bar cells "
+                       f"({p.container.bar_cell_pitch * 1000:g} mm each) along x; n < 0 bend_left, "
+                       "n > 0 bend_right, the other side servo at 0; angle null = beyond max_angle",
+        "arm": p.arm_variant, "max_angle": a.max_angle,
+        "cells": {n: {"servo": v["servo"], "angle": v["angle"], "displacement_m": v["x_m"]}
+                  for n, v in table.items()}}}
+    sys.stdout.write(yaml.safe_dump(doc, sort_keys=False))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="s2l-sim", description="shake2learn simulated rig (MuJoCo)")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -178,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     c.add_argument("--quick", action="store_true", help="100 g and 20 g only")
     c.set_defaults(func=cmd_calibrate)
+    r = sub.add_parser("regrasp-table", help="side-servo angle that moves the gripper n bar cells (YAML)")
+    common(r, container=False)
+    r.add_argument("--cells", type=int, default=4, help="tabulate n = -cells..+cells")
+    r.add_argument("--max-angle", type=float, default=1.5708,
+                   help="side-servo limit [rad] (config/servo_map.yaml max_angle)")
+    r.set_defaults(func=cmd_regrasp_table)
     return ap
 
 

@@ -11,15 +11,23 @@
     sim.servo_positions() # {"shake":..., "bend_left":..., "bend_right":..., "gripper":...} [rad]
     sim.truth()           # COM, tilt, label, grasp cell
     sim.set_targets(gripper=0.0); sim.step(300)     # release: the bar is set down
-    sim.grasp_cell += 2.0                             # the approach puts the gripper 2 cells over
+    table = side_servo_table()                       # {n: {"servo": ..., "angle": rad}}
+    sim.set_targets(bend_right=table[2]["angle"]); sim.step(1500)  # bend the arm 2 cells over ...
     sim.set_targets(gripper=sim.gripper_closed); sim.step(800)  # regrasp: tilt ~43 -> ~21.5 deg
+    # (or teleport: sim.grasp_cell += 2.0 before closing)
 
 Servo commands are angles [rad]; each hobby servo slews toward its command at its rated speed
 (the JointState reports the servo angle). Closing the gripper beyond 90 % of its closed angle
 grasps the container at ``grasp_cell`` (the bar's cell under the gripper; o = payload cell -
 grasp cell); opening it below that sets the container down (its weight is then carried by the
-table: the arm no longer carries its weight). Each grasp draws new grasp and
-sensor variability from (seed, grasp count), the same generator as the batch trials.
+table: the arm no longer carries its weight). The set-down bar stays where it was released (on a support
+under the unloaded arm's gripper): when the gripper closes again, ``grasp_cell`` moves by the gripper's sideways displacement since the
+release (the world x of the grasp point, e.g. from bending the arm with a side servo), snapped to
+whole cells (the bar has a grasp adapter per cell) and clamped to the bar. ``side_servo_table()``
+tabulates the side-servo angle that displaces the gripper by n cells.
+(Simplification: the released container stays attached to the gripper in the MuJoCo model,
+gravity-compensated, so it moves with the arm on rendered images while it is "set down".)
+Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials.
 One sim step = 1 ms = one gauge sample; the camera samples the global 30 Hz grid.
 """
 
@@ -47,6 +55,7 @@ class CameraFrame:
     stamp_ns: int
     xy: np.ndarray          # (2 * n_markers,) float32 [px], NaN when not visible
     visible: np.ndarray     # (n_markers,) bool
+    image: np.ndarray | None = None   # (H, W, 3) uint8 RGB of this exposure (step(render=True))
 
 
 @dataclass
@@ -68,7 +77,10 @@ class RigSim:
     """The simulated rig advanced step by step (1 ms), with servos, gauges and the camera."""
 
     def __init__(self, params: SimParams | None = None, container: str = "bar", seed: int = 0,
-                 noise: bool = True, spec: TrialSpec | None = None):
+                 noise: bool = True, spec: TrialSpec | None = None, render_samples: int = 0):
+        """render_samples: multisample anti-aliasing of render(); 0 (off) renders ~4x faster
+        in software GL (llvmpipe) than the MJCF's default 4, with the same marker centroids
+        (bench/bench_drivers.py: 0.71 px median error either way)."""
         self.params = (params or SimParams.default("bending")).validate()
         p = self.params
         self.container = container
@@ -78,6 +90,7 @@ class RigSim:
         self.build = build_draws(p)
         self.seed = int(seed)
         self.noise = bool(noise)
+        self.render_samples = int(render_samples)
         self.dt = p.timing.timestep
         self.dt_ns = int(round(self.dt * 1e9))
         self._rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(4,)))
@@ -109,6 +122,11 @@ class RigSim:
         # marker ids from the reference frame (same as the batch generator)
         self.marker_perm = marker_order(self.camera, self.d.sensordata[self.rig.layout.markers].reshape(-1, 3))
         self._renderer = None
+        self._grasp_body = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "grasp")
+        # the container starts set down under the straight arm: the first close grasps it at
+        # grasp_cell; later closes are relative to where the gripper let go of it
+        self._release_x = self._unloaded_grasp_x()
+        self.grasp_clamped = 0   # closes beyond the bar's end cell (clamped to it)
 
     # ------------------------------------------------------------------ commands
     def set_targets(self, shake: float | None = None, bend_left: float | None = None,
@@ -158,8 +176,27 @@ class RigSim:
         elif not closed and self.holding:
             self._detach()
 
+    def grasp_x(self) -> float:
+        """World x of the grasp point (between the fingers) [m]."""
+        mujoco.mj_kinematics(self.m, self.d)
+        return float(self.d.xpos[self._grasp_body][0])
+
+    def _track_grasp_cell(self) -> None:
+        """Move grasp_cell by the gripper's displacement along the set-down bar since the release."""
+        if self.container != "bar":
+            return
+        cp = self.params.container
+        shift = round((self.grasp_x() - self._release_x) / cp.bar_cell_pitch)
+        cell = self.grasp_cell + shift
+        h = cp.bar_half_cells
+        if abs(cell) > h:
+            self.grasp_clamped += 1
+            cell = math.copysign(h, cell)
+        self.grasp_cell = float(cell)
+
     def _attach(self) -> None:
         p = self.params
+        self._track_grasp_cell()
         self.n_grasps += 1
         self.spec = TrialSpec.make(self.container, self.spec.payload_mass_g, self._label_now(),
                                    grasp_cell=self.grasp_cell, radius=self.spec.radius, params=p)
@@ -181,6 +218,18 @@ class RigSim:
     def _detach(self) -> None:
         set_holding_masses(self.rig, self.m, False, self.spec)
         self.holding = False
+        self._release_x = self._unloaded_grasp_x()
+
+    def _unloaded_grasp_x(self) -> float:
+        """Grasp-point x of the arm at rest without the container's weight, at the current servo
+        angles: setting the bar down means lowering it onto a support that takes its weight
+        before the fingers open, so the bar lies where the unloaded arm's gripper is (not where
+        the loaded, leaning arm had it)."""
+        d = mujoco.MjData(self.m)
+        q = static_equilibrium(self.m, d, self._ctrl(), self.d.qpos.copy())
+        d.qpos[:] = q
+        mujoco.mj_kinematics(self.m, d)
+        return float(d.xpos[self._grasp_body][0])
 
     def _label_now(self) -> str:
         if self.container == "cross":
@@ -194,8 +243,11 @@ class RigSim:
     def _ctrl(self) -> np.ndarray:
         return self.rig.ctrl_from_servo(*self.servo)
 
-    def step(self, n: int = 1) -> StepOutput:
-        """Advance n steps (n ms); returns the gauge samples and camera frames of these steps."""
+    def step(self, n: int = 1, render: bool = False) -> StepOutput:
+        """Advance n steps (n ms); returns the gauge samples and camera frames of these steps.
+
+        render=True also renders each camera frame at its exposure (CameraFrame.image), in the
+        calling thread (raises sensors.RenderUnavailable without EGL/OSMesa)."""
         _check(int(n) >= 1, "step(n) needs n >= 1")
         n = int(n)
         p = self.params
@@ -212,15 +264,18 @@ class RigSim:
             self.servo += np.clip(self.cmd - self.servo, -lim, lim)
             self._update_grasp()
             d.ctrl[:] = self._ctrl()
+            exposure = s == self._frame_step_of(self._next_frame)
+            # the image of the state this step starts from = what the frame's markers record
+            image = self.render() if exposure and render else None
             mujoco.mj_step(m, d)
             sd = d.sensordata
             q[k] = sd[:nj]
-            if s == self._frame_step_of(self._next_frame):
-                frames_raw.append((self._next_frame, s, sd[lay.markers].copy()))
+            if exposure:
+                frames_raw.append((self._next_frame, s, sd[lay.markers].copy(), image))
                 self._next_frame += 1
             self.sample += 1
         gauges = self._gauges(q, first)
-        frames = [self._frame(fi, s, pts) for fi, s, pts in frames_raw]
+        frames = [self._frame(fi, s, pts, img) for fi, s, pts, img in frames_raw]
         return StepOutput(first, gauges, frames, self.servo.copy())
 
     def _frame_step_of(self, k: int) -> int:
@@ -235,7 +290,11 @@ class RigSim:
         noise = p.gauges.noise_v * self._rng.standard_normal(e.shape) if self.noise else 0.0
         return self.gauge_model.volts(e, t, dr.gauge_offset, dr.gauge_drift, dr.gauge_gain, noise)
 
-    def _frame(self, fi: int, s: int, pts: np.ndarray) -> CameraFrame:
+    def next_frame_sample(self) -> int:
+        """Sample index of the next camera exposure (30 Hz grid)."""
+        return self._frame_step_of(self._next_frame)
+
+    def _frame(self, fi: int, s: int, pts: np.ndarray, image: np.ndarray | None = None) -> CameraFrame:
         p = self.params
         dr = self.draws
         uv, front = self.camera.project(pts.reshape(-1, 3)[self.marker_perm])
@@ -245,7 +304,8 @@ class RigSim:
             uv = uv + p.camera.pixel_noise_px * self._rng.standard_normal(uv.shape)
         vis = self.camera.visible(uv, front)
         uv = np.where(vis[:, None], uv, np.nan)
-        return CameraFrame(fi, s, p.epoch_ns + s * self.dt_ns, uv.reshape(-1).astype(np.float32), vis)
+        return CameraFrame(fi, s, p.epoch_ns + s * self.dt_ns, uv.reshape(-1).astype(np.float32), vis,
+                           image)
 
     # ------------------------------------------------------------------ readouts
     def servo_positions(self) -> dict:
@@ -273,6 +333,7 @@ class RigSim:
     def render(self, width: int | None = None, height: int | None = None) -> np.ndarray:
         """RGB image of the tracker camera (raises sensors.RenderUnavailable without EGL/OSMesa)."""
         if self._renderer is None:
+            self.m.vis.quality.offsamples = self.render_samples   # before the GL buffers exist
             self._renderer = Renderer(self.m, width, height)
         mujoco.mj_forward(self.m, self.d)
         return self._renderer.render(self.d)
@@ -281,3 +342,56 @@ class RigSim:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+# ------------------------------------------------------------------------------ regrasp table
+def side_servo_table(params: SimParams | None = None, container: str = "bar",
+                     cells=range(-4, 5), max_angle: float = math.pi / 2, tol_m: float = 2e-4) -> dict:
+    """Side-servo angle that displaces the gripper (grasp point) by n bar cells, for the rig as
+    the live sim builds it (rig seed build asymmetries included), container set down.
+
+    n < 0 moves the gripper toward -x (bend_left pulls the left tendon), n > 0 toward +x
+    (bend_right). Static equilibrium, the other side servo at 0, shake at 0, gripper open.
+    Returns {n: {"servo": name or None, "angle": rad or None, "x_m": reached displacement}};
+    angle None means the displacement is beyond max_angle (the servo map's limit).
+    """
+    sim = RigSim(params, container, seed=0, noise=False)
+    p = sim.params
+    pitch = p.container.bar_cell_pitch
+    d = mujoco.MjData(sim.m)
+    x0 = sim.grasp_x()
+    q_rest = sim.d.qpos.copy()
+
+    def dx(servo: str, angle: float) -> float:
+        servos = {"shake": 0.0, "bend_left": 0.0, "bend_right": 0.0, "gripper": 0.0, servo: angle}
+        q = static_equilibrium(sim.m, d, sim.rig.ctrl_from_servo(*(servos[n] for n in SERVO_NAMES)),
+                               q_rest)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(sim.m, d)
+        return float(d.xpos[sim._grasp_body][0]) - x0
+
+    table = {}
+    for n in cells:
+        n = int(n)
+        if n == 0:
+            table[n] = {"servo": None, "angle": 0.0, "x_m": 0.0}
+            continue
+        servo = "bend_left" if n < 0 else "bend_right"
+        want = abs(n * pitch)
+        reach = abs(dx(servo, max_angle))
+        if reach < want:
+            table[n] = {"servo": servo, "angle": None, "x_m": round(math.copysign(reach, n), 5)}
+            continue
+        lo, hi = 0.0, max_angle   # |dx| grows monotonically with the angle (tendon pull)
+        while hi - lo > 1e-4:
+            mid = 0.5 * (lo + hi)
+            if abs(dx(servo, mid)) < want:
+                lo = mid
+            else:
+                hi = mid
+        angle = 0.5 * (lo + hi)
+        x = dx(servo, angle)
+        _check(abs(abs(x) - want) < max(tol_m, 1e-3), f"side servo table: cell {n} not reached ({x:.4f} m)")
+        table[n] = {"servo": servo, "angle": round(angle, 4), "x_m": round(x, 5)}
+    sim.close()
+    return table

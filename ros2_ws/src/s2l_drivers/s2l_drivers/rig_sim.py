@@ -1,0 +1,345 @@
+"""rig_sim: the simulated rig (MuJoCo, s2l_drivers.sim) as a node, in place of the real rig's
+drivers daq_driver + camera + Maestro board.
+
+One loop thread advances `RigSim` (1 step = 1 ms = one gauge sample), paced to wall time x
+`rate_factor` (0 = as fast as possible), and publishes, all stamped on the sim clock (epoch =
+wall time at start, so stamps look like real times):
+
+    /clock                  rosgraph_msgs/Clock     every clock_period_ms of sim time (the graph
+                                                    runs with use_sim_time:=true)
+    /s2l/bending/raw        s2l_msgs/SensorBlock    block_samples per block, continuous
+                                                    first_sample_index, stamp = first sample
+    /s2l/camera/image_raw   sensor_msgs/Image       bgr8 at the camera's 30 Hz, when rendering
+    /s2l/camera/markers     s2l_msgs/MarkerFrame    projected truth, only with bypass_tracker
+    /s2l/sim/truth          s2l_msgs/SimTruth       truth_rate_hz
+    /diagnostics            real-time factor, rates, rendering, emulator errors (1 Hz wall)
+
+The simulated servo controller is a pseudo-terminal speaking the Maestro protocol at
+`maestro_port`: the real servo_driver drives the simulated arm through pyserial exactly as it
+drives the board. Each step chunk takes the board's (ramped) pulse widths, maps them to angles
+with the servo map and feeds them to the simulated hobby servos.
+
+    ros2 run s2l_drivers rig_sim --ros-args -p container:=bar -p payload_position:=+4
+    ros2 run s2l_drivers servo_driver --ros-args -p port:=/tmp/s2l_rig_sim/maestro -p use_sim_time:=true
+"""
+from __future__ import annotations
+
+import array
+import math
+import os
+import threading
+import time
+
+import cv2
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from s2l_common.blocks import pack
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.node_main import StartupError, run_node
+from s2l_common.params import Param, ParameterError, ParamSchema
+from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile
+from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
+from sensor_msgs.msg import Image
+
+from .maestro import MaestroEmulator, decode_errors
+from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
+from .sim.cli import load_params
+from .sim.params import ARM_VARIANTS, CONTAINERS, CROSS_LABELS, SimParamError, TrialSpec, format_bar_label
+from .sim.sensors import RenderUnavailable, rendering_available
+from .sim.stepper import RigSim
+
+PARAMS = ParamSchema(
+    Param("arm", "bending", "arm variant: bending (4 modules, 12 gauges) or camera (3 modules, "
+          "19 markers)", choices=ARM_VARIANTS, read_only=True),
+    Param("container", "bar", "container held by the gripper", choices=CONTAINERS, read_only=True),
+    Param("payload_mass_g", 60.0, "hidden payload mass [g]", min=0.0, max=1000.0, read_only=True),
+    Param("payload_position", "+4", "payload position: cross coor1..coor4; bar cell offset from the "
+          "bar's centre -4..+4 (the first grasp is at the centre, so this is the first label)",
+          read_only=True),
+    Param("seed", 0, "seed of the per-grasp variability and sensor noise", min=0, max=2**31 - 1,
+          read_only=True),
+    Param("noise", True, "sensor noise and per-grasp variability (false: the ideal rig)", read_only=True),
+    Param("sim_params", "", "simulation parameter file (YAML from `s2l-sim params`); empty: defaults",
+          read_only=True),
+    Param("render", "auto", "camera images on /s2l/camera/image_raw: auto (when EGL/OSMesa works), "
+          "on (refuse to start without), off", choices=("auto", "on", "off"), read_only=True),
+    Param("bypass_tracker", False, "publish /s2l/camera/markers from the projected truth (no "
+          "camera_tracker needed)", read_only=True),
+    Param("rate_factor", 1.0, "sim time per wall time: 1 real time, 2 twice as fast, 0 as fast as "
+          "possible", min=0.0, max=100.0, read_only=True),
+    Param("block_samples", 20, "gauge samples per SensorBlock", min=1, max=1000, read_only=True),
+    Param("clock_period_ms", 5, "sim time between /clock messages (and servo command pick-ups) [ms]",
+          min=1, max=100, read_only=True),
+    Param("truth_rate_hz", 10.0, "rate of /s2l/sim/truth [Hz of sim time]", min=0.1, max=100.0,
+          read_only=True),
+    Param("maestro_port", "/tmp/s2l_rig_sim/maestro", "path of the simulated Maestro's pseudo-terminal "
+          "(a symlink; give it to servo_driver as port)", read_only=True),
+    Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
+)
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+class RigSimNode(Node):
+    def __init__(self, **node_kwargs):
+        super().__init__("rig_sim", **node_kwargs)
+        self._yaml_typed_overrides_as_text()
+        self.p = PARAMS.declare(self)
+        log = self.get_logger()
+        try:
+            sim_params = load_params(self.p.arm, self.p.sim_params or None)
+        except (OSError, SimParamError, ValueError) as exc:
+            raise ParameterError(f"parameter 'sim_params' = {self.p.sim_params!r}: {exc}") from None
+        try:
+            TrialSpec.make(self.p.container, self.p.payload_mass_g, self.p.payload_position, params=sim_params)
+        except SimParamError as exc:
+            allowed = ", ".join(CROSS_LABELS) if self.p.container == "cross" else "-4..+4"
+            raise ParameterError(f"parameter 'payload_position' = {self.p.payload_position!r}: {exc} "
+                                 f"(container {self.p.container}: allowed {allowed})") from None
+        try:
+            self.servos = load_servo_map(self.p.servo_map or None)
+        except ServoMapError as exc:
+            raise ParameterError(f"parameter 'servo_map': {exc}") from None
+        self.render_reason = "off"
+        self.rendering = False
+        if self.p.render != "off":
+            ok, why = rendering_available()
+            if ok:
+                self.rendering, self.render_reason = True, why
+            elif self.p.render == "on":
+                raise StartupError(f"render:=on but offscreen rendering is unavailable ({why}); use "
+                                   "render:=auto/off, or install libegl1 libegl-mesa0 libgl1-mesa-dri")
+            else:
+                self.render_reason = f"unavailable: {why}"
+                log.warning(f"rendering unavailable ({why}): no /s2l/camera/image_raw; everything else runs")
+
+        # sim clock epoch = wall time now (whole ms), so that stamps look like real times
+        sim_params.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
+        self.sim = RigSim(sim_params, self.p.container, seed=self.p.seed, noise=self.p.noise)
+        self.sim.set_object(self.p.payload_mass_g, self.p.payload_position)
+        self.dt = self.sim.dt
+        self.channel_names = list(sim_params.gauge_channel_names())
+        self.marker_ids = sim_params.marker_ids()
+        self.range_v = sim_params.gauges.range_v - self.sim.gauge_model.lsb
+
+        port_dir = os.path.dirname(os.path.abspath(self.p.maestro_port))
+        try:
+            os.makedirs(port_dir, exist_ok=True)
+            channels = max(6, 1 + max(s.channel for s in self.servos.values()))
+            self.board = MaestroEmulator(self.p.maestro_port, channels=channels, on_target=self._on_target)
+        except OSError as exc:
+            raise StartupError(f"cannot create the simulated Maestro at {self.p.maestro_port}: {exc}") from None
+        self.targets_received = 0
+
+        self.block_pub = self.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))
+        self.truth_pub = self.create_publisher(SimTruth, "/s2l/sim/truth", qos_profile("/s2l/sim/truth"))
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK.name, qos_profile(CLOCK.name))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
+        self.image_pub = (self.create_publisher(Image, "/s2l/camera/image_raw", qos_profile("/s2l/camera/image_raw"))
+                          if self.rendering else None)
+        self.marker_pub = (self.create_publisher(MarkerFrame, "/s2l/camera/markers", qos_profile("/s2l/camera/markers"))
+                           if self.p.bypass_tracker else None)
+
+        # loop state, written by the loop thread, read by the diagnostics timer
+        self.counts = {"blocks": 0, "images": 0, "markers": 0, "truth": 0}
+        self.error = ""
+        self.lag_resets = 0
+        self.saturated: set[str] = set()
+        self.last_truth: dict = {}
+        self._diag_last = (time.monotonic(), 0, dict(self.counts))
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="rig_sim", daemon=True)
+        self._thread.start()
+        # diagnostics on the wall clock, whatever use_sim_time says
+        self.create_timer(1.0, self.on_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        log.info(f"rig_sim: {self.p.arm} arm, {self.p.container} with {self.p.payload_mass_g:g} g at "
+                 f"{self.p.payload_position}; Maestro at {self.p.maestro_port}; rendering "
+                 f"{self.render_reason}; rate_factor {self.p.rate_factor:g}")
+
+    def _yaml_typed_overrides_as_text(self) -> None:
+        """ROS parses `-p name:=value` as YAML: `payload_position:=+4` arrives as the integer 4
+        and `render:=off` as the bool false. Take them as the documented text values ("+4",
+        "off") instead of refusing the documented spelling."""
+        from rclpy.parameter import Parameter
+
+        overrides = self._parameter_overrides
+        given = overrides.get("payload_position")
+        if given is not None and given.type_ == Parameter.Type.INTEGER:
+            overrides["payload_position"] = Parameter("payload_position", Parameter.Type.STRING,
+                                                      format_bar_label(given.value))
+        given = overrides.get("render")
+        if given is not None and given.type_ == Parameter.Type.BOOL:
+            overrides["render"] = Parameter("render", Parameter.Type.STRING, "on" if given.value else "off")
+
+    # ------------------------------------------------------------------ Maestro -> servos
+    def _on_target(self, channel: int, quarter_us: int) -> None:
+        self.targets_received += 1
+
+    def _apply_servo_commands(self) -> None:
+        """The board's ramped pulses -> servo angles; a channel that is off (0) keeps its angle."""
+        pulses = self.board.positions_us()
+        angles = {name: servo.us_to_angle(pulses[servo.channel])
+                  for name, servo in self.servos.items() if name in SERVO_NAMES and pulses[servo.channel] > 0}
+        if angles:
+            self.sim.set_targets(**angles)
+
+    # ------------------------------------------------------------------ loop thread
+    def _loop(self) -> None:
+        sim, p = self.sim, self.p
+        if self.rendering:
+            # the EGL/OSMesa context belongs to the thread that made it: make it here
+            try:
+                sim.render()
+            except RenderUnavailable as exc:
+                self.rendering, self.render_reason = False, f"unavailable: {exc}"
+                self.get_logger().warning(f"rendering unavailable ({exc}); continuing without images")
+        truth_every = max(1, int(round(1.0 / (p.truth_rate_hz * self.dt))))
+        next_truth = sim.sample
+        pending: list[np.ndarray] = []
+        pending_first = sim.sample
+        pending_n = 0
+        anchor_wall, anchor_sample = time.monotonic(), sim.sample
+        self._publish_clock()
+        try:
+            while not self._stop.is_set():
+                self._apply_servo_commands()
+                n = min(p.clock_period_ms, p.block_samples - pending_n)
+                out = sim.step(n, render=self.rendering)
+                pending.append(out.gauges)
+                pending_n += n
+                if pending_n == p.block_samples:
+                    self._publish_block(pending_first, np.concatenate(pending))
+                    pending, pending_first, pending_n = [], sim.sample, 0
+                for frame in out.frames:
+                    self._publish_frame(frame)
+                if sim.sample >= next_truth:
+                    self._publish_truth()
+                    next_truth += truth_every
+                self._publish_clock()
+                if p.rate_factor > 0:
+                    target = anchor_wall + (sim.sample - anchor_sample) * self.dt / p.rate_factor
+                    delay = target - time.monotonic()
+                    if delay > 0:
+                        self._stop.wait(delay)
+                    elif delay < -0.25:
+                        # far behind (overloaded machine): resume pacing from now instead of
+                        # bursting to catch up; sample indices stay continuous
+                        anchor_wall, anchor_sample = time.monotonic(), sim.sample
+                        self.lag_resets += 1
+        except Exception as exc:  # noqa: BLE001 - report in diagnostics, keep the node up
+            if self._stop.is_set() or not self.context.ok():
+                return  # shutting down (Ctrl-C / SIGTERM): publishers are gone, nothing is wrong
+            self.error = f"simulation stopped: {type(exc).__name__}: {exc}"
+            self.get_logger().error(self.error)
+        finally:
+            sim.close()  # the renderer is closed by the thread that owns its context
+
+    def _publish_clock(self) -> None:
+        self.clock_pub.publish(ClockMsg(clock=stamp(self.sim.stamp_ns)))
+
+    def _publish_block(self, first: int, data: np.ndarray) -> None:
+        msg = SensorBlock(channel_names=self.channel_names, sample_rate_hz=1.0 / self.dt,
+                          first_sample_index=first, num_samples=data.shape[0], unit="V")
+        msg.header.stamp = stamp(self.sim.params.epoch_ns + first * self.sim.dt_ns)
+        msg.header.frame_id = "rig_sim"
+        msg.data = pack(data)
+        self.block_pub.publish(msg)
+        self.counts["blocks"] += 1
+        sat = np.flatnonzero(np.abs(data).max(axis=0) >= self.range_v)
+        if sat.size:
+            self.saturated.update(self.channel_names[i] for i in sat)
+
+    def _publish_frame(self, frame) -> None:
+        if self.image_pub is not None and frame.image is not None:
+            img = Image(height=frame.image.shape[0], width=frame.image.shape[1], encoding="bgr8",
+                        is_bigendian=0, step=frame.image.shape[1] * 3)
+            img.header.stamp = stamp(frame.stamp_ns)
+            img.header.frame_id = "camera_optical"
+            data = array.array("B")   # array.array: rclpy takes it without a per-element check
+            data.frombytes(memoryview(cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)).cast("B"))
+            img.data = data
+            self.image_pub.publish(img)
+            self.counts["images"] += 1
+        if self.marker_pub is not None:
+            msg = MarkerFrame(frame_index=frame.frame_index, marker_ids=self.marker_ids,
+                              xy=frame.xy.astype(float).tolist(), visible=frame.visible.tolist())
+            msg.header.stamp = stamp(frame.stamp_ns)
+            msg.header.frame_id = "camera_optical"
+            self.marker_pub.publish(msg)
+            self.counts["markers"] += 1
+
+    def _publish_truth(self) -> None:
+        t = self.sim.truth()
+        com = t["com_world"]
+        msg = SimTruth(container=t["container"], payload_mass_g=float(t["payload_mass_g"]), label=t["label"],
+                       com_world=Point(x=float(com[0]), y=float(com[1]), z=float(com[2])),
+                       tilt_deg=float(t["tilt_deg"]),
+                       grasp_cell=float(t["grasp_cell"]) if t["container"] == "bar" else math.nan)
+        msg.header.stamp = stamp(t["stamp_ns"])
+        msg.header.frame_id = "world"
+        self.truth_pub.publish(msg)
+        self.counts["truth"] += 1
+        self.last_truth = t
+
+    # ------------------------------------------------------------------ diagnostics
+    def on_diagnostics(self) -> None:
+        now, sample = time.monotonic(), self.sim.sample
+        last_wall, last_sample, last_counts = self._diag_last
+        counts = dict(self.counts)
+        self._diag_last = (now, sample, counts)
+        wall = max(now - last_wall, 1e-9)
+        rtf = (sample - last_sample) * self.dt / wall
+        rates = {k: (counts[k] - last_counts[k]) / wall for k in counts}
+        sat, self.saturated = sorted(self.saturated), set()
+        board_errors = decode_errors(self.board.errors)   # peek; servo_driver's query clears them
+        # the emulator logs every command for tests; bound it in a long-running sim
+        if len(self.board.received) > 20_000:
+            del self.board.received[:-1000]
+            del self.board.received_at[:-1000]
+        slow = self.p.rate_factor > 0 and rtf < 0.9 * self.p.rate_factor
+        if self.error:
+            level, message = "error", self.error
+        elif slow or sat or board_errors or (self.p.render != "off" and not self.rendering):
+            level = "warn"
+            message = "; ".join(x for x in (
+                f"slower than requested (real-time factor {rtf:.2f} < {self.p.rate_factor:g})" if slow else "",
+                "saturated: " + ", ".join(sat) if sat else "",
+                "Maestro errors: " + ", ".join(board_errors) if board_errors else "",
+                f"rendering {self.render_reason}" if self.p.render != "off" and not self.rendering else "") if x)
+        else:
+            level, message = "ok", "running"
+        t = self.last_truth
+        self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
+            "s2l/rig_sim", self.p.maestro_port, level, message,
+            {"real_time_factor": f"{rtf:.3f}", "rate_factor": self.p.rate_factor,
+             "sim_time_s": f"{sample * self.dt:.3f}", "next_sample_index": sample,
+             "block_rate_hz": f"{rates['blocks']:.1f}", "image_rate_hz": f"{rates['images']:.1f}",
+             "marker_rate_hz": f"{rates['markers']:.1f}", "truth_rate_hz": f"{rates['truth']:.1f}",
+             "rendering": self.render_reason,
+             "blocks_published": counts["blocks"], "images_published": counts["images"],
+             "markers_published": counts["markers"], "truth_published": counts["truth"],
+             "lag_resets": self.lag_resets, "saturated_channels": ",".join(sat),
+             "maestro_targets": self.targets_received, "maestro_errors": ",".join(board_errors),
+             "holding": t.get("holding", False), "label": t.get("label", ""),
+             "grasp_cell": t.get("grasp_cell", ""), "tilt_deg": f"{t.get('tilt_deg', math.nan):.2f}",
+             "grasps_clamped_to_bar_end": self.sim.grasp_clamped})))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.board.unplug()
+
+
+def main(args=None):
+    return run_node(RigSimNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
