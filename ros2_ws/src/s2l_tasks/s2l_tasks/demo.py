@@ -72,7 +72,7 @@ def ensure_readout(scenario: dict, out: pathlib.Path, retrain: bool) -> pathlib.
     _run(["s2l-sim", "generate", "--arm", tr["arm"], "--container", tr["container"], "--mass", str(tr["mass"]),
           "--positions", *tr["positions"], "--trials", str(tr["trials"]), "--seed", str(tr["seed"]),
           "--out", str(bag)], "training trials")
-    _run(["s2l-train", str(bag), "--representation", tr["representation"], "--out", str(model),
+    _run(["s2l-train", str(bag), "--representation", tr["representation"], "--model", str(model),
           "--report", str(model.with_suffix(".json"))], "training the readout")
     return model
 

@@ -66,6 +66,9 @@ class SequencerNode(Node):
         self._done: Future | None = None
         self._goal_meta = ("", math.nan, "")   # container, payload mass, label for the events
         self._counter = 0
+        # Under use_sim_time the clock reads 0 until the first /clock: a goal waits for it, or its
+        # state timeouts would see the jump from 0 to the simulation's epoch.
+        self._clock_ready = Future()
         ActionServer(self, Regrasp, "/s2l/regrasp", execute_callback=self.execute_regrasp,
                      goal_callback=self.on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT)
         ActionServer(self, CollectTrials, "/s2l/collect_trials", execute_callback=self.execute_collect,
@@ -128,6 +131,9 @@ class SequencerNode(Node):
     async def _run(self, goal_handle, start):
         self._goal = goal_handle
         self._done = Future()
+        if not self._clock_ready.done():
+            self.get_logger().info("goal waits for the clock (/clock under use_sim_time)")
+            await self._clock_ready
         try:
             self.carry_out(start(self.now()))
         except (RuntimeError, ValueError) as exc:
@@ -144,6 +150,10 @@ class SequencerNode(Node):
         return success, message
 
     def on_tick(self) -> None:
+        if not self._clock_ready.done():
+            if self.now() <= 0.0:
+                return
+            self._clock_ready.set_result(True)
         if self._goal is not None and self._goal.is_cancel_requested and self.seq.busy:
             self.carry_out(self.seq.cancel(self.now(), "goal cancelled"))
             return
