@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import CHANNELS, SEED, synthetic_trials, write_synthetic_bag
+from synthetic_bags import CHANNELS, SEED, synthetic_trials, write_synthetic_bag
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_inference.core import WindowError, window_trials
 from s2l_inference.offline.bag_trials import (

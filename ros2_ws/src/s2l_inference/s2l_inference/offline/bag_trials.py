@@ -39,6 +39,7 @@ import yaml
 from ..core.errors import LabelError, S2LConfigError, S2LDataError, WindowError
 from ..core.features import describe_channel_mismatch
 from ..core.trials import Trial, WindowSpec
+from ..window_buffer import marker_channel_names
 
 EVENTS_TOPIC = "/s2l/trial/events"
 SENSING_TOPICS = {"bending": "/s2l/bending/raw", "camera": "/s2l/camera/markers"}
@@ -218,7 +219,7 @@ class _BlockCollector:
     def add_frame(self, msg, bag: Path) -> None:
         ids = tuple(msg.marker_ids)
         if self.channels is None:
-            self.channels = tuple(f"{m}_{a}" for m in ids for a in ("x", "y"))
+            self.channels = tuple(marker_channel_names(ids))   # the live node's names
             self._ids = ids
         elif ids != self._ids:
             raise ChannelMismatchError(f"bag {bag}: marker ids change mid-stream at frame "

@@ -1,0 +1,157 @@
+"""inference_node: ringdown windows of the sensor streams -> ComEstimate on /s2l/com/estimate.
+
+Subscribes /s2l/bending/raw (SensorBlock), /s2l/camera/markers (MarkerFrame) and
+/s2l/trial/events (TrialEvent). At SHAKE_END it opens the trial's window and publishes one
+ComEstimate per trial when the window's last sample has arrived (by sample index and stamps,
+never by wall-clock waits, so replayed bags and use_sim_time work), or with `status` saying why
+there is no estimate. The window logic and checks are in s2l_inference.window_buffer; this node
+only converts messages. Behaviour, parameters and status strings: docs/inference_node.md.
+
+    ros2 run s2l_inference inference_node --ros-args -p readout:=bar60.npz -p candidates:="-3,+3"
+    ros2 service call /s2l/inference/load_readout s2l_msgs/srv/LoadReadout "{path: other.npz}"
+"""
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.node_main import run_node
+from s2l_common.params import Param, ParamSchema
+from s2l_common.topics import DIAGNOSTICS, qos_profile
+from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock, TrialEvent
+from s2l_msgs.srv import LoadReadout
+
+from .core import S2LError
+from .window_buffer import InferenceEngine, WindowResult
+
+LOAD_SERVICE = "/s2l/inference/load_readout"
+
+
+def _labels(text: str) -> list[str]:
+    return [c.strip() for c in text.split(",") if c.strip()]
+
+
+PARAMS = ParamSchema(
+    Param("readout", "", "model file (.npz from Readout.save) loaded at start-up; empty = none "
+          f"(load one later through {LOAD_SERVICE})", read_only=True),
+    Param("window_s", -1.0, "observation window [s]; < 0 = the model file's training window",
+          min=-1.0, max=60.0, read_only=True),
+    Param("delay_s", -1.0, "window start after SHAKE_END [s]; < 0 = the model file's delay",
+          min=-1.0, max=60.0, read_only=True),
+    Param("candidates", "", "comma-separated target labels to decode among, e.g. \"-3,+3\"; "
+          "empty = all of the model's targets", read_only=True),
+    Param("buffer_s", 10.0, "length of each sensor ring buffer [s]; must exceed delay + window",
+          min=1.0, max=600.0, read_only=True),
+    Param("saturation_v", 9.99, "a gauge sample whose magnitude is at or above this [V] marks "
+          "the window saturated", min=0.0, max=1000.0, read_only=True),
+    Param("camera_rate_hz", 30.0, "nominal frame rate of /s2l/camera/markers [Hz] (MarkerFrame "
+          "carries no rate); a camera readout must have been trained at it",
+          min=1.0, max=1000.0, read_only=True),
+)
+
+
+class InferenceNode(Node):
+    def __init__(self, **node_kwargs):
+        super().__init__("inference_node", **node_kwargs)
+        self.p = PARAMS.declare(self)
+        log = self.get_logger()
+        # One throttled call site for stream warnings; counts go to /diagnostics.
+        self.engine = InferenceEngine(
+            buffer_s=self.p.buffer_s, saturation_v=self.p.saturation_v, window_s=self.p.window_s,
+            delay_s=self.p.delay_s, candidates=_labels(self.p.candidates),
+            camera_rate_hz=self.p.camera_rate_hz,
+            warn=lambda msg: log.warning(msg, throttle_duration_sec=5.0))
+        if self.p.readout:
+            self._load(self.p.readout, at_startup=True)
+        else:
+            log.info(f"no readout given: every trial reports '{self.engine.no_readout_status}'")
+        self.estimate_pub = self.create_publisher(ComEstimate, "/s2l/com/estimate",
+                                                  qos_profile("/s2l/com/estimate"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
+        self.create_subscription(SensorBlock, "/s2l/bending/raw", self.on_block,
+                                 qos_profile("/s2l/bending/raw"))
+        self.create_subscription(MarkerFrame, "/s2l/camera/markers", self.on_frame,
+                                 qos_profile("/s2l/camera/markers"))
+        self.create_subscription(TrialEvent, "/s2l/trial/events", self.on_event,
+                                 qos_profile("/s2l/trial/events"))
+        self.create_service(LoadReadout, LOAD_SERVICE, self.on_load_readout)
+        self.create_timer(1.0, self.on_diagnostics)
+
+    # -- readout ---------------------------------------------------------------------------
+
+    def _load(self, path: str, at_startup: bool = False) -> tuple[bool, str, str]:
+        try:
+            active = self.engine.load(path)
+        except S2LError as exc:
+            reason = str(exc)
+            if at_startup:
+                # Start anyway: the graph keeps running and every trial says why.
+                self.engine.set_load_failure(reason)
+                self.get_logger().error(f"readout not loaded: {reason}")
+            else:
+                self.get_logger().error(f"load_readout refused, keeping "
+                                        f"{self.engine.active.model_id if self.engine.active else 'no readout'}: {reason}")
+            return False, reason, ""
+        self.get_logger().info(active.describe())
+        return True, active.describe(), active.model_id
+
+    def on_load_readout(self, request, response):
+        # Windows already open keep the readout active when they opened (engine rule).
+        response.ok, response.message, response.model_id = self._load(request.path)
+        return response
+
+    # -- streams ---------------------------------------------------------------------------
+
+    def on_block(self, msg: SensorBlock) -> None:
+        self._publish(self.engine.add_block(msg))
+
+    def on_frame(self, msg: MarkerFrame) -> None:
+        self._publish(self.engine.add_frame(msg))
+
+    def on_event(self, msg: TrialEvent) -> None:
+        self._publish(self.engine.event(msg))
+
+    def _publish(self, results: list[WindowResult]) -> None:
+        for r in results:
+            msg = ComEstimate(trial_id=r.trial_id, model_id=r.model_id, sensing=r.sensing,
+                              representation=r.representation, label=r.label, status=r.status)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(r.stamp_ns, 1_000_000_000)
+            msg.output = [float(v) for v in r.output]
+            msg.offset = float(r.offset)
+            msg.target_labels = list(r.target_labels)
+            msg.target_distances = [float(v) for v in r.target_distances]
+            msg.margin = float(r.margin) if math.isfinite(r.margin) else math.nan
+            msg.compute_ms = float(r.compute_ms)
+            self.estimate_pub.publish(msg)
+            if r.ok:
+                self.get_logger().info(f"trial {r.trial_id}: {r.label} (margin {r.margin:.3f}, "
+                                       f"{r.compute_ms:.2f} ms)")
+            else:
+                self.get_logger().warning(f"trial {r.trial_id}: no estimate: {r.status}")
+
+    def on_diagnostics(self) -> None:
+        e = self.engine
+        c = e.counters
+        bend = e.rings["bending"]
+        cam = e.rings["camera"]
+        dropped = c.blocks_dropped + c.frames_dropped
+        level = "warn" if e.active is None or dropped or bend.gaps or cam.gaps else "ok"
+        message = (e.active.model_id if e.active else e.no_readout_status)
+        self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
+            "s2l/inference_node", "inference_node", level, message,
+            {"blocks_received": c.blocks_received, "blocks_dropped": c.blocks_dropped,
+             "frames_received": c.frames_received, "frames_dropped": c.frames_dropped,
+             "gaps": bend.gaps + cam.gaps, "samples_lost": bend.samples_lost + cam.samples_lost,
+             "trials_estimated": c.trials_estimated, "trials_without_estimate": c.trials_failed,
+             "last_compute_ms": f"{c.last_compute_ms:.3f}", "open_windows": len(e.open),
+             "model_id": e.active.model_id if e.active else ""})))
+
+
+def main(args=None):
+    return run_node(InferenceNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,155 @@
+"""inference_node as its own process (the `ros2 run` executable) over real DDS, fed SensorBlocks
+and TrialEvents built from simulated trials, published as fast as DDS takes them (the node
+goes by stamps and sample indices, not by pacing)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from s2l_inference.core import ModelFileError, Readout
+from s2l_inference.window_buffer import ABORTED, SHAKE_END
+from sim_streams import BLOCK, bending_trial
+
+pytestmark = pytest.mark.ros
+
+LOAD = "/s2l/inference/load_readout"
+
+
+class Rig:
+    """Publishers + the estimate collector, matched with the node before anything is sent."""
+
+    def __init__(self, ros, streams):
+        from s2l_msgs.msg import ComEstimate, SensorBlock, TrialEvent
+        from s2l_msgs.srv import LoadReadout
+
+        self.ros, self.streams = ros, streams
+        self.estimates = ros.collect(ComEstimate, "/s2l/com/estimate")
+        self.blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+        self.events = ros.publisher(TrialEvent, "/s2l/trial/events")
+        self.client = ros.node.create_client(LoadReadout, LOAD)
+
+    def wait_for_node(self) -> None:
+        ros = self.ros
+        assert ros.spin_until(lambda: self.blocks.get_subscription_count() > 0
+                              and self.events.get_subscription_count() > 0
+                              and ros.node.count_publishers("/s2l/com/estimate") > 0
+                              and self.client.service_is_ready(), timeout=30), "node not discovered"
+
+    def estimate(self, trial_id: str, timeout: float = 20.0):
+        assert self.ros.spin_until(lambda: any(e.trial_id == trial_id for e in self.estimates),
+                                   timeout=timeout), f"no ComEstimate for {trial_id}"
+        return next(e for e in self.estimates if e.trial_id == trial_id)
+
+    def send_events(self, *events) -> None:
+        for e in events:
+            self.events.publish(e)
+
+    def send_blocks(self, msgs) -> None:
+        for m in msgs:
+            self.blocks.publish(m)
+            self.ros.executor.spin_once(timeout_sec=0)
+
+    def run_trial(self, trial, trial_id: str, **block_kw):
+        self.send_events(self.streams.event(trial, SHAKE_END, trial_id))
+        self.send_blocks(self.streams.blocks(trial, **block_kw))
+        return self.estimate(trial_id)
+
+    def load(self, path) -> object:
+        from s2l_msgs.srv import LoadReadout
+
+        future = self.client.call_async(LoadReadout.Request(path=str(path)))
+        assert self.ros.spin_until(future.done, timeout=20)
+        return future.result()
+
+
+def test_estimates_held_out_trials_and_reports_a_gap(ros, bar, models, held_out):
+    paths, readouts = models
+    proc = ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]),
+                      candidates="-3,+3")
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    for i, tr in enumerate(held_out[:2]):
+        est = rig.run_trial(tr, f"held-out-{i}")
+        expected = readouts["summary"].predict_one(bending_trial(bar, tr))
+        assert est.status == "ok", est.status
+        assert est.label == tr.spec.label
+        assert est.offset == pytest.approx(expected[0], rel=1e-6) and (est.offset > 0) == (tr.spec.label == "+3")
+        assert list(est.output) == pytest.approx(list(expected), rel=1e-6, abs=1e-6)
+        assert list(est.target_labels) == ["-3", "+3"] and len(est.target_distances) == 2
+        assert est.margin > 0 and 0 < est.compute_ms < 50
+        assert (est.sensing, est.representation) == ("bending", "summary")
+        assert est.model_id.startswith("bar60_summary-")
+        last = tr.start_sample + tr.window_start_step + 2999
+        assert est.header.stamp.sec * 10**9 + est.header.stamp.nanosec == bar.sample_ns(last)
+
+    tr = held_out[2]
+    k = tr.window_start_step // BLOCK + 60
+    est = rig.run_trial(tr, "with-gap", skip={k, k + 1})
+    assert est.status == f"gap: 40 samples lost at index {tr.start_sample + k * BLOCK}"
+    assert est.label == "" and math.isnan(est.offset)
+
+    tr = held_out[3]
+    rig.send_events(bar.event(tr, SHAKE_END, "aborted-one"))
+    rig.send_blocks(list(bar.blocks(tr))[:40])
+    rig.send_events(bar.event(tr, ABORTED, "aborted-one", detail="operator stop"))
+    assert rig.estimate("aborted-one").status == "aborted: operator stop"
+    out = ros.stop(proc)
+    assert proc.returncode == 0, out
+
+
+def test_load_readout_service_reloads_keeps_open_windows_and_rejects_corrupt(ros, bar, models, held_out, tmp_path):
+    paths, readouts = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]), candidates="-3,+3")
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+
+    reply = rig.load(paths["raw"])
+    assert reply.ok, reply.message
+    assert reply.model_id.startswith("bar60_raw-") and "raw" in reply.message
+
+    bad = tmp_path / "corrupt.npz"
+    bad.write_bytes(paths["summary"].read_bytes()[:1000])
+    with pytest.raises(ModelFileError) as why:
+        Readout.load(bad)
+    reply = rig.load(bad)
+    assert not reply.ok and reply.message == str(why.value) and reply.model_id == ""
+
+    # the raw readout is still active; reloading the summary readout while this trial's window
+    # is open does not change the readout the trial finishes with
+    tr = held_out[1]
+    blocks = list(bar.blocks(tr))
+    half = tr.window_start_step // BLOCK + 70
+    rig.send_events(bar.event(tr, SHAKE_END, "reload-mid-window"))
+    rig.send_blocks(blocks[:half])
+    assert rig.load(paths["summary"]).ok
+    rig.send_blocks(blocks[half:])
+    est = rig.estimate("reload-mid-window")
+    assert est.status == "ok" and est.representation == "raw" and est.model_id.startswith("bar60_raw-")
+    assert est.label == "+3"
+
+    est = rig.run_trial(held_out[2], "after-reload")  # later on the sim clock
+    assert est.status == "ok" and est.representation == "summary" and est.label == "-3"
+
+
+def test_corrupt_model_at_start_up_starts_and_says_why(ros, bar, held_out, tmp_path):
+    bad = tmp_path / "garbage.npz"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(ModelFileError) as why:
+        Readout.load(bad)
+    proc = ros.launch("s2l_inference", "inference_node", readout=str(bad))
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    rig.send_events(bar.event(held_out[0], SHAKE_END, "no-model"))
+    est = rig.estimate("no-model")
+    assert est.status == f"no readout loaded: {why.value}"
+    out = ros.stop(proc)
+    assert proc.returncode == 0 and str(why.value) in out
+
+
+def test_invalid_parameter_refuses_to_start_naming_it(ros):
+    proc = ros.launch("s2l_inference", "inference_node", buffer_s=0.1)
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2
+    assert "buffer_s" in out and "[1, 600]" in out

@@ -1,0 +1,329 @@
+"""The ROS-free inference engine on simulated trials: window completion by sample index, the
+window checks and their status strings, reload during an open window, abort. The expected
+outputs come from the readout core applied to the same samples (s2l_inference.core)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from s2l_inference.core import ModelFileError, Readout, S2LError
+from s2l_inference.window_buffer import (
+    ABORTED, NO_READOUT, SHAKE_END, InferenceEngine, SampleRing, marker_channel_names,
+)
+from sim_streams import BLOCK, bending_trial, camera_trial
+
+
+def engine(paths=None, which="summary", **kw):
+    kw.setdefault("candidates", ("-3", "+3"))
+    eng = InferenceEngine(**kw)
+    if paths is not None:
+        eng.load(str(paths[which]))
+    return eng
+
+
+def feed(eng, msgs):
+    out = []
+    for m in msgs:
+        out += eng.add_block(m) if hasattr(m, "num_samples") else eng.add_frame(m)
+    return out
+
+
+def window_start_block(tr) -> int:
+    return tr.window_start_step // BLOCK
+
+
+def test_window_completes_on_its_last_sample_and_matches_the_core(bar, models, held_out):
+    paths, readouts = models
+    eng = engine(paths)
+    tr = held_out[0]
+    assert eng.event(bar.event(tr, SHAKE_END, "t1")) == []
+    blocks = list(bar.blocks(tr))
+    last_sample = tr.start_sample + tr.window_start_step + 3000 - 1
+    k_last = next(k for k, b in enumerate(blocks)
+                  if b.first_sample_index <= last_sample < b.first_sample_index + BLOCK)
+    assert feed(eng, blocks[:k_last]) == [], "estimate before the window's last sample arrived"
+    (res,) = feed(eng, [blocks[k_last]])
+    assert res.status == "ok" and res.trial_id == "t1"
+    expected = readouts["summary"].predict_one(bending_trial(bar, tr))
+    np.testing.assert_array_equal(res.output, expected)
+    assert res.label == tr.spec.label == "-3"
+    assert res.offset == expected[0] < 0
+    assert res.target_labels == ("-3", "+3") and len(res.target_distances) == 2
+    assert res.margin == pytest.approx(abs(res.target_distances[1] - res.target_distances[0]))
+    assert res.stamp_ns == bar.sample_ns(last_sample)
+    assert 0 < res.compute_ms < 50
+    assert res.model_id == f"bar60_summary-{readouts['summary'].train_data_sha256[:12]}"
+    assert (res.sensing, res.representation) == ("bending", "summary")
+    assert feed(eng, blocks[k_last + 1:]) == [] and not eng.open
+
+
+def test_replay_order_shake_end_after_the_data_gives_the_same_estimate(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[1]
+    live = engine(paths)
+    live.event(bar.event(tr, SHAKE_END, "t"))
+    (a,) = feed(live, bar.blocks(tr))
+    replay = engine(paths)
+    assert feed(replay, bar.blocks(tr)) == []
+    (b,) = replay.event(bar.event(tr, SHAKE_END, "t"))
+    assert a.status == b.status == "ok" and a.label == "+3"
+    np.testing.assert_array_equal(a.output, b.output)
+    assert a.stamp_ns == b.stamp_ns
+
+
+def test_delay_starts_the_window_mid_block_by_stamp(bar, models, held_out):
+    paths, readouts = models
+    tr = held_out[0]
+    eng = engine(paths, delay_s=0.007)  # a parameter override: 7 samples into a block
+    eng.event(bar.event(tr, SHAKE_END, "t"))
+    (res,) = feed(eng, bar.blocks(tr))
+    start = tr.window_start_step + 7
+    expected = readouts["summary"].predict_one(bending_trial(bar, tr, start=start))
+    np.testing.assert_array_equal(res.output, expected)
+    assert res.stamp_ns == bar.sample_ns(tr.start_sample + start + 2999)
+
+
+def test_gap_inside_the_window_is_reported_with_its_index(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    k = window_start_block(tr) + 40
+    eng.event(bar.event(tr, SHAKE_END, "gap"))
+    (res,) = feed(eng, bar.blocks(tr, skip={k, k + 1}))
+    assert res.status == f"gap: 40 samples lost at index {tr.start_sample + k * BLOCK}"
+    assert res.label == "" and len(res.output) == 0 and math.isnan(res.offset)
+    assert eng.rings["bending"].gaps == 1 and eng.rings["bending"].samples_lost == 40
+
+
+def test_gap_outside_the_window_does_not_matter(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    eng.event(bar.event(tr, SHAKE_END, "t"))
+    (res,) = feed(eng, bar.blocks(tr, skip={2, 3}))  # before the shake end
+    assert res.status == "ok"
+
+
+def test_nan_block_is_dropped_counted_and_named_in_the_status(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    warnings = []
+    eng = engine(paths, warn=warnings.append)
+    k = window_start_block(tr) + 10
+
+    def poison(j, x):
+        if j == k:
+            x[3, 5] = np.nan
+        return x
+
+    eng.event(bar.event(tr, SHAKE_END, "nan"))
+    (res,) = feed(eng, bar.blocks(tr, edit=poison))
+    first = tr.start_sample + k * BLOCK
+    assert res.status == f"nan in window: bending block at index {first} ({BLOCK} samples) " \
+                         "dropped: 1 non-finite values (NaN/inf)"
+    assert eng.counters.blocks_dropped == 1 and any("dropped SensorBlock" in w for w in warnings)
+    # the next trial is unaffected
+    nxt = held_out[1]
+    eng.event(bar.event(nxt, SHAKE_END, "next"))
+    (ok,) = feed(eng, bar.blocks(nxt))
+    assert ok.status == "ok" and ok.label == "+3"
+
+
+def test_malformed_block_wrong_data_length(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    k = window_start_block(tr) + 5
+    eng.event(bar.event(tr, SHAKE_END, "bad"))
+    msgs = list(bar.blocks(tr))
+    msgs[k].num_samples = BLOCK + 1  # the data no longer fits the header
+    (res,) = feed(eng, msgs)
+    first = msgs[k].first_sample_index
+    # its header is not trusted: the samples are a gap, and the status says which block it was
+    assert res.status == (f"gap: 20 samples lost at index {first}; malformed input: bending block "
+                          f"at index {first} (21 samples) dropped: SensorBlock has 240 values for "
+                          "21 samples x 12 channels")
+    assert eng.counters.blocks_dropped == 1
+
+
+def test_saturation_names_the_channel(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    k = window_start_block(tr) + 3
+
+    def clip(j, x):
+        if j == k:
+            x[0, 4] = 9.9997  # the NI 9205's top code at +-10 V
+        return x
+
+    eng.event(bar.event(tr, SHAKE_END, "sat"))
+    (res,) = feed(eng, bar.blocks(tr, edit=clip))
+    assert res.status == f"saturated: {bar.channels[4]}"
+
+
+def test_channel_names_checked_against_the_readout(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    eng.event(bar.event(tr, SHAKE_END, "ch"))
+    renamed = list(bar.channels)
+    renamed[2], renamed[3] = renamed[3], renamed[2]
+    msgs = list(bar.blocks(tr))
+    for m in msgs:
+        m.channel_names = renamed
+    (res,) = feed(eng, msgs)
+    assert res.status.startswith("channels do not match readout (bending)")
+    assert "different order" in res.status and renamed[2] in res.status
+    # with the stream known, a model for other channels is refused at load time; old one stays
+    before = eng.active
+    with pytest.raises(S2LError, match="channels do not match readout"):
+        eng.load(str(paths["raw"]))
+    assert eng.active is before
+
+
+def test_reload_during_an_open_window_keeps_the_readout_it_opened_with(bar, models, held_out):
+    paths, readouts = models
+    tr, nxt = held_out[0], held_out[1]
+    eng = engine(paths, "summary")
+    eng.event(bar.event(tr, SHAKE_END, "a"))
+    msgs = list(bar.blocks(tr))
+    half = window_start_block(tr) + 75
+    assert feed(eng, msgs[:half]) == []
+    eng.load(str(paths["raw"]))
+    (a,) = feed(eng, msgs[half:])
+    assert a.representation == "summary" and a.model_id.startswith("bar60_summary")
+    np.testing.assert_array_equal(a.output, readouts["summary"].predict_one(bending_trial(bar, tr)))
+    eng.event(bar.event(nxt, SHAKE_END, "b"))
+    (b,) = feed(eng, bar.blocks(nxt))
+    assert b.representation == "raw" and b.model_id.startswith("bar60_raw")
+    np.testing.assert_allclose(b.output, readouts["raw"].predict_one(bending_trial(bar, nxt)), rtol=1e-12)
+
+
+def test_corrupt_model_is_refused_and_the_old_one_stays(bar, models, tmp_path):
+    paths, _ = models
+    eng = engine(paths)
+    before = eng.active
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(paths["summary"].read_bytes()[:500])
+    with pytest.raises(ModelFileError) as err:
+        eng.load(str(bad))
+    with pytest.raises(ModelFileError) as direct:
+        Readout.load(bad)
+    assert str(err.value) == str(direct.value)
+    assert eng.active is before
+
+
+def test_abort_cancels_the_window_and_answers(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths)
+    eng.event(bar.event(tr, SHAKE_END, "x"))
+    msgs = list(bar.blocks(tr))
+    feed(eng, msgs[:30])
+    (res,) = eng.event(bar.event(tr, ABORTED, "x", detail="gripper slipped"))
+    assert res.status == "aborted: gripper slipped" and res.label == ""
+    assert feed(eng, msgs[30:]) == [] and not eng.open
+    assert eng.event(bar.event(tr, SHAKE_END, "x")) == []  # a stale repeat is ignored
+
+
+def test_window_before_the_oldest_buffered_sample(bar, models, held_out):
+    paths, _ = models
+    eng = engine(paths, buffer_s=4.0)
+    first, second = held_out[0], held_out[1]
+    feed(eng, bar.blocks(first))
+    feed(eng, bar.blocks(second))  # 6.6 s of data through a 4 s ring
+    (res,) = eng.event(bar.event(first, SHAKE_END, "old"))
+    assert res.status.startswith("window starts before the oldest buffered bending sample")
+    assert "buffer_s=4" in res.status
+
+
+def test_no_readout_and_failed_start_up_load(bar, models, held_out, tmp_path):
+    tr = held_out[0]
+    eng = InferenceEngine()
+    (res,) = eng.event(bar.event(tr, SHAKE_END, "n"))
+    assert res.status == NO_READOUT
+    missing = tmp_path / "nope.npz"
+    with pytest.raises(ModelFileError) as err:
+        eng.load(str(missing))
+    eng.set_load_failure(str(err.value))
+    (res,) = eng.event(bar.event(tr, SHAKE_END, "m"))
+    assert res.status == f"no readout loaded: {err.value}" and "nope.npz" in res.status
+
+
+def test_unknown_candidate_refuses_the_model(models):
+    paths, _ = models
+    with pytest.raises(S2LError, match="'\\+7' is not defined"):
+        engine(paths, candidates=("-3", "+7"))
+
+
+def test_window_parameter_must_match_the_training_length(models):
+    paths, _ = models
+    with pytest.raises(S2LError, match="trained on \\[3000\\]"):
+        engine(paths, window_s=2.0)
+
+
+def test_fused_bending_and_camera_matches_the_core(bar, models, held_out):
+    paths, readouts = models
+    tr = held_out[1]
+    eng = engine(paths, "fused")
+    assert eng.active.sensing == "bending+camera"
+    eng.event(bar.event(tr, SHAKE_END, "f"))
+    # the camera completes first here; the estimate waits for the gauges too
+    assert feed(eng, bar.frames(tr)) == []
+    (res,) = feed(eng, bar.blocks(tr))
+    expected = readouts["fused"].predict_one((bending_trial(bar, tr), camera_trial(bar, tr)))
+    np.testing.assert_array_equal(res.output, expected)
+    assert res.status == "ok" and res.label == "+3" and res.sensing == "bending+camera"
+
+
+def test_invisible_marker_in_the_window(bar, models, held_out):
+    paths, _ = models
+    tr = held_out[0]
+    eng = engine(paths, "fused")
+    eng.event(bar.event(tr, SHAKE_END, "v"))
+    in_window = int(np.flatnonzero(tr.window_frames())[5])
+    feed(eng, bar.frames(tr, hide={in_window: 7, in_window + 1: 7}))
+    (res,) = feed(eng, bar.blocks(tr))
+    assert res.status == "markers not visible in window: m07 (2/90 frames)"
+
+
+def test_marker_channel_names_follow_xy_order():
+    assert marker_channel_names(["m00", "m01"]) == ["m00_x", "m00_y", "m01_x", "m01_y"]
+
+
+def test_ring_index_lookup_and_wraparound():
+    ring = SampleRing("bending", capacity_s=0.1)  # 100 samples at 1 kHz
+    ns = 1_000_000
+    for b in range(0, 300, 20):
+        if b == 120:
+            continue  # lost block
+        ring.prepare(b, ["a"], 1000.0)
+        ring.add(b, b * ns, np.full((20, 1), b, np.float32), 20)
+    assert ring.index_at_or_after(285 * ns) == 285
+    assert ring.index_at_or_after(285 * ns + 100) == 285    # within the 1 us stamp tolerance
+    assert ring.index_at_or_after(285 * ns + 2000) == 286
+    assert ring.index_at_or_after(125 * ns) == 125      # inside the lost block: a gap
+    assert ring.index_at_or_after(300 * ns) == 300      # the next sample to come
+    assert ring.index_at_or_after(301 * ns) is None     # not known yet
+    assert ring.oldest == 200 and ring.gaps == 1 and ring.samples_lost == 20
+    data, state = ring.window(270, 30)
+    assert (data[:, 0] == np.repeat([260, 280], [10, 20])).all() and (state == 1).all()
+    assert ring.time_of(299) == 299 * ns
+    ring.prepare(0, ["a"], 1000.0)  # index back to 0: a restarted source
+    assert ring.empty and ring.resets == 1
+
+
+def test_windows_of_a_dead_stream_are_answered_not_kept_forever(bar, models, held_out):
+    from s2l_inference.window_buffer import MAX_OPEN_WINDOWS
+
+    paths, _ = models
+    eng = engine(paths)
+    tr = held_out[0]
+    out = []
+    for i in range(MAX_OPEN_WINDOWS + 2):  # SHAKE_ENDs, but no sensor data at all
+        out += eng.event(bar.event(tr, SHAKE_END, f"t{i}"))
+    assert [r.trial_id for r in out] == ["t0", "t1"] and len(eng.open) == MAX_OPEN_WINDOWS
+    assert out[0].status.startswith("window never completed") and "bending stream" in out[0].status
