@@ -1,0 +1,168 @@
+"""The whole graph on the simulated rig, faster than real time, end to end:
+
+- a readout trained (s2l-train) on generated trials decodes a live trial of a labelled scenario;
+- the Regrasp goal runs STANDBY .. DONE and the regrasp lowers the tilt;
+- the recording holds every topic of the graph;
+- labelled CollectTrials are recorded twice — one recorder is SIGKILLed — and the recovered bag
+  (s2l-bag recover) re-trains to the same readout as the cleanly closed one;
+- replaying the recording (player) into a fresh inference_node gives the live ComEstimate.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from ros_harness import executable_path
+from s2l_tasks.graph import GraphRunner, NodeSpec, load_graph, resolve_graph_path
+
+pytestmark = pytest.mark.ros
+RATE = 2.0   # sim time per wall time
+
+
+def _cli(pkg, exe, *args, timeout=300):
+    proc = subprocess.run([executable_path(pkg, exe), *args], capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"{exe} {' '.join(args)}:\n{proc.stdout}\n{proc.stderr}"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def readout(tmp_path_factory):
+    """The paper's Task III training set (60 g, o = -3/+3), generated and trained with the CLIs."""
+    d = tmp_path_factory.mktemp("readout")
+    _cli("s2l_drivers", "s2l-sim", "generate", "--arm", "bending", "--container", "bar", "--mass", "60",
+         "--positions", "-3", "+3", "--trials", "14", "--seed", "2", "--out", str(d / "train"), "--no-progress")
+    _cli("s2l_inference", "s2l-train", str(d / "train"), "--representation", "summary", "--model",
+         str(d / "bar.npz"), "--report", str(d / "bar.json"), "--no-progress")
+    return d
+
+
+@pytest.fixture(scope="module")
+def live(readout, tmp_path_factory):
+    """One live session: Regrasp with the payload at +3, then 2 labelled CollectTrials; two
+    recorders, the second killed with SIGKILL at the end."""
+    import rclpy
+    from rclpy.action import ActionClient
+    from s2l_common.topics import qos_profile
+    from s2l_msgs.action import CollectTrials, Regrasp
+    from s2l_msgs.msg import ComEstimate
+    from std_srvs.srv import Trigger
+
+    out = tmp_path_factory.mktemp("live")
+    overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+3", "seed": 3,
+                 "rate_factor": RATE, "render": "off", "camera": False, "readout": str(readout / "bar.npz"),
+                 "candidates": "-3,+3", "bag_dir": str(out / "bags"),
+                 "maestro_port": str(out / "maestro")}
+    _, nodes = load_graph(resolve_graph_path("sim_graph"), overrides)
+    nodes.append(NodeSpec(name="recorder_killed", package="s2l_tasks", executable="recorder",
+                          parameters={"bag_path": str(out / "killed"), "use_sim_time": True}))
+    runner = GraphRunner(nodes, output=str(out / "logs"))
+    runner.start()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("e2e_client", context=ctx,
+                             parameter_overrides=[rclpy.parameter.Parameter("use_sim_time", value=True)])
+    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    estimates, feedback = [], []
+    node.create_subscription(ComEstimate, "/s2l/com/estimate", estimates.append, qos_profile("/s2l/com/estimate"))
+
+    def spin_until(pred, timeout):
+        deadline = time.monotonic() + timeout
+        while not pred() and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+            assert runner.poll() is None, runner.failed + "\n" + runner.log_tail(runner.failed.split("'")[1])
+        return pred()
+
+    def run_goal(client, goal, timeout=120):
+        assert spin_until(client.server_is_ready, 60), "action server missing"
+        fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
+        assert spin_until(fut.done, 30) and fut.result().accepted
+        res = fut.result().get_result_async()
+        assert spin_until(res.done, timeout), "no result in time"
+        return res.result().result
+
+    try:
+        regrasp = run_goal(ActionClient(node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"))
+        collect = run_goal(ActionClient(node, CollectTrials, "/s2l/collect_trials"),
+                           CollectTrials.Goal(count=2, container="bar", payload_mass_g=60.0, label="+3"))
+        spin_until(lambda: False, 1.5 / RATE + 1.0)       # > 1 s of data after the last trial
+        runner.procs["recorder_killed"].send_signal(signal.SIGKILL)
+        stop = node.create_client(Trigger, "/s2l/recorder/stop")
+        assert stop.wait_for_service(timeout_sec=10)
+        fut = stop.call_async(Trigger.Request())
+        assert spin_until(fut.done, 20) and fut.result().success, fut.result()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        codes = runner.stop()
+    bags = sorted(p.parent for p in (out / "bags").glob("**/metadata.yaml"))
+    return {"out": out, "regrasp": regrasp, "collect": collect, "estimates": estimates, "codes": codes,
+            "bag": bags[-1] if bags else None, "feedback": feedback}
+
+
+def test_regrasp_reaches_done_with_the_right_estimate(live):
+    r = live["regrasp"]
+    assert r.success, r.message
+    assert r.label == "+3", f"live trial decoded as {r.label} (offset {r.offset:+.2f})"
+    est = next(e for e in live["estimates"] if e.trial_id == r.trial_id)
+    assert est.status == "ok" and est.label == "+3" and est.margin > 0
+    states = [f.state for f in live["feedback"] if hasattr(f, "detail")]
+    assert states[0] == "STANDBY" and states[-1] == "DONE" and "REGRASP" in states
+    assert r.tilt_after_deg < r.tilt_before_deg, (r.tilt_before_deg, r.tilt_after_deg)
+    assert {n: c for n, c in live["codes"].items() if n != "recorder_killed"} == \
+        {n: 0 for n in live["codes"] if n != "recorder_killed"}, live["codes"]
+
+
+def test_the_recording_holds_every_topic(live):
+    from rosbags.highlevel import AnyReader
+
+    assert live["bag"] is not None
+    with AnyReader([live["bag"]]) as reader:
+        counts = {}
+        for c in reader.connections:
+            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
+    for topic in ["/s2l/bending/raw", "/s2l/servo/command", "/s2l/servo/state", "/s2l/trial/events",
+                  "/s2l/com/estimate", "/s2l/task/state", "/s2l/sim/truth", "/diagnostics"]:
+        assert counts.get(topic, 0) > 0, f"{topic} missing from the recording: {counts}"
+    assert counts["/s2l/trial/events"] == 3 * 3            # regrasp + 2 collected trials
+    assert counts["/s2l/com/estimate"] == 3
+
+
+def test_killed_recording_recovers_and_retrains_to_the_same_readout(live, readout, tmp_path):
+    from s2l_inference.core import Readout
+
+    killed = live["out"] / "killed"
+    _cli("s2l_tasks", "s2l-bag", "recover", str(killed))
+    assert len(live["collect"].trial_ids) == 2
+    models = {}
+    for name, bag in (("clean", live["bag"]), ("recovered", killed)):
+        model = tmp_path / f"{name}.npz"
+        # live +3 trials (labels from the CollectTrials events) + generated -3 trials
+        _cli("s2l_inference", "s2l-train", str(bag), str(readout / "train"), "--select-labels", "-3", "+3",
+             "--representation", "summary", "--protocol", "loo", "--model", str(model), "--no-progress")
+        models[name] = Readout.load(model)
+    np.testing.assert_allclose(models["recovered"].coef_, models["clean"].coef_, rtol=0, atol=1e-6)
+    assert models["recovered"].train_trial_ids == models["clean"].train_trial_ids
+
+
+def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
+    from s2l_msgs.msg import ComEstimate
+
+    got = ros.collect(ComEstimate, "/s2l/com/estimate")
+    ros.launch("s2l_inference", "inference_node", readout=str(readout / "bar.npz"), candidates="-3,+3",
+               use_sim_time=True)
+    ros.launch("s2l_tasks", "player", bag=str(live["bag"]), rate=4.0,
+               topics=["/s2l/bending/raw", "/s2l/trial/events"],
+               wait_for_subscribers=["/s2l/bending/raw", "/s2l/trial/events"])
+    assert ros.spin_until(lambda: len(got) >= 3, timeout=90), f"{len(got)} estimates from the replay"
+    live_by_id = {e.trial_id: e for e in live["estimates"]}
+    for est in got[:3]:
+        ref = live_by_id[est.trial_id]
+        assert est.label == ref.label and est.status == ref.status
+        np.testing.assert_allclose(est.output, ref.output, rtol=0, atol=1e-5)
+        assert est.header.stamp == ref.header.stamp
