@@ -120,6 +120,7 @@ def test_reconnect_after_unplug_replays_nothing_stale(board, servos):
 def test_trajectory_player_interpolates_and_finishes():
     player = TrajectoryPlayer()
     player.load(["shake"], [0.1, 0.3], [[0.2], [-0.2]], start=10.0, initial={"shake": 0.0})
+    assert player.sample(9.95) is None, "a trajectory stamped ahead must not start early"
     assert player.sample(10.05)["shake"] == pytest.approx(0.1)
     assert player.sample(10.2)["shake"] == pytest.approx(0.0)
     assert player.sample(10.5)["shake"] == pytest.approx(-0.2)

@@ -154,12 +154,19 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
     from s2l_msgs.msg import ComEstimate
 
     got = ros.collect(ComEstimate, "/s2l/com/estimate")
-    ros.launch("s2l_inference", "inference_node", readout=str(readout / "bar.npz"), candidates="-3,+3",
-               use_sim_time=True)
-    ros.launch("s2l_tasks", "player", bag=str(live["bag"]), rate=4.0,
-               topics=["/s2l/bending/raw", "/s2l/trial/events"],
-               wait_for_subscribers=["/s2l/bending/raw", "/s2l/trial/events"])
-    assert ros.spin_until(lambda: len(got) >= 3, timeout=90), f"{len(got)} estimates from the replay"
+    node = ros.launch("s2l_inference", "inference_node", readout=str(readout / "bar.npz"), candidates="-3,+3",
+                      use_sim_time=True)
+
+    def inference_listens():   # this very node, not some other subscriber of the topics
+        return all(any(i.node_name == "inference_node" for i in ros.node.get_subscriptions_info_by_topic(t))
+                   for t in ("/s2l/bending/raw", "/s2l/trial/events"))
+    assert ros.spin_until(inference_listens, timeout=60), ros.stop(node)
+    player = ros.launch("s2l_tasks", "player", bag=str(live["bag"]), rate=4.0,
+                        topics=["/s2l/bending/raw", "/s2l/trial/events"],
+                        wait_for_subscribers=["/s2l/bending/raw", "/s2l/trial/events"])
+    ok = ros.spin_until(lambda: len(got) >= 3, timeout=90)
+    assert ok, (f"{len(got)} estimates from the replay\n--- player:\n{ros.stop(player)}"
+                f"\n--- inference_node:\n{ros.stop(node)}")
     live_by_id = {e.trial_id: e for e in live["estimates"]}
     for est in got[:3]:
         ref = live_by_id[est.trial_id]

@@ -213,9 +213,9 @@ class TrajectoryPlayer:
 
     def sample(self, now: float) -> Optional[dict[str, float]]:
         """Positions at `now`; after the last point's time it is returned and playback ends."""
-        if self.start is None:
-            return None
-        t = max(0.0, now - self.start)
+        if self.start is None or now < self.start:
+            return None    # not started yet (trajectories are stamped ahead): hold
+        t = now - self.start
         i = bisect.bisect_right(self.times, t)
         if i >= len(self.times):
             self.start = None

@@ -5,8 +5,13 @@
 
 - a bad parameter (`ParameterError`) or a missing device (`StartupError`) is logged as one clear
   line and the process exits with status 2 instead of a traceback;
-- Ctrl-C (KeyboardInterrupt) and `ExternalShutdownException` end the node cleanly (status 0);
+- Ctrl-C / SIGINT and SIGTERM (as KeyboardInterrupt) and `ExternalShutdownException` end the
+  node cleanly (status 0);
 - the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices.
+
+rclpy's own signal handler is not installed: it shuts the context down from the signal, while a
+callback may still be publishing ("publisher's context is invalid"). Here the signal only stops
+the executor; the context stays valid until close() and destroy_node() are done.
 """
 from __future__ import annotations
 
@@ -23,10 +28,18 @@ class StartupError(RuntimeError):
 
 def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
              executor_factory: Optional[Callable[[], object]] = None) -> int:
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    def _interrupt(signum, _frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     node = None
     status = 0
     try:
@@ -40,6 +53,7 @@ def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)   # a second Ctrl-C during cleanup kills
         if node is not None:
             close = getattr(node, "close", None)
             if callable(close):

@@ -16,6 +16,8 @@ primitives:
   lift:                           # straighten the arm and let the held object settle
     - {t: 1.5, bend_left: 0.0, bend_right: 0.0}
   shake:                          # THE fixed impulse: +14 deg for 70 ms, back to 0, hold (0.20 s)
+    # (trajectories are stamped 50 ms ahead; servo_driver holds until the stamp, so the
+    # impulse starts exactly at SHAKE_START)
     - {t: 0.0, shake: 0.2443}
     - {t: 0.07, shake: 0.2443}
     - {t: 0.0701, shake: 0.0}

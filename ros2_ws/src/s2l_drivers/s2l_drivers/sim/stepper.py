@@ -27,7 +27,10 @@ whole cells (the bar has a grasp adapter per cell) and clamped to the bar. ``sid
 tabulates the side-servo angle that displaces the gripper by n cells.
 (Simplification: the released container stays attached to the gripper in the MuJoCo model,
 gravity-compensated, so it moves with the arm on rendered images while it is "set down".)
-Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials.
+Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials,
+and uses all of it as a batch trial does: the shake servo's throw is scaled by the draw's impulse_gain, and the
+first shake command after the grasp (|shake| > SHAKE_ONSET_RAD) adds the draw's residual motion dq0/dv0, evolved
+over rest_s + latency_s as in a batch trial (see _start_trial).
 One sim step = 1 ms = one gauge sample; the camera samples the global 30 Hz grid.
 """
 
@@ -46,6 +49,8 @@ from .model import RigModel, set_holding_masses, static_equilibrium
 from .params import SERVO_NAMES, SimParams, TrialSpec, _check
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, trial_draws
+
+SHAKE_ONSET_RAD = 0.01   # a shake command beyond this (from neutral 0) starts a shake
 
 
 @dataclass
@@ -91,6 +96,7 @@ class RigSim:
         self.seed = int(seed)
         self.noise = bool(noise)
         self.render_samples = int(render_samples)
+        self._trial_due = False     # the grasp's trial (its first shake) has not started yet
         self.dt = p.timing.timestep
         self.dt_ns = int(round(self.dt * 1e9))
         self._rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(4,)))
@@ -154,7 +160,7 @@ class RigSim:
         s0 = self.sample
         lat = int(round(dr.latency_s / self.dt))
         out = int(round(dr.out_s / self.dt))
-        amp = math.radians(t.impulse_amplitude_deg) * dr.impulse_gain
+        amp = math.radians(t.impulse_amplitude_deg)   # the servo applies dr.impulse_gain
         self._shake_schedule = [(s0 + lat, amp), (s0 + lat + out, 0.0)]
         end = s0 + int(round(t.impulse_s / self.dt))
         w1 = end + int(round((t.window_delay_s + t.window_s) / self.dt))
@@ -214,6 +220,32 @@ class RigSim:
         self.d.qvel[self.m.jnt_dofadr[self.rig.grasp_joint_ids]] = 0.0
         self.holding = True
         self._grasp_sample = self.sample
+        self._trial_due = True
+
+    def _start_trial(self) -> None:
+        """The shake command starts (the first time since the grasp): add the grasp's residual
+        motion (draws.dq0/dv0 on the module joints), as a batch trial has it. There it is the
+        initial state, rest_s + latency_s before the impulse moves; here it is added when the
+        shake command starts, as the perturbation of the current state evolved over that time
+        (the same linear response), so the shake meets the same residual motion as in a batch
+        trial. (The sensor drift keeps counting from the grasp: no step in the signals.)"""
+        self._trial_due = False
+        m, d, rig, dr = self.m, self.d, self.rig, self.draws
+        n = int(round((self.params.timing.rest_s + dr.latency_s) / self.dt))
+        if not (np.any(dr.dq0) or np.any(dr.dv0)):
+            return
+        ref, pert = mujoco.MjData(m), mujoco.MjData(m)
+        for x in (ref, pert):
+            x.qpos[:], x.qvel[:], x.ctrl[:] = d.qpos, d.qvel, d.ctrl
+            if m.na:
+                x.act[:] = d.act
+        pert.qpos[rig.module_qpos.ravel()] += dr.dq0.ravel()
+        pert.qvel[rig.module_dofs.ravel()] += dr.dv0.ravel()
+        for _ in range(n):
+            mujoco.mj_step(m, ref)
+            mujoco.mj_step(m, pert)
+        d.qpos[:] += pert.qpos - ref.qpos
+        d.qvel[:] += pert.qvel - ref.qvel
 
     def _detach(self) -> None:
         set_holding_masses(self.rig, self.m, False, self.spec)
@@ -261,7 +293,11 @@ class RigSim:
             s = self.sample
             while self._shake_schedule and self._shake_schedule[0][0] <= s:
                 self.cmd[0] = self._shake_schedule.pop(0)[1]
-            self.servo += np.clip(self.cmd - self.servo, -lim, lim)
+            if self._trial_due and self.holding and abs(self.cmd[0]) > SHAKE_ONSET_RAD:
+                self._start_trial()
+            target = self.cmd.copy()
+            target[0] *= self.draws.impulse_gain   # the shake servo's throw varies per grasp
+            self.servo += np.clip(target - self.servo, -lim, lim)
             self._update_grasp()
             d.ctrl[:] = self._ctrl()
             exposure = s == self._frame_step_of(self._next_frame)
