@@ -9,16 +9,14 @@
 """
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
-import time
 
 import numpy as np
 import pytest
 
 from ros_harness import executable_path
-from s2l_tasks.graph import GraphRunner, NodeSpec, load_graph, resolve_graph_path
+from s2l_tasks.graph import NodeSpec
+from s2l_tasks.session import LiveSession
 
 pytestmark = pytest.mark.ros
 RATE = 2.0   # sim time per wall time
@@ -45,64 +43,23 @@ def readout(tmp_path_factory):
 def live(readout, tmp_path_factory):
     """One live session: Regrasp with the payload at +3, then 2 labelled CollectTrials; two
     recorders, the second killed with SIGKILL at the end."""
-    import rclpy
-    from rclpy.action import ActionClient
-    from s2l_common.topics import qos_profile
-    from s2l_msgs.action import CollectTrials, Regrasp
-    from s2l_msgs.msg import ComEstimate
-    from std_srvs.srv import Trigger
-
     out = tmp_path_factory.mktemp("live")
     overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+3", "seed": 3,
                  "rate_factor": RATE, "render": "off", "camera": False, "readout": str(readout / "bar.npz"),
                  "candidates": "-3,+3", "bag_dir": str(out / "bags"),
                  "maestro_port": str(out / "maestro")}
-    _, nodes = load_graph(resolve_graph_path("sim_graph"), overrides)
-    nodes.append(NodeSpec(name="recorder_killed", package="s2l_tasks", executable="recorder",
-                          parameters={"bag_path": str(out / "killed"), "use_sim_time": True}))
-    runner = GraphRunner(nodes, output=str(out / "logs"))
-    runner.start()
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("e2e_client", context=ctx,
-                             parameter_overrides=[rclpy.parameter.Parameter("use_sim_time", value=True)])
-    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    estimates, feedback = [], []
-    node.create_subscription(ComEstimate, "/s2l/com/estimate", estimates.append, qos_profile("/s2l/com/estimate"))
-
-    def spin_until(pred, timeout):
-        deadline = time.monotonic() + timeout
-        while not pred() and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-            assert runner.poll() is None, runner.failed + "\n" + runner.log_tail(runner.failed.split("'")[1])
-        return pred()
-
-    def run_goal(client, goal, timeout=120):
-        assert spin_until(client.server_is_ready, 60), "action server missing"
-        fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
-        assert spin_until(fut.done, 30) and fut.result().accepted
-        res = fut.result().get_result_async()
-        assert spin_until(res.done, timeout), "no result in time"
-        return res.result().result
-
-    try:
-        regrasp = run_goal(ActionClient(node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"))
-        collect = run_goal(ActionClient(node, CollectTrials, "/s2l/collect_trials"),
-                           CollectTrials.Goal(count=2, container="bar", payload_mass_g=60.0, label="+3"))
-        spin_until(lambda: False, 1.5 / RATE + 1.0)       # > 1 s of data after the last trial
-        runner.procs["recorder_killed"].send_signal(signal.SIGKILL)
-        stop = node.create_client(Trigger, "/s2l/recorder/stop")
-        assert stop.wait_for_service(timeout_sec=10)
-        fut = stop.call_async(Trigger.Request())
-        assert spin_until(fut.done, 20) and fut.result().success, fut.result()
-    finally:
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-        codes = runner.stop()
+    killed = NodeSpec(name="recorder_killed", package="s2l_tasks", executable="recorder",
+                      parameters={"bag_path": str(out / "killed"), "use_sim_time": True})
+    feedback = []
+    with LiveSession("sim_graph", overrides, out / "logs", extra_nodes=[killed]) as session:
+        regrasp = session.regrasp("bar", timeout=120, on_feedback=feedback.append)
+        collect = session.collect(2, "bar", 60.0, "+3", timeout=120)
+        session.spin_for(1.5 / RATE + 1.0)        # > 1 s of data after the last trial
+        session.kill("recorder_killed")
+        session.stop_recorder()
     bags = sorted(p.parent for p in (out / "bags").glob("**/metadata.yaml"))
-    return {"out": out, "regrasp": regrasp, "collect": collect, "estimates": estimates, "codes": codes,
-            "bag": bags[-1] if bags else None, "feedback": feedback}
+    return {"out": out, "regrasp": regrasp, "collect": collect, "estimates": session.estimates,
+            "codes": session.exit_codes, "bag": bags[-1] if bags else None, "feedback": feedback}
 
 
 def test_regrasp_reaches_done_with_the_right_estimate(live):
@@ -111,7 +68,7 @@ def test_regrasp_reaches_done_with_the_right_estimate(live):
     assert r.label == "+3", f"live trial decoded as {r.label} (offset {r.offset:+.2f})"
     est = next(e for e in live["estimates"] if e.trial_id == r.trial_id)
     assert est.status == "ok" and est.label == "+3" and est.margin > 0
-    states = [f.state for f in live["feedback"] if hasattr(f, "detail")]
+    states = [f.state for f in live["feedback"]]
     assert states[0] == "STANDBY" and states[-1] == "DONE" and "REGRASP" in states
     assert r.tilt_after_deg < r.tilt_before_deg, (r.tilt_before_deg, r.tilt_after_deg)
     assert {n: c for n, c in live["codes"].items() if n != "recorder_killed"} == \

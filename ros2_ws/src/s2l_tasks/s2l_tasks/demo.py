@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import os
 import pathlib
 import subprocess
@@ -27,7 +26,8 @@ import time
 
 import yaml
 
-from .graph import GraphError, GraphRunner, load_graph, resolve_graph_path
+from .graph import GraphError, resolve_graph_path
+from .session import LiveSession, SessionError
 
 
 class DemoError(RuntimeError):
@@ -77,71 +77,6 @@ def ensure_readout(scenario: dict, out: pathlib.Path, retrain: bool) -> pathlib.
     return model
 
 
-class DemoClient:
-    """The demo's own ROS node: sends the goal, watches states and estimates."""
-
-    def __init__(self):
-        import rclpy
-        from rclpy.action import ActionClient
-        from s2l_common.topics import qos_profile
-        from s2l_msgs.action import Regrasp
-        from s2l_msgs.msg import ComEstimate
-
-        self.rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node("s2l_demo", context=self.context,
-                                      parameter_overrides=[rclpy.parameter.Parameter("use_sim_time", value=True)])
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.estimates: list = []
-        self.node.create_subscription(ComEstimate, "/s2l/com/estimate", self.estimates.append,
-                                      qos_profile("/s2l/com/estimate"))
-        self.client = ActionClient(self.node, Regrasp, "/s2l/regrasp")
-        self.Regrasp = Regrasp
-
-    def spin_until(self, predicate, timeout: float, runner: GraphRunner) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            self.executor.spin_once(timeout_sec=0.05)
-            if runner.poll():
-                raise DemoError(f"{runner.failed}; its log: {runner.output}/{runner.failed.split(chr(39))[1]}.log")
-        return predicate()
-
-    def regrasp(self, container: str, runner: GraphRunner, timeout: float):
-        if not self.spin_until(lambda: self.client.server_is_ready(), 60.0, runner):
-            raise DemoError("the sequencer's /s2l/regrasp action server did not appear within 60 s")
-        start = time.monotonic()
-
-        def feedback(msg):
-            fb = msg.feedback
-            say(f"  {time.monotonic() - start:6.2f} s  {fb.state:<11s} {fb.detail}")
-
-        goal = self.client.send_goal_async(self.Regrasp.Goal(container=container), feedback_callback=feedback)
-        if not self.spin_until(goal.done, 30.0, runner) or not goal.result().accepted:
-            raise DemoError("the Regrasp goal was not accepted")
-        result = goal.result().get_result_async()
-        if not self.spin_until(result.done, timeout, runner):
-            raise DemoError(f"no Regrasp result within {timeout:g} s")
-        return result.result().result
-
-    def stop_recorder(self) -> None:
-        from std_srvs.srv import Trigger
-
-        client = self.node.create_client(Trigger, "/s2l/recorder/stop")
-        if client.wait_for_service(timeout_sec=5.0):
-            fut = client.call_async(Trigger.Request())
-            deadline = time.monotonic() + 10
-            while not fut.done() and time.monotonic() < deadline:
-                self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
-
-
 def _bag_in(folder: pathlib.Path):
     bags = sorted(p.parent for p in folder.glob("**/metadata.yaml"))
     return bags[-1] if bags else None
@@ -182,25 +117,27 @@ def _live(args, scenario, readout, run_dir, t0) -> int:
                  "rate_factor": float(args.rate_factor), "readout": str(readout), "camera": bool(render_ok),
                  "render": "on" if render_ok else "off", "bag_dir": str(run_dir / "bags"),
                  "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}"}
-    _, nodes = load_graph(resolve_graph_path("sim_graph"), overrides)
-    runner = GraphRunner(nodes, output=str(run_dir / "logs"))
-    client = None
-    say(f"starting {', '.join(n.name for n in nodes)} (logs: {run_dir / 'logs'})")
-    runner.start()
+    session = LiveSession("sim_graph", overrides, run_dir / "logs")
+    say(f"starting {', '.join(n.name for n in session.nodes)} (logs: {run_dir / 'logs'})")
+    start = time.monotonic()
+
+    def feedback(fb):
+        say(f"  {time.monotonic() - start:6.2f} s  {fb.state:<11s} {fb.detail}")
+
     try:
-        client = DemoClient()
-        say(f"Regrasp goal sent: container '{rig['container']}', payload hidden at {rig['payload_position']}")
-        result = client.regrasp(rig["container"], runner, args.timeout)
-        estimate = next((e for e in reversed(client.estimates) if e.trial_id == result.trial_id), None)
-        client.stop_recorder()
-    finally:
-        if client is not None:
-            client.close()
-        codes = runner.stop()
+        with session:
+            say(f"Regrasp goal sent: container '{rig['container']}', payload hidden at {rig['payload_position']}")
+            start = time.monotonic()
+            result = session.regrasp(rig["container"], timeout=args.timeout, on_feedback=feedback)
+            estimate = session.estimate_for(result.trial_id)
+            session.stop_recorder()
+    except SessionError as exc:
+        raise DemoError(str(exc)) from None
+    codes = session.exit_codes
     bag = _bag_in(run_dir / "bags")
     if not result.success:
         raise DemoError(f"the sequencer aborted: {result.message} (bag: {bag}, logs: {run_dir / 'logs'})")
-    bad = {n: c for n, c in codes.items() if c not in (0, -2)}
+    bad = {n: c for n, c in codes.items() if c != 0}
     figure = None
     if bag is not None and estimate is not None:
         from .demo_figure import ringdown_figure

@@ -73,6 +73,7 @@ class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
         self.p = PARAMS.declare(self)
+        self._before_clock: list = []   # (topic, data) received before the first /clock
         self.extra_topics = [t for t in self.p.topics if t]
         self.exclude = [t for t in self.p.exclude if t]
         self.writer: BackgroundWriter | None = None
@@ -125,8 +126,19 @@ class Recorder(Node):
         def on_message(data: bytes, topic: str = name) -> None:
             self.received[topic] += 1
             writer = self.writer
-            if writer is not None:
-                writer.put(topic, now_ns().nanoseconds, data)
+            if writer is None:
+                return
+            t_ns = now_ns().nanoseconds
+            if t_ns == 0:
+                # use_sim_time before the first /clock: the clock reads 0. Hold the message and
+                # log it at the first real time, or the bag would start at t = 0 and a player
+                # would wait decades for the next message.
+                self._before_clock.append((topic, data))
+                return
+            while self._before_clock:
+                held_topic, held = self._before_clock.pop(0)
+                writer.put(held_topic, t_ns, held)
+            writer.put(topic, t_ns, data)
 
         self.subscriptions_by_topic[name] = self.create_subscription(msg_class, name, on_message, qos, raw=True)
 

@@ -1,0 +1,122 @@
+"""A live session on the graph: start a graph description, then drive it over ROS 2 as a user
+would — the Regrasp and CollectTrials actions, the recorder's stop service — while watching the
+COM estimates. Used by the demo, the fixture recorder and the end-to-end tests.
+
+    with LiveSession("sim_graph", {"payload_position": "+3", "rate_factor": 2.0}, log_dir) as s:
+        result = s.regrasp("bar", on_feedback=print)
+        s.collect(2, "bar", 60.0, "+3")
+        s.stop_recorder()
+"""
+from __future__ import annotations
+
+import pathlib
+import time
+from typing import Callable, Optional
+
+from .graph import GraphRunner, NodeSpec, load_graph, resolve_graph_path
+
+
+class SessionError(RuntimeError):
+    """The session cannot go on; the message says why and which log to read."""
+
+
+class LiveSession:
+    def __init__(self, graph: str, overrides: dict, log_dir, extra_nodes: Optional[list[NodeSpec]] = None):
+        _, nodes = load_graph(resolve_graph_path(graph), overrides)
+        self.nodes = nodes + list(extra_nodes or [])
+        self.log_dir = pathlib.Path(log_dir)
+        self.runner = GraphRunner(self.nodes, output=str(self.log_dir))
+        self.estimates: list = []
+        self.exit_codes: dict = {}
+        self._node = None
+
+    # --- lifecycle ----------------------------------------------------------------------
+    def __enter__(self) -> "LiveSession":
+        import rclpy
+        from s2l_common.topics import qos_profile
+        from s2l_msgs.msg import ComEstimate
+
+        self.runner.start()
+        self._rclpy = rclpy
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._node = rclpy.create_node(
+            "s2l_session", context=self._context,
+            parameter_overrides=[rclpy.parameter.Parameter("use_sim_time", value=True)])
+        self._executor = rclpy.executors.SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._node.create_subscription(ComEstimate, "/s2l/com/estimate", self.estimates.append,
+                                       qos_profile("/s2l/com/estimate"))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._node is not None:
+            self._node.destroy_node()
+            self._rclpy.shutdown(context=self._context)
+            self._node = None
+        self.exit_codes = self.runner.stop()
+
+    def kill(self, name: str) -> None:
+        """SIGKILL one node (crash-safety tests)."""
+        import signal
+
+        self.runner.procs[name].send_signal(signal.SIGKILL)
+
+    # --- waiting ------------------------------------------------------------------------
+    def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self._executor.spin_once(timeout_sec=0.05)
+            failed = self.runner.poll()
+            if failed:
+                name = failed.split("'")[1]
+                raise SessionError(f"{failed}; its log ({self.log_dir / (name + '.log')}) ends with:\n"
+                                   f"{self.runner.log_tail(name)}")
+        return predicate()
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    # --- actions and services -----------------------------------------------------------
+    def _goal(self, action_type, name: str, goal, timeout: float, on_feedback=None):
+        from rclpy.action import ActionClient
+
+        client = ActionClient(self._node, action_type, name)
+        if not self.spin_until(client.server_is_ready, 60.0):
+            raise SessionError(f"the action server {name} did not appear within 60 s")
+        fut = client.send_goal_async(goal, feedback_callback=(lambda m: on_feedback(m.feedback)) if on_feedback else None)
+        if not self.spin_until(fut.done, 30.0) or not fut.result().accepted:
+            raise SessionError(f"the {name} goal was not accepted (sequencer busy?)")
+        res = fut.result().get_result_async()
+        if not self.spin_until(res.done, timeout):
+            raise SessionError(f"no {name} result within {timeout:g} s")
+        return res.result().result
+
+    def regrasp(self, container: str, timeout: float = 180.0, on_feedback=None):
+        from s2l_msgs.action import Regrasp
+
+        return self._goal(Regrasp, "/s2l/regrasp", Regrasp.Goal(container=container), timeout, on_feedback)
+
+    def collect(self, count: int, container: str, payload_mass_g: float, label: str, timeout: float = 600.0,
+                on_feedback=None):
+        from s2l_msgs.action import CollectTrials
+
+        goal = CollectTrials.Goal(count=count, container=container, payload_mass_g=payload_mass_g, label=label)
+        return self._goal(CollectTrials, "/s2l/collect_trials", goal, timeout, on_feedback)
+
+    def stop_recorder(self, service: str = "/s2l/recorder/stop") -> str:
+        """Stop (close) the recording; returns the recorder's message."""
+        from std_srvs.srv import Trigger
+
+        client = self._node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=10.0):
+            raise SessionError(f"{service} is not available")
+        fut = client.call_async(Trigger.Request())
+        if not self.spin_until(fut.done, 20.0) or not fut.result().success:
+            raise SessionError(f"{service} failed: {fut.result().message if fut.done() else 'no answer'}")
+        return fut.result().message
+
+    def estimate_for(self, trial_id: str):
+        return next((e for e in reversed(self.estimates) if e.trial_id == trial_id), None)
