@@ -15,7 +15,8 @@ arguments:
   camera: false                # start camera_tracker on the rendered frames
   readout: ""                  # readout model file for inference_node
   candidates: ""               # comma-separated candidate labels, e.g. "-3,+3" (empty: all of the readout's)
-  bag_dir: out/bags            # recorder output folder
+  bag_dir: out/bags            # recorder output folder (a new recording folder in it per run)
+  bag_path: ""                 # or the exact recording folder (must not exist)
   maestro_port: /tmp/s2l_rig_sim/maestro
   primitives: ""               # motion primitives (empty: the package's config/primitives.yaml)
 
@@ -73,4 +74,5 @@ nodes:
     required: true
     parameters:
       output_dir: $(arg bag_dir)
+      bag_path: $(arg bag_path)
       use_sim_time: true

@@ -81,10 +81,10 @@ class SequencerNode(Node):
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def new_trial_id(self) -> str:
+    def new_trial_id(self, now: float) -> str:
+        """<UTC time of the goal>-<counter>, e.g. 20261214T101500-0003 (unique across sessions)."""
         self._counter += 1
-        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime(self.now()))
-        return f"{stamp}-{self._counter:04d}"
+        return f"{time.strftime('%Y%m%dT%H%M%S', time.gmtime(now))}-{self._counter:04d}"
 
     # --- inputs ----------------------------------------------------------------------------
     def on_estimate(self, msg: ComEstimate) -> None:
@@ -109,7 +109,7 @@ class SequencerNode(Node):
     # --- actions ---------------------------------------------------------------------------
     async def execute_regrasp(self, goal_handle):
         self._goal_meta = (goal_handle.request.container, math.nan, "")
-        outcome = await self._run(goal_handle, lambda now: self.seq.start_regrasp(now, self.new_trial_id()))
+        outcome = await self._run(goal_handle, lambda now: self.seq.start_regrasp(now, self.new_trial_id(now)))
         result = Regrasp.Result(success=outcome[0], message=outcome[1], label=self.seq.outcome.label,
                                 offset=float(self.seq.outcome.offset),
                                 tilt_before_deg=float(self.seq.outcome.tilt_before_deg),
@@ -123,8 +123,8 @@ class SequencerNode(Node):
         if req.count == 0:
             goal_handle.abort()
             return CollectTrials.Result(collected=0, trial_ids=[], message="count must be >= 1")
-        ids = [self.new_trial_id() for _ in range(req.count)]
-        _, message = await self._run(goal_handle, lambda now: self.seq.start_collect(now, ids))
+        _, message = await self._run(
+            goal_handle, lambda now: self.seq.start_collect(now, [self.new_trial_id(now) for _ in range(req.count)]))
         done = list(self.seq.outcome.completed)
         return CollectTrials.Result(collected=len(done), trial_ids=done, message=message)
 
