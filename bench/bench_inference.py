@@ -5,9 +5,11 @@
    decode of a summary readout on a 12 ch x 3000 sample window, as reported in
    ComEstimate.compute_ms; target p99 < 1 ms.
 2. end to end (two processes over DDS): the benchmark publishes a trial's SensorBlocks to the
-   real inference_node executable and times from publishing the block that holds the window's
-   last sample to receiving the ComEstimate (so it includes two DDS hops, the node's block
-   handling, the window checks and the readout); target p99 < 5 ms. Blocks before the last one
+   real inference_node executable. The target (p99 < 5 ms) is the issue's measure: arrival of
+   the window's last sample at the node -> ComEstimate published, as the node itself measures it
+   (reported on /diagnostics: latency_p50_ms / latency_p99_ms). For reference the benchmark also
+   times the round trip from publishing the last block to receiving the ComEstimate (two DDS
+   hops and this process's executor on top). Blocks before the last one
    are sent in a burst and the last one after a pause (DRAIN_S), so that the node is idle when
    it arrives, as on the rig. For scale, the same round trip is measured against a minimal
    rclpy echo node (no target): the floor set by DDS, rclpy and the machine's load.
@@ -151,7 +153,14 @@ def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
     proc = subprocess.Popen(cmd, env=env)
     rclpy.init()
     node = rclpy.create_node("bench_inference")
-    received = {}
+    received, node_stats = {}, {}
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name == "s2l/inference_node":
+                node_stats.update({kv.key: kv.value for kv in st.values})
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos_profile("/diagnostics"))
     node.create_subscription(ComEstimate, "/s2l/com/estimate",
                              lambda m: received.setdefault(m.trial_id, (time.perf_counter(), m)),
                              qos_profile("/s2l/com/estimate"))
@@ -190,6 +199,8 @@ def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
             correct += echo or (est.status == "ok" and est.label == label)
             for b in blocks[last + 1:]:
                 blocks_pub.publish(b)
+        if not echo:   # the node's own measurement of the same n trials, from /diagnostics
+            spin_until(lambda: int(node_stats.get("latency_n", 0)) >= n, 5.0)
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -198,7 +209,7 @@ def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
-    return latencies, correct
+    return latencies, correct, node_stats
 
 
 def main(argv=None) -> int:
@@ -212,11 +223,16 @@ def main(argv=None) -> int:
         model = Path(tmp) / "bar60_summary.npz"
         train(p, trials, model)
         compute, total, ok_c = bench_compute(stream, model, args.trials)
-        e2e, ok_e = bench_e2e(stream, model, args.trials)
-        floor, _ = bench_e2e(stream, model, max(args.trials // 2, 20), echo=True)
+        e2e, ok_e, node_stats = bench_e2e(stream, model, args.trials)
+        floor, _, _ = bench_e2e(stream, model, max(args.trials // 2, 20), echo=True)
     rows.append(("compute: features + readout (12 ch x 3000, summary)", compute, COMPUTE_TARGET_MS))
     rows.append(("in-process: last block -> result (incl. checks)", total, None))
-    rows.append(("end to end over DDS: last block published -> ComEstimate", e2e, E2E_TARGET_MS))
+    # The measure: arrival of the window's last sample AT THE NODE -> ComEstimate
+    # published, as the node measures it (/diagnostics); the round trip below adds two DDS hops
+    # and this process's executor, and is shown for reference with its floor.
+    node_row = tuple(float(node_stats.get(k, "nan")) for k in ("latency_p50_ms", "latency_p99_ms", "latency_max_ms"))
+    rows.append(("node: last sample arrives -> ComEstimate published", node_row, E2E_TARGET_MS))
+    rows.append(("round trip over DDS: last block published -> received", e2e, None))
     rows.append(("  floor: same round trip to an rclpy echo node", floor, None))
     print(f"inference_node benchmark: {args.trials} trials per row, python {sys.version.split()[0]}, "
           f"load average {os.getloadavg()[0]:.2f}")
@@ -224,11 +240,14 @@ def main(argv=None) -> int:
     print("-" * 110)
     failed = False
     for name, values, target in rows:
-        p50, p99, mx = statistics.median(values), percentile(values, 99), max(values)
+        if isinstance(values, tuple):      # already (p50, p99, max)
+            p50, p99, mx = values
+        else:
+            p50, p99, mx = statistics.median(values), percentile(values, 99), max(values)
         if target is None:
             verdict, tgt = "", ""
         else:
-            verdict = "PASS" if p99 < target else "FAIL"
+            verdict = "PASS" if p99 < target else "FAIL"   # (NaN: no measurement -> FAIL)
             failed |= verdict == "FAIL"
             tgt = f"p99 < {target:g} ms"
         print(f"{name:<58} {p50:8.3f} {p99:8.3f} {mx:8.3f}  {tgt:>12}  {verdict}")

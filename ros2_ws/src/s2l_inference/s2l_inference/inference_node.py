@@ -12,7 +12,9 @@ only converts messages. Behaviour, parameters and status strings: docs/inference
 """
 from __future__ import annotations
 
+import collections
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -58,6 +60,8 @@ class InferenceNode(Node):
         self.p = PARAMS.declare(self)
         log = self.get_logger()
         # One throttled call site for stream warnings; counts go to /diagnostics.
+        # last-sample-arrival -> published latencies of the recent estimates [ms]
+        self.latencies_ms: collections.deque = collections.deque(maxlen=1000)
         self.engine = InferenceEngine(
             buffer_s=self.p.buffer_s, saturation_v=self.p.saturation_v, window_s=self.p.window_s,
             delay_s=self.p.delay_s, candidates=_labels(self.p.candidates),
@@ -105,15 +109,16 @@ class InferenceNode(Node):
     # -- streams ---------------------------------------------------------------------------
 
     def on_block(self, msg: SensorBlock) -> None:
-        self._publish(self.engine.add_block(msg))
+        self._publish(self.engine.add_block(msg), time.perf_counter())
 
     def on_frame(self, msg: MarkerFrame) -> None:
-        self._publish(self.engine.add_frame(msg))
+        self._publish(self.engine.add_frame(msg), time.perf_counter())
 
     def on_event(self, msg: TrialEvent) -> None:
-        self._publish(self.engine.event(msg))
+        self._publish(self.engine.event(msg), time.perf_counter())
 
-    def _publish(self, results: list[WindowResult]) -> None:
+    def _publish(self, results: list[WindowResult], arrived: float) -> None:
+        """`arrived`: when the callback of the message that completed the windows began."""
         for r in results:
             msg = ComEstimate(trial_id=r.trial_id, model_id=r.model_id, sensing=r.sensing,
                               representation=r.representation, label=r.label, status=r.status)
@@ -125,6 +130,8 @@ class InferenceNode(Node):
             msg.margin = float(r.margin) if math.isfinite(r.margin) else math.nan
             msg.compute_ms = float(r.compute_ms)
             self.estimate_pub.publish(msg)
+            # arrival of the window's last sample -> ComEstimate published (reported in /diagnostics)
+            self.latencies_ms.append((time.perf_counter() - arrived) * 1e3)
             if r.ok:
                 self.get_logger().info(f"trial {r.trial_id}: {r.label} (margin {r.margin:.3f}, "
                                        f"{r.compute_ms:.2f} ms)")
@@ -146,7 +153,17 @@ class InferenceNode(Node):
              "gaps": bend.gaps + cam.gaps, "samples_lost": bend.samples_lost + cam.samples_lost,
              "trials_estimated": c.trials_estimated, "trials_without_estimate": c.trials_failed,
              "last_compute_ms": f"{c.last_compute_ms:.3f}", "open_windows": len(e.open),
-             "model_id": e.active.model_id if e.active else ""})))
+             "model_id": e.active.model_id if e.active else "",
+             **_latency_stats(self.latencies_ms)})))
+
+
+def _latency_stats(values) -> dict:
+    if not values:
+        return {"latency_n": 0}
+    v = sorted(values)
+    pick = lambda q: v[min(len(v) - 1, int(round(q * (len(v) - 1))))]  # noqa: E731
+    return {"latency_n": len(v), "latency_p50_ms": f"{pick(0.5):.3f}", "latency_p99_ms": f"{pick(0.99):.3f}",
+            "latency_max_ms": f"{v[-1]:.3f}"}
 
 
 def main(args=None):
