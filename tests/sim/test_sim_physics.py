@@ -68,8 +68,11 @@ def test_heavier_payload_lowers_dominant_frequency(cross_rig, bend_params):
         f[m] = fr
         band = fr[(fr > 0.5) & (fr < 10.0)]
         assert len(band) >= 4, fr  # modes in the 1-10 Hz range
-    # every one of the four lowest modes (pendulum pair, first bending modes) is lower
-    assert np.all(f[100][:4] < f[20][:4]), (f[20][:4], f[100][:4])
+    # the lowest (pendulum) mode and the four lowest modes on average are lower (with the creep
+    # hinges the 100 g cross rests more bent and its grasp mode veers up past the second
+    # pendulum mode, so not every one of the four is lower; the signal's centroid below is)
+    assert f[100][0] < f[20][0], (f[20][:4], f[100][:4])
+    assert f[100][:4].mean() < f[20][:4].mean(), (f[20][:4], f[100][:4])
     # and in the simulated signal: the power-weighted mean frequency of the gauge ringdown
     with BatchSimulator(bend_params, "cross", nthread=1) as sim:
         tr = sim.simulate([TrialSpec.make("cross", m, "coor1") for m in (20, 100)], seed=0, nominal=True,
@@ -128,3 +131,51 @@ def test_payload_is_only_a_mass_body(bend_params):
         tr2 = sim.simulate([TrialSpec.make("cross", 0, "coor3")], seed=5, first_index=0)
     np.testing.assert_array_equal(tr[0].gauges, tr2[0].gauges)
     np.testing.assert_array_equal(tr[0].markers_xy, tr2[0].markers_xy)
+
+
+def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
+    """The origami creeps under the payload's constant moment (standard linear solid: creep
+    hinges in series with the bending hinges). The payload was loaded timing.load_age_s before
+    the trial, so the gauges keep drifting slowly in the direction of the static bias: the late
+    window mean lies beyond the early one, proportional to the load (none for the empty bar)."""
+    assert bend_params.arm.creep_fraction > 0
+    rig = RigModel(bend_params, "bar")
+    assert rig.creep_qpos is not None and rig.creep_qpos.shape == (bend_params.arm.n_modules, 2)
+    with BatchSimulator(bend_params, "bar", nthread=1) as sim:
+        tr = sim.simulate([TrialSpec.make("bar", m, l) for m, l in ((0, "0"), (60, "+3"), (60, "-3"))],
+                          seed=0, nominal=True, sensors=("gauges",))
+    g = [t.window_gauges().astype(float) for t in tr]
+    bias = [x.mean(0) - g[0].mean(0) for x in g]
+    drift = [x[-1000:].mean(0) - x[:1000].mean(0) for x in g]
+    for k in (1, 2):
+        c = np.argmax(np.abs(bias[k]))  # strongest channel
+        assert drift[k][c] * bias[k][c] > 0, (k, drift[k][c], bias[k][c])
+        assert 0.02 < abs(drift[k][c] / bias[k][c]) < 0.5
+    # the empty bar: only the ringdown's own early/late residual, no creep
+    assert np.max(np.abs(drift[0])) < 0.2 * np.max(np.abs(drift[1]))
+    # no creep hinges at creep_fraction = 0 (the elastic rig of earlier versions)
+    p0 = bend_params.copy()
+    p0.arm.creep_fraction = 0.0
+    r0 = RigModel(p0, "bar")
+    assert r0.creep_qpos is None and r0.model.nq == rig.model.nq - 2 * bend_params.arm.n_modules
+
+
+def test_chord_equilibrium_matches_newton(bend_params):
+    """BatchSimulator solves each trial's rest pose by chord Newton with the nominal rig's
+    Jacobian; it must land on the same equilibrium as the full Newton solve."""
+    import mujoco
+
+    from s2l_drivers.sim.model import equilibrium_jacobian, static_equilibrium, static_equilibrium_chord
+    from s2l_drivers.sim.variability import build_draws, trial_draws
+
+    rig = RigModel(bend_params, "bar")
+    spec = TrialSpec.make("bar", 60, "+3")
+    d = mujoco.MjData(rig.model)
+    ctrl = rig.ctrl_from_servo(0.0, 0.0, 0.0, bend_params.arm.gripper_closed_angle)
+    m0 = rig.trial_model(spec)
+    q0 = static_equilibrium(m0, d, ctrl)
+    j0 = equilibrium_jacobian(m0, d, ctrl, q0)
+    dr = trial_draws(bend_params, build_draws(bend_params), 7, 3)
+    m = rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale, dr.grasp_offset, dr.yaw_rad)
+    np.testing.assert_allclose(static_equilibrium_chord(m, d, ctrl, q0, j0),
+                               static_equilibrium(m, d, ctrl, qpos0=q0), atol=1e-8)

@@ -519,6 +519,9 @@ params:
     gripper_speed: 10.5
     gripper_closed_angle: 1.2
     jaw_kp: 60.0
+    creep_fraction: 0.4
+    creep_tau_s: 1.5
+    creep_armature: 0.008
   container:
     cross_mass: 0.03
     cross_arm_length: 0.07
@@ -570,6 +573,7 @@ params:
     window_s: 3.0
     impulse_amplitude_deg: 14.0
     impulse_out_fraction: 0.35
+    load_age_s: 1.0
   variability:
     build_stiffness_spread: 0.06
     build_grasp_spread: 0.05
@@ -581,9 +585,9 @@ params:
     container_yaw_jitter_deg: 4.0
     residual_angle_rad: 0.004
     residual_rate_rad_s: 0.04
-    gauge_offset_v: 0.33
+    gauge_offset_v: 0.38
     gauge_common_offset_v: 0.015
-    gauge_drift_v_per_s: 0.006
+    gauge_drift_v_per_s: 0.002
     gauge_gain_rel: 0.01
     camera_shift_px: 0.5
     camera_marker_offset_px: 0.2
@@ -592,6 +596,7 @@ params:
     camera_outlier_px: 5.0
     gauge_outlier_prob: 0.0
     gauge_outlier_v: 1.0
+    load_age_jitter_s: 0.15
   epoch_ns: 1796083200000000000
   regrasp_cells: 2.0
   rig_seed: 20261201

@@ -33,7 +33,7 @@ from . import _gl  # noqa: F401
 import mujoco
 from mujoco import rollout as mj_rollout
 
-from .model import RigModel, static_equilibrium
+from .model import RigModel, equilibrium_jacobian, static_equilibrium, static_equilibrium_chord
 from .params import SimParams, TrialSpec, _check
 from .sensors import GaugeModel, PinholeCamera, marker_order
 from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
@@ -163,11 +163,28 @@ class BatchSimulator:
         on which trials were simulated before it."""
         key = (spec.payload_mass_g, spec.label, spec.grasp_cell, spec.radius)
         d = self._datas[0]
-        q0 = self._eq_cache.get(key)
-        if q0 is None:
-            q0 = static_equilibrium(self.rig.trial_model(spec), d, self.rest_ctrl())
-            self._eq_cache[key] = q0
-        return static_equilibrium(m, d, self.rest_ctrl(), qpos0=q0)
+        hit = self._eq_cache.get(key)
+        if hit is None:
+            m0 = self.rig.trial_model(spec)
+            q0 = static_equilibrium(m0, d, self.rest_ctrl())
+            hit = self._eq_cache[key] = (q0, equilibrium_jacobian(m0, d, self.rest_ctrl(), q0))
+        q0, j0 = hit
+        # chord Newton with the nominal rig's Jacobian (the trial's build/grasp variations are
+        # small): one forward pass per iteration instead of nv + 1
+        return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
+
+    def partial_creep(self, q: np.ndarray, dr: TrialDraws) -> np.ndarray:
+        """The rest pose ``load_age`` after the payload was loaded: the elastic hinges carry the
+        load, the creep hinges have crept 1 - exp(-age / tau) of their way (standard linear solid
+        under a step load), so the arm keeps creeping slowly during the trial."""
+        cq = self.rig.creep_qpos
+        if cq is None:
+            return q
+        a = self.params.arm
+        age = self.params.timing.load_age_s if dr.load_age_s is None else dr.load_age_s
+        q = q.copy()
+        q[cq.ravel()] *= 1.0 - math.exp(-age / a.creep_tau_s)
+        return q
 
     def frame_grid(self, start_sample: int, nstep: int) -> tuple[np.ndarray, np.ndarray]:
         """Global camera frames whose exposure step lies in [start, start + nstep)."""
@@ -216,6 +233,7 @@ class BatchSimulator:
                                          dr.grasp_offset, dr.yaw_rad)
                 q = self.equilibrium(m, spec)
                 d = self._datas[0]
+                q = self.partial_creep(q, dr)
                 d.qpos[:] = q
                 d.qvel[:] = 0
                 d.qpos[self.rig.module_qpos.ravel()] += dr.dq0.ravel()

@@ -12,7 +12,10 @@ Kinematic tree (world z up, the arm hangs along -z from the mount point at the o
                         └ payload the hidden mass (a sphere) at its cell / coor position
 
 Each origami module is one body with two bending hinges and one torsion hinge, each with a
-stiffness and a damping. Two spatial tendons (Kevlar) run from the side servos on the frame to
+stiffness and a damping. With ``arm.creep_fraction > 0`` each bending hinge has a viscoelastic
+creep hinge in series (same axis, same body; stiffness bend_stiffness / creep_fraction, damping
+stiffness * creep_tau_s: a standard linear solid), and the bending sensors read the sum of both
+(fixed tendons ``bending_<x|y>_<k>``), i.e. the module's total, creeping bending. Two spatial tendons (Kevlar) run from the side servos on the frame to
 the sides of the lowest module. The hidden payload enters the physics only as a mass at the
 ``payload`` body's position in the container (Delta M = m J^T J, Delta V = m g h arise from it in
 MuJoCo's own dynamics); nothing label-dependent is anywhere else. Because the payload is rigidly
@@ -137,6 +140,11 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
         w(f'{ind}<joint name="bend_x_{k}" type="hinge" axis="1 0 0" stiffness="{a.bend_stiffness:.6g}" damping="{a.bend_damping:.6g}"/>')
         w(f'{ind}<joint name="bend_y_{k}" type="hinge" axis="0 1 0" stiffness="{a.bend_stiffness:.6g}" damping="{a.bend_damping:.6g}"/>')
         w(f'{ind}<joint name="twist_{k}" type="hinge" axis="0 0 1" stiffness="{a.torsion_stiffness:.6g}" damping="{a.torsion_damping:.6g}"/>')
+        if k <= a.n_creep_modules:  # viscoelastic creep hinges in series with the bending hinges
+            kc = a.bend_stiffness / a.creep_fraction
+            for c, axis in (("x", "1 0 0"), ("y", "0 1 0")):
+                w(f'{ind}<joint name="creep_{c}_{k}" type="hinge" axis="{axis}" stiffness="{kc:.6g}"'
+                  f' damping="{kc * a.creep_tau_s:.6g}" armature="{a.creep_armature:.6g}"/>')
         w(ind + inertial(a.module_mass, (0, 0, -L / 2), (1.6 * R, 1.6 * R, L)))
         w(f'{ind}<geom type="cylinder" pos="{_f(0, 0, -L / 2)}" size="{_f(R * 0.92, L / 2 * 0.96)}" material="origami"/>')
         for j, ang in enumerate(g.angles_deg):
@@ -207,6 +215,11 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     for side in ("left", "right"):
         w(f'    <spatial name="kevlar_{side}" width="0.0008" rgba="0.9 0.8 0.2 1">'
           f'<site site="anchor_{side}"/><site site="tendon_{side}"/></spatial>')
+    if a.n_creep_modules:  # total module bending = elastic hinge + creep hinge (what a gauge sees)
+        for k in range(1, a.n_creep_modules + 1):
+            for c in ("x", "y"):
+                w(f'    <fixed name="bending_{c}_{k}"><joint joint="bend_{c}_{k}" coef="1"/>'
+                  f'<joint joint="creep_{c}_{k}" coef="1"/></fixed>')
     w('  </tendon>')
     w('  <actuator>')
     w(f'    <position name="shake" joint="shake" kp="{a.shake_kp:.6g}" dampratio="1" forcerange="{_f(-a.shake_torque, a.shake_torque)}" ctrlrange="-1.2 1.2"/>')
@@ -218,7 +231,10 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     for i in range(a.n_modules):
         k = i + 1
         for jn in (f"bend_x_{k}", f"bend_y_{k}", f"twist_{k}"):
-            w(f'    <jointpos name="q_{jn}" joint="{jn}"/>')
+            if k <= a.n_creep_modules and not jn.startswith("twist"):
+                w(f'    <tendonpos name="q_{jn}" tendon="bending_{jn[5]}_{k}"/>')
+            else:
+                w(f'    <jointpos name="q_{jn}" joint="{jn}"/>')
     w('    <jointpos name="q_shake" joint="shake"/>')
     w('    <jointpos name="q_jaw" joint="jaw"/>')
     for mj in range(len(markers)):
@@ -270,6 +286,13 @@ class RigModel:
         self.grasp_joint_ids = np.array([jid("grasp_pitch"), jid("grasp_roll")])
         self.module_dofs = m.jnt_dofadr[self.bend_joint_ids]  # (n, 3)
         self.module_qpos = m.jnt_qposadr[self.bend_joint_ids]
+        nc = a.n_creep_modules
+        if nc:
+            self.creep_joint_ids = np.array([[jid(f"creep_x_{k}"), jid(f"creep_y_{k}")]
+                                             for k in range(1, nc + 1)])
+            self.creep_qpos = m.jnt_qposadr[self.creep_joint_ids]  # (n, 2)
+        else:
+            self.creep_joint_ids = self.creep_qpos = None
         self.shake_qpos = m.jnt_qposadr[jid("shake")]
         self.jaw_qpos = m.jnt_qposadr[jid("jaw")]
         bid = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)  # noqa: E731
@@ -332,6 +355,10 @@ class RigModel:
             s = np.asarray(stiffness_scale, float).reshape(a.n_modules, 3)
             base = np.array([a.bend_stiffness, a.bend_stiffness, a.torsion_stiffness])
             m.jnt_stiffness[self.bend_joint_ids] = base[None, :] * s
+            if self.creep_joint_ids is not None:  # the creep compliance scales with the module's
+                kc = base[None, :2] * s[:len(self.creep_joint_ids), :2] / a.creep_fraction
+                m.jnt_stiffness[self.creep_joint_ids] = kc
+                m.dof_damping[m.jnt_dofadr[self.creep_joint_ids]] = kc * a.creep_tau_s
         m.jnt_stiffness[self.grasp_joint_ids] = np.array(
             [a.grasp_pitch_stiffness, a.grasp_roll_stiffness]) * grasp_scale
         return m
@@ -423,3 +450,44 @@ def static_equilibrium(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0=None,
     else:
         raise RuntimeError(f"static equilibrium did not converge (|qacc| = {np.max(np.abs(r)):.3g})")
     return q
+
+
+def equilibrium_jacobian(m: mujoco.MjModel, d: mujoco.MjData, ctrl, q, eps: float = 1e-6) -> np.ndarray:
+    """d qacc / d qpos at q (qvel = 0), by forward differences (as in static_equilibrium)."""
+    nv = m.nv
+    d.ctrl[:] = ctrl
+    d.qvel[:] = 0
+
+    def acc(qq):
+        d.qpos[:] = qq
+        mujoco.mj_forward(m, d)
+        return d.qacc.copy()
+
+    r = acc(np.asarray(q, float))
+    J = np.empty((nv, nv))
+    for i in range(nv):
+        qq = np.array(q, float)
+        qq[i] += eps
+        J[:, i] = (acc(qq) - r) / eps
+    return J
+
+
+def static_equilibrium_chord(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0, jac,
+                             iters: int = 40, tol: float = 1e-9) -> np.ndarray:
+    """Rest qpos near qpos0 by the chord method: Newton steps with a fixed Jacobian ``jac``
+    (of a nearby model, e.g. the nominal rig's), one mj_forward per step. Falls back to the full
+    Newton solve (static_equilibrium) if it does not converge."""
+    q = np.array(qpos0, float)
+    d.ctrl[:] = ctrl
+    d.qvel[:] = 0
+    lu = np.linalg.inv(jac)
+    for _ in range(iters):
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        r = d.qacc
+        if np.max(np.abs(r)) < tol:
+            return q
+        q = q - lu @ r
+        if not np.all(np.isfinite(q)):
+            break
+    return static_equilibrium(m, d, ctrl, qpos0=qpos0)

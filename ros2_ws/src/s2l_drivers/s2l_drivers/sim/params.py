@@ -91,22 +91,45 @@ class ArmParams:
     gripper_closed_angle: float = 1.2   #: MG90S angle at which the jaw is closed [rad]
     jaw_kp: float = 60.0                #: jaw position gain [N/m]
 
+    # --- viscoelastic creep of the origami (standard linear solid per bending DOF) ---
+    #: delayed (creep) compliance as a fraction of the instantaneous bending compliance [-]:
+    #: a creep hinge of stiffness bend_stiffness / creep_fraction and damping
+    #: stiffness * creep_tau_s in series with each bending hinge (0 = no creep hinges)
+    creep_fraction: float = 0.4
+    creep_tau_s: float = 1.5            #: creep (retardation) time [s]
+    #: creep hinges in the top this many modules (-1 = all); the top modules carry the largest
+    #: bending stress and creep most, and each creep hinge pair costs ~8 % simulation speed
+    creep_modules: int = -1
+    #: inertia of a creep hinge [kg*m^2]; keeps its (explicit, eulerdamp off) damping stable at
+    #: 1 ms: damping * timestep / armature must stay < 2 (it is ~0.5 at the defaults)
+    creep_armature: float = 8.0e-3
+
     def validate(self) -> None:
         _check(isinstance(self.n_modules, int) and 1 <= self.n_modules <= 8,
                f"arm.n_modules must be an integer in 1..8, got {self.n_modules!r}")
+        _check(isinstance(self.creep_modules, int) and self.creep_modules >= -1,
+               f"arm.creep_modules must be an integer >= -1, got {self.creep_modules!r}")
         for name in ("module_length", "module_radius", "module_mass", "bend_stiffness",
                      "torsion_stiffness", "mount_length", "mount_mass", "gripper_length",
                      "gripper_mass", "jaw_mass", "jaw_travel", "grasp_pitch_stiffness",
                      "grasp_roll_stiffness", "shake_kp", "shake_torque", "shake_armature",
                      "shake_speed", "bend_speed", "bend_horn_radius", "tendon_kp",
                      "tendon_force", "tendon_anchor_x", "gripper_speed", "gripper_closed_angle",
-                     "jaw_kp"):
+                     "jaw_kp", "creep_tau_s", "creep_armature"):
             v = getattr(self, name)
             _check(math.isfinite(v) and v > 0, f"arm.{name} must be > 0, got {v!r}")
         for name in ("bend_damping", "torsion_damping", "drag_rate", "grasp_damping",
-                     "grasp_drop", "tendon_slack"):
+                     "grasp_drop", "tendon_slack", "creep_fraction"):
             v = getattr(self, name)
             _check(math.isfinite(v) and v >= 0, f"arm.{name} must be >= 0, got {v!r}")
+
+
+    @property
+    def n_creep_modules(self) -> int:
+        """Modules (from the top) with creep hinges: 0 when creep_fraction is 0."""
+        if self.creep_fraction <= 0:
+            return 0
+        return self.n_modules if self.creep_modules < 0 else min(self.creep_modules, self.n_modules)
 
 
 @dataclass
@@ -206,6 +229,9 @@ class TimingParams:
     #: impulse profile: servo command +amplitude for out_fraction*impulse_s, then 0 (hold)
     impulse_amplitude_deg: float = 14.0
     impulse_out_fraction: float = 0.35
+    #: time the payload has been hanging on the arm (grasp + lift) before the trial starts [s];
+    #: sets how far the viscoelastic creep has progressed (arm.creep_fraction)
+    load_age_s: float = 1.0
 
     def validate(self) -> None:
         _check(self.timestep > 0, "timing.timestep must be > 0")
@@ -215,6 +241,7 @@ class TimingParams:
                f"timing.ringdown_s ({self.ringdown_s}) must cover window_delay_s + window_s "
                f"({self.window_delay_s + self.window_s})")
         _check(0 < self.impulse_out_fraction < 1, "timing.impulse_out_fraction must be in (0,1)")
+        _check(self.load_age_s >= 0, "timing.load_age_s must be >= 0")
 
     @property
     def trial_s(self) -> float:
@@ -247,9 +274,9 @@ class VariabilityParams:
     residual_angle_rad: float = 0.004       #: std of the initial deflection per bending DOF [rad]
     residual_rate_rad_s: float = 0.04       #: std of the initial angular rate per DOF [rad/s]
     # gauges (per trial)
-    gauge_offset_v: float = 0.33            #: std of the per-trial offset per channel [V]
+    gauge_offset_v: float = 0.38            #: std of the per-trial offset per channel [V]
     gauge_common_offset_v: float = 0.015    #: std of a per-trial offset shared by all channels [V]
-    gauge_drift_v_per_s: float = 0.006      #: std of a per-trial linear drift rate [V/s]
+    gauge_drift_v_per_s: float = 0.002      #: std of a per-trial linear drift rate [V/s]
     gauge_gain_rel: float = 0.01            #: per-trial gain change (temperature) [-]
     # camera (per trial)
     camera_shift_px: float = 0.5            #: std of a per-trial image shift (tripod, tracker) [px]
@@ -261,6 +288,7 @@ class VariabilityParams:
     camera_outlier_px: float = 5.0          #: std of the extra shift / per-marker bias [px]
     gauge_outlier_prob: float = 0.0         #: probability of a bad gauge trial [-]
     gauge_outlier_v: float = 1.0            #: std of the extra per-channel offset [V]
+    load_age_jitter_s: float = 0.15         #: std of timing.load_age_s (grasp-to-shake time) [s]
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):

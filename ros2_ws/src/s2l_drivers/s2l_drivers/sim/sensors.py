@@ -2,8 +2,9 @@
 
 Bending gauges
     Module k has 3 gauges on its surface at angles phi_j (params.gauges.angles_deg, 120 deg
-    apart). A module's bending hinges (theta_x, theta_y) and torsion (theta_z) give the gauge's
-    strain proxy (positive = tension)::
+    apart). A module's bending angles (theta_x, theta_y: elastic hinge + viscoelastic creep hinge,
+    read as one fixed-tendon length, see model.py) and torsion (theta_z) give the gauge's strain
+    proxy (positive = tension)::
 
         e = (r / L) * (cos(phi) * theta_y - sin(phi) * theta_x) + c_t * theta_z
 

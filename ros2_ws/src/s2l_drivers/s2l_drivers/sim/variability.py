@@ -48,6 +48,7 @@ class TrialDraws:
     cam_drift: np.ndarray         # (2,) [px/s]
     cam_marker_offset: np.ndarray  # (n_markers, 2) [px]
     noise_seed: int               # for the white noise streams
+    load_age_s: float | None = None  # payload on the arm before the trial [s] (None: nominal)
 
 
 def build_draws(params: SimParams) -> BuildDraws:
@@ -93,9 +94,10 @@ def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: 
     if rng.random() < v.gauge_outlier_prob:
         g_off = g_off + v.gauge_outlier_v * rng.standard_normal(nch)
     noise_seed = int(rng.integers(0, 2**63 - 1))
+    load_age = max(0.0, t.load_age_s + v.load_age_jitter_s * rng.standard_normal())
     return TrialDraws(float(impulse_gain), float(latency), out_s, stiff, float(grasp),
                       (float(goff[0]), float(goff[1])), float(yaw), dq0, dv0, g_off, g_drift,
-                      g_gain, cam_shift, cam_drift, cam_moff, noise_seed)
+                      g_gain, cam_shift, cam_drift, cam_moff, noise_seed, float(load_age))
 
 
 def nominal_draws(params: SimParams) -> TrialDraws:
