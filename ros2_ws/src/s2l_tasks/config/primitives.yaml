@@ -13,8 +13,9 @@ primitives:
     - {t: 0.5, bend_left: 0.0, bend_right: 0.0}
   grasp:                          # close the soft gripper (MG90S)
     - {t: 0.6, gripper: 1.2}
-  lift:                           # straighten the arm and let the held object settle
-    - {t: 1.5, bend_left: 0.0, bend_right: 0.0}
+  lift:                           # straighten the arm (the shake follows ~1 s after the grasp,
+    - {t: 0.4, bend_left: 0.0, bend_right: 0.0}   # the grasp-to-shake time the simulated rig's
+                                  # trials assume: timing.load_age_s, as the creases still creep)
   shake:                          # THE fixed impulse: +14 deg for 70 ms, back to 0, hold (0.20 s)
     # (trajectories are stamped 50 ms ahead; servo_driver holds until the stamp, so the
     # impulse starts exactly at SHAKE_START)
@@ -49,8 +50,9 @@ reposition:
   coor3: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
   coor4: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
 
-settle_s: 0.5                     # wait after each motion before the next state [s]
+settle_s: 0.25                    # wait after each motion before the next state [s]
 ringdown_s: 3.0                   # RINGDOWN lasts this long after SHAKE_END (the readout window) [s]
+final_settle_s: 2.0               # extra wait after the last LIFT: the tilt after the regrasp is read at rest [s]
 
 timeouts:                         # every state has one [s]; on expiry -> ABORT (safe hold)
   STANDBY: 5.0

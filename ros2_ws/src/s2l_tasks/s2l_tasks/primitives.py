@@ -68,6 +68,7 @@ class Primitives:
     settle_s: float = 0.5
     ringdown_s: float = 3.0
     source: str = ""
+    final_settle_s: float = 2.0      # extra wait after the last LIFT, so the tilt is read at rest
 
     def motion(self, state: str) -> Primitive:
         return self.motions[state.lower()]
@@ -135,4 +136,4 @@ def load_primitives(path=None) -> Primitives:
     if any(v <= 0 for v in timeouts.values()):
         raise PrimitivesError(f"{where}: timeouts must be > 0 s")
     return Primitives(motions, reposition, timeouts, float(doc.get("settle_s", 0.5)),
-                      float(doc.get("ringdown_s", 3.0)), where)
+                      float(doc.get("ringdown_s", 3.0)), where, float(doc.get("final_settle_s", 2.0)))

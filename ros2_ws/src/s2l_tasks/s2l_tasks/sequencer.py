@@ -162,12 +162,12 @@ class Sequencer:
         return self._step + 1 < len(self._plan) and self._plan[self._step + 1] == state
 
     def _advance(self, now: float) -> list:
-        # leaving a LIFT: record the tilt the lift produced
-        if self.state == "LIFT" and self.busy:
-            if math.isnan(self.outcome.tilt_before_deg):
-                self.outcome.tilt_before_deg = self._tilt
-            else:
-                self.outcome.tilt_after_deg = self._tilt
+        # The bar's tilt at rest: before = at the end of the ringdown (3 s after the shake, the
+        # first grasp's swing has died out); after = at the end of the last LIFT's settle.
+        if self.busy and self.state == "RINGDOWN" and math.isnan(self.outcome.tilt_before_deg):
+            self.outcome.tilt_before_deg = self._tilt
+        if self.busy and self.state == "LIFT" and self._plan_contains_next("DONE"):
+            self.outcome.tilt_after_deg = self._tilt
         self._step += 1
         state = self._plan[self._step]
         self._entered, self._done_at = now, None
@@ -200,6 +200,8 @@ class Sequencer:
                 actions.append(PublishEvent("SHAKE_END", self._shake_end, self.trial_id))
             else:
                 self._done_at = start + prim.duration + self.p.settle_s
+                if state == "LIFT" and self._plan_contains_next("DONE"):
+                    self._done_at += self.p.final_settle_s
             detail = prim.name if state != "REPOSITION" else f"toward inferred {self.outcome.label}"
         self.state, self.detail = state, detail
         return [StateChange(state, self.trial_id, detail)] + actions
