@@ -93,8 +93,10 @@ def test_camera_tracker_on_images_over_dds(ros):
     ros.launch("s2l_drivers", "camera_tracker")
     assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30)
     sent = 0
+    # slow motion (a third of a frame step per image): best-effort images may drop, and this
+    # test is about the transport, not about tracking across dropped frames
     while len(got) < 10 and sent < 300:
-        frame = draw(truth_positions(sent))
+        frame = draw(truth_positions(sent / 3))
         msg = Image(height=480, width=640, encoding="bgr8", step=640 * 3, data=frame.tobytes())
         msg.header.stamp.sec = 100 + sent
         pub.publish(msg)
@@ -104,7 +106,7 @@ def test_camera_tracker_on_images_over_dds(ros):
     m = got[-1]
     k = m.header.stamp.sec - 100
     assert all(m.visible)
-    assert np.abs(np.asarray(m.xy).reshape(-1, 2) - truth_positions(k)).max() < 0.6
+    assert np.abs(np.asarray(m.xy).reshape(-1, 2) - truth_positions(k / 3)).max() < 0.6
 
 
 def test_s2l_track_turns_a_video_into_a_marker_bag(tmp_path):
