@@ -121,6 +121,7 @@ class BatchSimulator:
         self._datas = [mujoco.MjData(self.rig.model) for _ in range(self.nthread)]
         self._eq_cache: dict = {}
         self._pool = mj_rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
+        self._out = None   # reused rollout output buffers (state, sensordata)
         self.marker_perm = self._reference_marker_order()
 
     def close(self) -> None:
@@ -249,8 +250,15 @@ class BatchSimulator:
                 models.append(m)
                 states.append(st)
                 ctrls.append(ctrl)
-            _, sens = self._pool.rollout(models, self._datas, np.asarray(states), np.asarray(ctrls),
-                                         nstep=nstep)
+            # Output buffers are reused across calls: fresh ones (~250 MB per 64 trials) cost
+            # more in page faults than a good part of the physics.
+            n = len(models)
+            if self._out is None or self._out[0].shape[0] < n or self._out[0].shape[1] != nstep:
+                self._out = (np.empty((n, nstep, self.rig.nstate)), np.empty((n, nstep, models[0].nsensordata)))
+            state_out, sens_out = self._out[0][:n], self._out[1][:n]
+            self._pool.rollout(models, self._datas, np.asarray(states), np.asarray(ctrls), nstep=nstep,
+                               state=state_out, sensordata=sens_out)
+            sens = sens_out
             for j, (spec, dr) in enumerate(zip(part, draws)):
                 yield self._postprocess(idx[j], spec, dr, sens[j], ctrls[j],
                                         start_sample + (c0 + j) * nstep, sensors, nominal)
