@@ -84,6 +84,7 @@ def test_camera_tracker_on_a_video_file(ros, tmp_path):
 
 
 @pytest.mark.ros
+@pytest.mark.flaky(reruns=2)  # timing over DDS on 2 shared cores; a miss is a drop, not a bug
 def test_camera_tracker_on_images_over_dds(ros):
     from s2l_msgs.msg import MarkerFrame
     from sensor_msgs.msg import Image

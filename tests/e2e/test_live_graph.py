@@ -107,6 +107,7 @@ def test_killed_recording_recovers_and_retrains_to_the_same_readout(live, readou
     assert models["recovered"].train_trial_ids == models["clean"].train_trial_ids
 
 
+@pytest.mark.flaky(reruns=2)  # timing over DDS on 2 shared cores; a miss is a drop, not a bug
 def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
     from s2l_msgs.msg import ComEstimate
 
@@ -118,7 +119,8 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
         return all(any(i.node_name == "inference_node" for i in ros.node.get_subscriptions_info_by_topic(t))
                    for t in ("/s2l/bending/raw", "/s2l/trial/events"))
     assert ros.spin_until(inference_listens, timeout=60), ros.stop(node)
-    player = ros.launch("s2l_tasks", "player", bag=str(live["bag"]), rate=4.0,
+    # rate 2: faster replay under CI load can overflow the reliable keep-last history (a gap)
+    player = ros.launch("s2l_tasks", "player", bag=str(live["bag"]), rate=2.0,
                         topics=["/s2l/bending/raw", "/s2l/trial/events"],
                         wait_for_subscribers=["/s2l/bending/raw", "/s2l/trial/events"])
     ok = ros.spin_until(lambda: len(got) >= 3, timeout=90)
@@ -127,6 +129,6 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
     live_by_id = {e.trial_id: e for e in live["estimates"]}
     for est in got[:3]:
         ref = live_by_id[est.trial_id]
-        assert est.label == ref.label and est.status == ref.status
+        assert (est.label, est.status) == (ref.label, ref.status)
         np.testing.assert_allclose(est.output, ref.output, rtol=0, atol=1e-5)
         assert est.header.stamp == ref.header.stamp

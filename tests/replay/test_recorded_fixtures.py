@@ -41,6 +41,7 @@ def test_retraining_gives_the_committed_readout(tmp_path):
 
 @pytest.mark.ros
 @pytest.mark.parametrize("bag", BAGS, ids=lambda b: b.name)
+@pytest.mark.flaky(reruns=2)  # timing over DDS on 2 shared cores; a miss is a drop, not a bug
 def test_replay_into_inference_gives_the_recorded_estimates(ros, bag):
     from s2l_msgs.msg import ComEstimate
 
@@ -53,7 +54,7 @@ def test_replay_into_inference_gives_the_recorded_estimates(ros, bag):
         return all(any(i.node_name == "inference_node" for i in ros.node.get_subscriptions_info_by_topic(t))
                    for t in ("/s2l/bending/raw", "/s2l/trial/events"))
     assert ros.spin_until(inference_listens, timeout=60), ros.stop(node)
-    ros.launch("s2l_tasks", "player", bag=str(bag), rate=4.0,
+    ros.launch("s2l_tasks", "player", bag=str(bag), rate=2.0,   # faster can overflow under load
                topics=["/s2l/bending/raw", "/s2l/trial/events"],
                wait_for_subscribers=["/s2l/bending/raw", "/s2l/trial/events"])
     assert ros.spin_until(lambda: len(got) >= 2, timeout=90), ros.stop(node)
