@@ -6,6 +6,7 @@ import pathlib
 from dataclasses import dataclass
 
 import yaml
+from s2l_common.paths import package_file
 
 SERVO_NAMES = ("shake", "bend_left", "bend_right", "gripper")
 
@@ -42,14 +43,7 @@ class Servo:
 
 def default_servo_map_path() -> pathlib.Path:
     """config/servo_map.yaml from the installed share dir, or the source tree."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = pathlib.Path(get_package_share_directory("s2l_drivers")) / "config" / "servo_map.yaml"
-        if path.is_file():
-            return path
-    except Exception:  # ament index unavailable (plain Python): fall back to the source tree
-        pass
-    return pathlib.Path(__file__).resolve().parents[1] / "config" / "servo_map.yaml"
+    return package_file("s2l_drivers", "config/servo_map.yaml", pathlib.Path(__file__).resolve().parents[1])
 
 
 def load_servo_map(path=None) -> dict[str, Servo]:

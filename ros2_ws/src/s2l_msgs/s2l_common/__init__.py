@@ -5,4 +5,5 @@
 - `s2l_common.node_main`: the one way an s2l node executable starts and shuts down.
 - `s2l_common.blocks`: SensorBlock data <-> numpy.
 - `s2l_common.diagnostics`: /diagnostics messages and rate meters.
+- `s2l_common.paths`: a package's installed data files, with the source tree as fallback.
 """

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 import yaml
+from s2l_common.paths import package_file
 
 _ARG = re.compile(r"\$\(arg ([A-Za-z_][A-Za-z0-9_]*)\)")
 
@@ -267,11 +268,7 @@ def resolve_graph_path(name: str) -> pathlib.Path:
     path = pathlib.Path(name)
     if path.exists():
         return path
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        share = pathlib.Path(get_package_share_directory("s2l_tasks")) / "config"
-    except Exception:  # noqa: BLE001 - not installed: the source tree
-        share = pathlib.Path(__file__).resolve().parents[1] / "config"
+    share = package_file("s2l_tasks", "config", pathlib.Path(__file__).resolve().parents[1])
     candidate = share / (name if name.endswith(".yaml") else name + ".yaml")
     if candidate.exists():
         return candidate

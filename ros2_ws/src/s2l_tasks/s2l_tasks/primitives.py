@@ -12,6 +12,7 @@ import pathlib
 from dataclasses import dataclass
 
 import yaml
+from s2l_common.paths import package_file
 
 SERVOS = ("shake", "bend_left", "bend_right", "gripper")
 MOTION_STATES = ("STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RELEASE", "REPOSITION", "REGRASP")
@@ -93,14 +94,7 @@ def _parse_primitive(name: str, spec, where: str) -> Primitive:
 
 
 def default_primitives_path() -> pathlib.Path:
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        path = pathlib.Path(get_package_share_directory("s2l_tasks")) / "config" / "primitives.yaml"
-        if path.is_file():
-            return path
-    except Exception:  # plain Python without the ament index: the source tree
-        pass
-    return pathlib.Path(__file__).resolve().parents[1] / "config" / "primitives.yaml"
+    return package_file("s2l_tasks", "config/primitives.yaml", pathlib.Path(__file__).resolve().parents[1])
 
 
 def load_primitives(path=None) -> Primitives:
