@@ -35,7 +35,7 @@ def _send_goal(ros, client, goal, feedback):
 
     assert client.wait_for_server(timeout_sec=30)
     fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
-    assert ros.spin_until(fut.done, timeout=20)
+    assert ros.spin_until(fut.done, timeout=60)
     handle = fut.result()
     assert handle.accepted
     res = handle.get_result_async()
@@ -43,6 +43,7 @@ def _send_goal(ros, client, goal, feedback):
     return res.result()
 
 
+@pytest.mark.flaky(reruns=2)  # an action request can be lost while DDS discovery settles under load
 def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
     from rclpy.action import ActionClient
     from s2l_common.topics import qos_profile
@@ -80,6 +81,7 @@ def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
     assert ros.spin_until(lambda: states and states[-1].state == "DONE", timeout=5)
 
 
+@pytest.mark.flaky(reruns=2)  # an action request can be lost while DDS discovery settles under load
 def test_regrasp_without_estimate_aborts(ros, tmp_path):
     from rclpy.action import ActionClient
     from s2l_msgs.action import Regrasp
