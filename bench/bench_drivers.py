@@ -32,36 +32,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import numpy as np  # noqa: E402
 
 
-def tracking_errors(tracked: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Errors per truth-visible marker with the id correspondence fixed from the first frame
-    (same rule as tests/drivers/test_tracker_rendered.py); a missed marker counts as inf."""
-    first = np.linalg.norm(tracked[0][:, None, :] - truth[0][None, :, :], axis=2)
-    perm = np.nanargmin(np.where(np.isnan(first), np.inf, first), axis=1)
-    err = np.linalg.norm(tracked - truth[:, perm, :], axis=2)
-    vis = ~np.isnan(truth[:, perm, 0])
-    return np.where(np.isnan(err), np.inf, err)[vis]
-
-
 def bench_tracker(seconds: float):
     import cv2
 
-    from s2l_drivers.sim.params import SimParams
     from s2l_drivers.sim.sensors import rendering_available
-    from s2l_drivers.sim.stepper import RigSim
-    from s2l_drivers.tracker import DetectorConfig, MarkerTracker, detect_markers
+    from s2l_drivers.sim.stepper import rendered_shake_clip
+    from s2l_drivers.tracker import DetectorConfig, MarkerTracker, detect_markers, tracking_errors
 
     ok, why = rendering_available()
     if not ok:
         return None, why
-    sim = RigSim(SimParams.default("camera"), "cross", seed=0, noise=False)
-    sim.set_object(100, "coor1")
-    sim.set_targets(gripper=sim.gripper_closed)
-    sim.step(500)
-    sim.set_targets(shake=math.radians(14))
-    frames = sim.step(70, render=True).frames
-    sim.set_targets(shake=0.0)
-    frames += sim.step(int(seconds * 1000) - 70, render=True).frames
-    sim.close()
+    frames = rendered_shake_clip(seconds)
     config, tracker = DetectorConfig(), MarkerTracker(19)
     bgr = [cv2.cvtColor(f.image, cv2.COLOR_RGB2BGR) for f in frames]
     detect_markers(bgr[0], config)  # warm-up (first OpenCV call allocates)

@@ -3,49 +3,17 @@ images over DDS from rig_sim (compared with rig_sim's projected truth, published
 name). Skipped, with the reason, when offscreen rendering is unavailable."""
 from __future__ import annotations
 
-import math
 
 import cv2
 import numpy as np
 import pytest
 
 from s2l_drivers.sim.sensors import rendering_available
+from s2l_drivers.sim.stepper import rendered_shake_clip
+from s2l_drivers.tracker import tracking_errors
 
 RENDER_OK, RENDER_WHY = rendering_available()
 needs_render = pytest.mark.skipif(not RENDER_OK, reason=f"offscreen rendering unavailable: {RENDER_WHY}")
-
-
-def tracking_errors(tracked: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Pixel errors of tracked (F, n, 2) vs projected truth (F, n, 2), NaN = invisible.
-
-    The tracker names markers from its own first full frame, the sim from a rest frame; both go
-    top to bottom, but two markers of a pair can swap. The id correspondence is fixed once from
-    the first frame (nearest truth marker) and then kept: an id that jumps to another marker
-    later shows up as a large error. Returns one error per marker visible in the truth; a marker
-    the tracker missed counts as inf."""
-    first = np.linalg.norm(tracked[0][:, None, :] - truth[0][None, :, :], axis=2)
-    perm = np.nanargmin(np.where(np.isnan(first), np.inf, first), axis=1)   # tracker id -> truth id
-    assert len(set(perm)) == len(perm), "tracker ids do not map one-to-one onto the markers"
-    err = np.linalg.norm(tracked - truth[:, perm, :], axis=2)
-    vis = ~np.isnan(truth[:, perm, 0])
-    return np.where(np.isnan(err), np.inf, err)[vis]
-
-
-def rendered_clip(seconds: float = 2.0):
-    """Camera arm holding the cross: grasp, then the shake; rendered frames + projected truth."""
-    from s2l_drivers.sim.params import SimParams
-    from s2l_drivers.sim.stepper import RigSim
-
-    sim = RigSim(SimParams.default("camera"), "cross", seed=0, noise=False)
-    sim.set_object(100, "coor1")
-    sim.set_targets(gripper=sim.gripper_closed)
-    sim.step(500)
-    sim.set_targets(shake=math.radians(14))
-    frames = sim.step(70, render=True).frames
-    sim.set_targets(shake=0.0)
-    frames += sim.step(int(seconds * 1000) - 70, render=True).frames
-    sim.close()
-    return frames
 
 
 @needs_render
@@ -53,7 +21,7 @@ def rendered_clip(seconds: float = 2.0):
 def test_camera_tracker_on_a_video_file_of_rendered_frames(ros, tmp_path):
     from s2l_msgs.msg import MarkerFrame
 
-    frames = rendered_clip()
+    frames = rendered_shake_clip()
     path = tmp_path / "rendered.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (640, 480))
     assert writer.isOpened()

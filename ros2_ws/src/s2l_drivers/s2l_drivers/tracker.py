@@ -91,6 +91,24 @@ class MarkerTracker:
         self.missing[:] = 0
 
 
+def tracking_errors(tracked: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Pixel errors of tracked (F, n, 2) positions against the projected truth (F, n, 2); NaN
+    marks an invisible marker. (The accuracy check of the tests and the benchmark.)
+
+    The tracker names markers from its own first full frame, the simulator from a rest frame;
+    both go top to bottom, but two markers of a pair can swap. The id correspondence is fixed
+    once from the first frame (nearest truth marker) and then kept: an id that jumps to another
+    marker later shows up as a large error. Returns one error per marker visible in the truth;
+    a marker the tracker missed counts as inf."""
+    first = np.linalg.norm(tracked[0][:, None, :] - truth[0][None, :, :], axis=2)
+    perm = np.nanargmin(np.where(np.isnan(first), np.inf, first), axis=1)   # tracker id -> truth id
+    if len(set(perm)) != len(perm):
+        raise ValueError("tracker ids do not map one-to-one onto the markers")
+    err = np.linalg.norm(tracked - truth[:, perm, :], axis=2)
+    vis = ~np.isnan(truth[:, perm, 0])
+    return np.where(np.isnan(err), np.inf, err)[vis]
+
+
 def open_video(source):
     """cv2.VideoCapture for a device index (int or digit string) or a video file path."""
     if isinstance(source, int) or (isinstance(source, str) and source.isdigit()):

@@ -381,6 +381,22 @@ class RigSim:
 
 
 # ------------------------------------------------------------------------------ regrasp table
+def rendered_shake_clip(seconds: float = 2.0) -> list:
+    """Rendered camera frames (with their projected marker truth) of the camera arm holding the
+    cross with 100 g at coor1: grasp, then the fixed shake. For checking the tracker on real
+    renderings (tests, benchmark); needs offscreen rendering."""
+    sim = RigSim(SimParams.default("camera"), "cross", seed=0, noise=False)
+    sim.set_object(100, "coor1")
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(500)
+    sim.set_targets(shake=math.radians(14))
+    frames = sim.step(70, render=True).frames
+    sim.set_targets(shake=0.0)
+    frames += sim.step(int(seconds * 1000) - 70, render=True).frames
+    sim.close()
+    return frames
+
+
 def side_servo_table(params: SimParams | None = None, container: str = "bar",
                      cells=range(-4, 5), max_angle: float = math.pi / 2, tol_m: float = 2e-4) -> dict:
     """Side-servo angle that displaces the gripper (grasp point) by n bar cells, for the rig as
