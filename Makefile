@@ -1,8 +1,9 @@
 # shake2learn — the two commands:
 #     make demo    run the main job on the simulated rig (set-up and build included)
 #     make test    run the whole test suite              (set-up and build included)
-# plus `make bench` (speed/memory targets), `make paper` (the paper's experiments in simulation),
-# `make build`, `make shell`, `make clean`.
+# plus `make demo-check` (the demo's claim over ten rig draws), `make bench` (speed/memory
+# targets), `make paper` (the paper's experiments in simulation), `make build`, `make shell`,
+# `make clean`.
 # Everything is set up on first use: .venv from requirements/, then a colcon build of ros2_ws.
 
 SHELL := /bin/bash
@@ -12,17 +13,26 @@ WS := ros2_ws
 RUN := scripts/s2l-run
 STAMP_ENV := $(VENV)/.s2l-installed
 STAMP_BUILD := $(WS)/install/.s2l-built
-# Run-time knobs: `make demo SCENARIO=...`, `make test PYTEST_ARGS="-k bags"`.
+# Run-time knobs: `make demo SCENARIO=... SEED=...`, `make demo-check SCENARIO=... REPEAT=...`,
+# `make test PYTEST_ARGS="-k bags"`.
 SCENARIO ?=
+SEED ?=
+REPEAT ?= 10
 PYTEST_ARGS ?=
+DEMO_ARGS = $(strip $(if $(SCENARIO),--scenario $(SCENARIO),) $(if $(SEED),--seed $(SEED),))
 
 # Rebuild when any package file changes (colcon itself is incremental).
 WS_SOURCES := $(shell find $(WS)/src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: demo test bench paper build env shell lock clean distclean
+.PHONY: demo demo-check test bench paper build env shell lock clean distclean
 
 demo: build
-	$(RUN) s2l-demo $(if $(SCENARIO),--scenario $(SCENARIO),)
+	$(RUN) s2l-demo $(DEMO_ARGS)
+
+# The demo's claim: REPEAT live runs (rig seeds SEED.., default 1..10) and their tally; exits
+# non-zero when the scenario's claim (config/scenarios.yaml `check`) does not hold.
+demo-check: build
+	$(RUN) s2l-demo $(DEMO_ARGS) --repeat $(REPEAT)
 
 test: build
 	$(RUN) python -m pytest tests $(PYTEST_ARGS)

@@ -1,20 +1,27 @@
-"""Smoke test of `s2l-paper --quick`: every stage runs through bags, the report states what it
-measured (numbers in README.md are the ones in results.json), figures are small PNGs."""
+"""Smoke test of `s2l-paper --quick` on two seed sets (the first through bags, the second in
+memory): every stage runs, the summary table holds every target row with its per-seed values
+and met / not met, the numbers in README.md are the ones in results.json, figures are small
+PNGs, every dataset is stated with its seed-set seed."""
 from __future__ import annotations
 
 import json
 
 import yaml
 
-from s2l_inference.offline import paper
+from s2l_inference.offline import paper, paper_targets as T
 
 
 def test_paper_quick_report(tmp_path):
     out = tmp_path / "report"
-    res = paper.run(out, quick=True, seed=3, keep_data=None, progress=False, command="s2l-paper --quick")
+    res = paper.run(out, quick=True, seed_sets=[3, 4], keep_data=None, progress=False,
+                    command="s2l-paper --quick --seed-sets 3 4")
     readme = (out / "README.md").read_text()
-    for section in ("## Task I", "## Task II", "## Task III", "## Figure 6A", "## Figure 6B", "## Datasets"):
+    for section in ("## Summary: the target table", "## Task I", "## Task II", "## Task III", "## Figure 6A",
+                    "## Figure 6B", "## Findings", "## Datasets", "## Run"):
         assert section in readme
+    assert readme.index("## Summary") < readme.index("## Task I")
+    assert f"Tuning seeds: {T.TUNING_SEEDS_TEXT}; evaluation seed sets: 3, 4" in readme
+    assert "indicative" in readme            # fewer than five seed sets
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == sorted(["task1_confusion.png", "task1_fisher.png", "task2_outputs.png", "task2_pls.png",
                            "task3.png", "fig6a.png", "fig6b.png"])
@@ -22,19 +29,49 @@ def test_paper_quick_report(tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 200_000
         assert f"]({p.name})" in readme
     saved = json.loads((out / "results.json").read_text())
-    # every dataset is stated with its seed, and its sim_params.yaml is there with that seed
-    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 11
+
+    # one row per line of the target table, each with one value per seed set, in the README
+    keys = [r["key"] for r in saved["rows"]]
+    assert keys == ["task1_bending", "task1_camera", "task1_am", "task2_pm2", "task2_pm3", "task2_interp",
+                    "task3", "fig6a", "fig6b", "tilt"]
+    for r in saved["rows"]:
+        assert len(r["per_seed"]) == 2 and isinstance(r["met"], bool)
+        line = next(l for l in readme.splitlines() if l.startswith(f"| {r['result']} |"))
+        assert r["simulated"] in line and ("**met**" if r["met"] else "**not met**") in line
+
+    # seed sets: the first through bags, the second in memory; seeds from the mapping
+    assert saved["sources"] == {"3": "bags", "4": "memory"}
+    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22
     for ds in saved["datasets"]:
+        assert ds["seed"] == T.dataset_seed(ds["seed_set"], ds["key"])
         meta = yaml.safe_load((out / "datasets" / f"{ds['name']}.yaml").read_text())
         assert meta["seed"] == ds["seed"] and meta["n_trials"] == ds["n_trials"]
         assert f"| {ds['seed']} |" in readme
-    assert saved["datasets"][0]["seed"] == 3
-    # the tables carry the measured counts
-    for row in res["task1"]["rows"]:
-        assert f"{row['raw_mean']:.1f}/{row['total']}" in readme
-    assert res["task2"]["pm2_summary"]["counts"] in readme
-    d = res["task3"]["demo"]
-    assert f"{d['tilt_first']:.2f} deg" in readme and f"{d['tilt_second']:.2f} deg" in readme
-    # the regrasp really moved the grasp toward the inferred side and changed the tilt
-    assert abs(d["regrasp_cells"]) == 2 and d["tilt_first"] != d["tilt_second"]
-    assert "s2l-paper --quick" in readme
+    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3} == {"bags"}
+    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 4} == {"memory"}
+
+    # the row values are the per-seed-set results
+    s3, s4 = res["sets"]["3"], res["sets"]["4"]
+    t2 = next(r for r in res["rows"] if r["key"] == "task2_pm2")
+    assert t2["values"]["summary"] == [s3["task2"]["pm2_summary"]["correct"], s4["task2"]["pm2_summary"]["correct"]]
+    tilt = next(r for r in res["rows"] if r["key"] == "tilt")
+    assert tilt["values"]["first"] == [s3["task3"]["demo"]["static_first"], s4["task3"]["demo"]["static_first"]]
+    # the demo's regrasp really moved the grasp and changed the tilt; its tilts are in the README
+    for s in (s3, s4):
+        d = s["task3"]["demo"]
+        assert abs(d["regrasp_cells"]) == 2 and d["tilt_first"] != d["tilt_second"]
+        # its readout is trained on both sides (a +3-only readout would answer +3.00 every time)
+        assert d["train_labels"] == {"-3": 3, "+3": 3} and abs(d["ybar"] - 3.0) > 1e-6
+        assert f"{d['tilt_first']:.2f} deg" in readme and f"{d['static_first']:.2f} deg" in readme
+    assert "s2l-paper --quick --seed-sets 3 4" in readme
+    assert saved["findings"] and saved["findings"][0].startswith(f"{sum(r['met'] for r in saved['rows'])} of 10")
+
+
+def test_paper_cli_refuses_bad_seed_sets(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as e:
+        paper.main(["--out", "/nonexistent", "--seed-sets", "1", "1"])
+    assert e.value.code == 2 and "given twice" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        paper.main(["--out", "/nonexistent", "--seed", "1", "--seed-sets", "2"])

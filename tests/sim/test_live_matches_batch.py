@@ -92,7 +92,7 @@ def data():
     with BatchSimulator(p, "bar") as b:
         train = b.simulate([TrialSpec.make("bar", MASS_G, l) for l in ["-3", "+3"] * 8], seed=2)
         ref = b.simulate([TrialSpec.make("bar", MASS_G, "+3")] * 16, seed=5)
-    live = {lab: [live_trial(p, lab, s) for s in (7, 8)] for lab in ("+3", "-3")}
+    live = {lab: [live_trial(p, lab, s) for s in (7, 8)] for lab in ("+3", "-3", "+4")}
     return p, train, ref, live
 
 
@@ -126,10 +126,9 @@ def test_live_window_statistics_fall_within_the_batch_spread(data):
         z_std = (w.std(axis=0) - std.mean(axis=0)) / std.std(axis=0)
         # 12 channels x 2 trials against a 16-trial spread: |z| < 4 is the "within the spread"
         assert np.all(np.abs(z_mean) < 4.0), np.round(z_mean, 2)
-        # (5, not 4: the batch trials still start from the Newton rest pose, off the chattering
-        # shake servo's mean, and with timing.load_age_s != the live grasp-to-shake time; both
-        # are batch-side, ~0.04 V on gauge_m1_c. Tighten to 4 once the batch start is fixed.)
-        assert np.all(np.abs(z_pose) < 5.0), np.round(z_pose, 2)
+        # batch trials start at their grasp like the live ones (the swing, sag and creep of the
+        # grasp-to-shake time are simulated), so the pose is within the batch spread too
+        assert np.all(np.abs(z_pose) < 4.0), np.round(z_pose, 2)
         assert np.all(np.abs(z_std) < 4.0), np.round(z_std, 2)
         f = dominant_hz(w)
         assert np.all((f >= freq.min(axis=0) - 0.34) & (f <= freq.max(axis=0) + 0.34)), (f, freq)
@@ -140,9 +139,57 @@ def test_readout_trained_on_batch_decodes_live_trials(data):
     ro = Readout("summary").fit_labels([d.window_gauges().astype(float) for d in train],
                                        [d.spec.label for d in train], "bar")
     y_batch = ro.predict([d.window_gauges().astype(float) for d in ref])[:, 0]
-    for lab, trials in live.items():
+    for lab, trials in ((k, v) for k, v in live.items() if k in ("+3", "-3")):
         y = ro.predict([tr["window"] for tr in trials])[:, 0]
         decoded = ro.decode(ro.predict([tr["window"] for tr in trials]), candidates=["-3", "+3"]).labels
         assert list(decoded) == [lab] * len(trials), (lab, y)
         if lab == "+3":   # as far from the decision boundary as the batch trials are
             assert y.min() > np.percentile(y_batch, 5) - 2 * y_batch.std(), (y, y_batch)
+
+
+def test_the_unseen_offset_decodes_live_as_in_batch(data):
+    """Task III's extrapolation: a readout trained on batch -3/+3 puts live +4 trials where it
+    puts batch +4 trials (the same grasp, swing and creep before the shake, both ways)."""
+    p, train, _, live = data
+    ro = Readout("summary").fit_labels([d.window_gauges().astype(float) for d in train],
+                                       [d.spec.label for d in train], "bar")
+    with BatchSimulator(p, "bar") as b:
+        ref4 = b.simulate([TrialSpec.make("bar", MASS_G, "+4")] * 16, seed=6, sensors=("gauges",))
+    y_batch = ro.predict([d.window_gauges().astype(float) for d in ref4])[:, 0]
+    y_live = ro.predict([tr["window"] for tr in live["+4"]])[:, 0]
+    lo, hi = y_batch.mean() - 3 * y_batch.std(), y_batch.mean() + 3 * y_batch.std()
+    assert np.all((y_live > lo) & (y_live < hi)), (y_live, y_batch)
+    assert np.all(y_live > 0), y_live   # the heavy side (how far: make paper, make demo-check)
+
+
+def test_nominal_live_trial_is_the_batch_trial():
+    """Without variability a step-wise trial (grasp, lift, 1 s to the shake, impulse) and a batch
+    trial of the same spec are the same physics: the batch starts at its grasp too, takes the
+    weight on in the same lift stages and simulates the swing and creep before the shake."""
+    p = SimParams.default("bending")
+    with BatchSimulator(p, "bar") as b:
+        (bt,) = b.simulate([TrialSpec.make("bar", MASS_G, "+4", params=p)], seed=0, nominal=True,
+                           sensors=("gauges",))
+    wb = bt.window_gauges().astype(float)
+    sim = RigSim(p, "bar", seed=0, noise=False)
+    sim.set_object(MASS_G, "+4")
+    sim.step(2000)
+    sim.set_targets(gripper=sim.gripper_closed)
+    while not sim.holding:
+        sim.step(1)
+    sim.step(int(round((p.timing.load_age_s + p.timing.rest_s) / sim.dt)))
+    ev = sim.start_impulse()
+    out = sim.step(ev.window_end_sample - sim.sample + 5)
+    sim.close()
+    i0 = ev.shake_end_sample - out.first_sample_index
+    wl = out.gauges[i0:i0 + 3000].astype(float)
+    np.testing.assert_allclose(wl.mean(axis=0), wb.mean(axis=0), atol=0.05)
+    np.testing.assert_allclose(wl.std(axis=0), wb.std(axis=0), rtol=0.15)
+
+
+def test_the_lift_hands_the_weight_over_in_stages():
+    t = SimParams.default("bending").timing
+    n = int(round(t.lift_s / t.timestep))
+    s = t.lift_support(np.arange(n + 5))
+    assert s[0] == pytest.approx(7 / 8) and s[n - 1] == 0.0 and np.all(s[n:] == 0.0)
+    assert np.all(np.diff(s) <= 0) and len(np.unique(s)) == 8

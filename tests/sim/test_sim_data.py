@@ -56,9 +56,13 @@ def test_markers_and_gauges_shapes_and_order(bend):
     w = t.window_markers()
     assert w.shape == (90, 38)  # 3 s at 30 Hz, 19 markers x (x, y)
     assert t.markers_visible.all()
-    # ids are ordered top to bottom: mean image y increases with the id
+    # ids are ordered top to bottom: mean image y increases with the id. The markers sit in pairs
+    # at equal heights; the arm bent by the payload (and its creep) tilts a pair by a few px, so
+    # pair to pair y grows by ~20 px while within a pair it may fall a little
     y = np.nanmean(t.markers_xy[:, 1::2], axis=0)
-    assert np.all(np.diff(y) > -3.0), y
+    pairs = y[:18].reshape(9, 2)
+    assert np.all(np.abs(np.diff(pairs, axis=1)) < 6.0), pairs
+    assert np.all(np.diff(pairs.mean(axis=1)) > 10.0) and y[18] > pairs[-1].max(), y
     assert 0 < np.nanmin(t.markers_xy[:, 0::2]) and np.nanmax(t.markers_xy[:, 0::2]) < 640
     assert t.window_gauges().shape == (3000, 9)
 
@@ -214,14 +218,20 @@ def test_stepper_grasp_shake_regrasp(bend):
     second = sim.truth()
     assert second["label"] == "+2"
     assert second["tilt_deg"] == pytest.approx(21.51, abs=2.0)
-    # the side servos bend the arm toward their side (lowest module's bend_y changes sign)
+    # the side servos bend the arm toward their side (lowest module's bend_y changes sign); the
+    # module's total bending (elastic + creep hinge, what its gauges see)
+    n = bend.arm.n_modules
+    total_bend_y = lambda: sim.d.sensordata[sim.rig.layout.joints][3 * (n - 1) + 1]  # noqa: E731
+    rest = total_bend_y()
     sim.set_targets(bend_left=1.2)
     sim.step(1500)
-    left = sim.d.qpos[sim.rig.module_qpos[-1, 1]]
+    left = total_bend_y()
     sim.set_targets(bend_left=0.0, bend_right=1.2)
     sim.step(2500)
-    right = sim.d.qpos[sim.rig.module_qpos[-1, 1]]
-    assert left * right < 0 and abs(left - right) > 0.05
+    right = total_bend_y()
+    # each side moves the bend its way, by more than 0.05 rad (the creeping creases follow slowly:
+    # after 2.5 s the right pull has not yet undone all of the left bend's creep)
+    assert left - rest > 0.05 and left - right > 0.05, (rest, left, right)
 
 
 def test_rendering_or_clear_unavailable(bend):

@@ -22,8 +22,9 @@ def cross_rig(bend_params):
 
 
 def module_bend(rig, spec):
-    _, _, q = rest_state(rig, spec)
-    return q[rig.module_qpos]  # (n_modules, 3): bend_x, bend_y, twist
+    """(n_modules, 3) total bend_x, bend_y, twist at rest (elastic + creep hinge: what the gauges see)."""
+    _, d, _ = rest_state(rig, spec)
+    return d.sensordata[rig.layout.joints].reshape(-1, 3).copy()
 
 
 @pytest.mark.parametrize("label", ["coor1", "coor2", "coor3", "coor4"])
@@ -36,8 +37,12 @@ def test_static_bending_bias_points_toward_com(cross_rig, label):
     u = np.array(CROSS_DIRECTIONS[label])
     along = d @ u
     across = d @ np.array([-u[1], u[0]])
-    assert np.all(along > 1e-3), (label, d)
-    assert np.all(np.abs(across) < 0.05 * along), (label, d)
+    # the arm hangs like a chain: the modules below the top bend toward the COM, most at the
+    # bottom; the top module, nearly unloaded once the chain swings the COM under the mount,
+    # may counter-bend a little (the compliant, creeping arm takes an S shape)
+    assert np.all(along[1:] > 1e-3) and np.all(np.diff(along) > 0), (label, d)
+    assert abs(along[0]) < 0.1 * along[-1], (label, d)
+    assert np.all(np.abs(across) < 0.05 * along.max()), (label, d)
 
 
 @pytest.mark.parametrize("axis_deg, rtol", [(90.0, 1e-6), (None, 5e-3)])

@@ -52,7 +52,10 @@ reposition:
 
 settle_s: 0.25                    # wait after each motion before the next state [s]
 ringdown_s: 3.0                   # RINGDOWN lasts this long after SHAKE_END (the readout window) [s]
-final_settle_s: 2.0               # extra wait after the last LIFT: the tilt after the regrasp is read at rest [s]
+# extra wait after the last LIFT before the tilt after the regrasp is read [s]: 3.5 s reads it
+# about 4.3 s after its grasp, as the tilt before is read (end of the ringdown): the creases
+# still creep toward the static tilt for several seconds, so the same time makes the two comparable
+final_settle_s: 3.5
 
 timeouts:                         # every state has one [s]; on expiry -> ABORT (safe hold)
   STANDBY: 5.0

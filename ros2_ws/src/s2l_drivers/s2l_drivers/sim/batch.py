@@ -2,7 +2,11 @@
 
 A trial is ``params.timing.nstep`` physics steps (1 ms each = one gauge sample)::
 
-    0 .. rest            the arm at rest (its static equilibrium + residual motion)
+    (before 0)           the grasp: the arm at its unloaded rest with the container level in the
+                         fingers (+ the approach's residual sway); the payload's weight comes on,
+                         the arm swings, sags and creeps for the grasp-to-shake time
+                         (timing.load_age_s, the draw's) -- simulated, not recorded
+    0 .. rest            the arm still settling from the grasp
     shake_start_step     SHAKE_START: the impulse command starts (servo latency follows)
     shake_end_step       SHAKE_END: the impulse profile is over, the servo holds still
     window_start_step    shake_end_step + window_delay
@@ -33,7 +37,8 @@ from . import _gl  # noqa: F401
 import mujoco
 from mujoco import rollout as mj_rollout
 
-from .model import RigModel, equilibrium_jacobian, static_equilibrium, static_equilibrium_chord
+from .model import (RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium,
+                    static_equilibrium_chord)
 from .params import SimParams, TrialSpec, _check
 from .sensors import GaugeModel, PinholeCamera, marker_order
 from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
@@ -174,18 +179,58 @@ class BatchSimulator:
         # small): one forward pass per iteration instead of nv + 1
         return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
 
-    def partial_creep(self, q: np.ndarray, dr: TrialDraws) -> np.ndarray:
-        """The rest pose ``load_age`` after the payload was loaded: the elastic hinges carry the
-        load, the creep hinges have crept 1 - exp(-age / tau) of their way (standard linear solid
-        under a step load), so the arm keeps creeping slowly during the trial."""
-        cq = self.rig.creep_qpos
-        if cq is None:
-            return q
-        a = self.params.arm
-        age = self.params.timing.load_age_s if dr.load_age_s is None else dr.load_age_s
-        q = q.copy()
-        q[cq.ravel()] *= 1.0 - math.exp(-age / a.creep_tau_s)
-        return q
+    def unloaded_equilibrium(self, m: mujoco.MjModel, spec: TrialSpec) -> np.ndarray:
+        """Rest qpos of trial model m *before the grasp*: the arm hanging with the container
+        weightless in the open fingers (set down, as at the moment the gripper closes). Chord
+        Newton from the nominal rig's unloaded pose (cached per grasp geometry)."""
+        key = ("unloaded", spec.label if spec.container == "cross" else "", spec.grasp_cell, spec.radius)
+        d = self._datas[0]
+        mu = m.__copy__()
+        set_holding_masses(self.rig, mu, False, spec)
+        hit = self._eq_cache.get(key)
+        if hit is None:
+            m0 = self.rig.trial_model(spec)
+            set_holding_masses(self.rig, m0, False, spec)
+            q0 = static_equilibrium(m0, d, self.rest_ctrl())
+            hit = self._eq_cache[key] = (q0, equilibrium_jacobian(m0, d, self.rest_ctrl(), q0))
+        q0, j0 = hit
+        return static_equilibrium_chord(mu, d, self.rest_ctrl(), q0, j0)
+
+    def _lift(self, models: list, states: np.ndarray) -> tuple[np.ndarray, int]:
+        """Roll the trials through the lift stages in which the table still carries part of the
+        container's weight (gravity compensation = TimingParams.lift_support). Returns the states
+        after them and how many steps they took (every trial the same)."""
+        t = self.params.timing
+        n = int(round(t.lift_s / t.timestep))
+        support = t.lift_support(np.arange(n))
+        b = self.rig.container_body
+        done = 0
+        while done < n and support[done] > 0:
+            k = done + int(np.sum(support[done:] == support[done]))   # end of this stage
+            staged = []
+            for m in models:
+                mg = m.__copy__()
+                mg.body_gravcomp[b] = support[done]
+                staged.append(mg)
+            out = np.empty((len(models), k - done, self.rig.nstate))
+            ctrl = np.tile(self.rest_ctrl(), (len(models), k - done, 1))
+            self._pool.rollout(staged, self._datas, states, ctrl, nstep=k - done, state=out)
+            states = out[:, -1].copy()
+            done = k
+        return states, done
+
+    def grasp_steps(self, dr: TrialDraws) -> int:
+        """Steps from the grasp (the payload's weight comes on the arm) to the trial's first
+        sample: the grasp-to-shake time of the primitives (timing.load_age_s, the draw's)."""
+        t = self.params.timing
+        age = t.load_age_s if dr.load_age_s is None else dr.load_age_s
+        return int(round(min(age, self.max_load_age_s) / t.timestep))
+
+    @property
+    def max_load_age_s(self) -> float:
+        """The longest grasp-to-shake time simulated (3 std above the nominal one)."""
+        t, v = self.params.timing, self.params.variability
+        return t.load_age_s + 3.0 * v.load_age_jitter_s
 
     def frame_grid(self, start_sample: int, nstep: int) -> tuple[np.ndarray, np.ndarray]:
         """Global camera frames whose exposure step lies in [start, start + nstep)."""
@@ -225,16 +270,21 @@ class BatchSimulator:
         for c0 in range(0, len(specs), chunk):
             part = specs[c0:c0 + chunk]
             idx = [first_index + c0 + j for j in range(len(part))]
-            draws = [nominal_draws(p) if nominal else trial_draws(p, self.build, seed, i) for i in idx]
-            models, states, ctrls, marks = [], [], [], None
+            draws = [nominal_draws(p) if nominal else trial_draws(p, self.build, seed, i, self.container)
+                     for i in idx]
+            models, states, ctrls, pres = [], [], [], []
+            npre = int(round(self.max_load_age_s / p.timing.timestep))
             for spec, dr in zip(part, draws):
                 _check(spec.container == self.container,
                        f"trial container {spec.container!r} != simulator's {self.container!r}")
                 m = self.rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale,
                                          dr.grasp_offset, dr.yaw_rad)
-                q = self.equilibrium(m, spec)
+                # The trial starts where the live one does: at the grasp, the arm at its unloaded
+                # rest with the container level in the fingers, the sway the approach left, and
+                # the creases unloaded; the payload's weight comes on and the arm swings, sags and
+                # creeps for the grasp-to-shake time (pre) before the trial's first sample.
+                q = self.unloaded_equilibrium(m, spec)
                 d = self._datas[0]
-                q = self.partial_creep(q, dr)
                 d.qpos[:] = q
                 d.qvel[:] = 0
                 d.qpos[self.rig.module_qpos.ravel()] += dr.dq0.ravel()
@@ -243,36 +293,45 @@ class BatchSimulator:
                 d.ctrl[:] = self.rest_ctrl()
                 st = np.empty(self.rig.nstate)
                 mujoco.mj_getState(m, d, st, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+                pre = self.grasp_steps(dr)
                 shake, s0, s1 = impulse_command(p, dr, nstep)
-                ctrl = np.empty((nstep, m.nu))
+                ctrl = np.empty((npre + nstep, m.nu))
                 ctrl[:] = self.rest_ctrl()
-                ctrl[:, 0] = shake
+                ctrl[pre:pre + nstep, 0] = shake
                 models.append(m)
                 states.append(st)
                 ctrls.append(ctrl)
+                pres.append(pre)
+            # the lift: the container's weight comes on the arm in stages (the table carries the
+            # rest), each stage a short rollout from the previous one's last state
+            states, lifted = self._lift(models, np.asarray(states))
             # Output buffers are reused across calls: fresh ones (~250 MB per 64 trials) cost
             # more in page faults than a good part of the physics.
             n = len(models)
-            if self._out is None or self._out[0].shape[0] < n or self._out[0].shape[1] != nstep:
-                self._out = (np.empty((n, nstep, self.rig.nstate)), np.empty((n, nstep, models[0].nsensordata)))
+            ctrls = [c[lifted:] for c in ctrls]
+            pres = [pp - lifted for pp in pres]
+            ntot = npre - lifted + nstep
+            if self._out is None or self._out[0].shape[0] < n or self._out[0].shape[1] != ntot:
+                self._out = (np.empty((n, ntot, self.rig.nstate)), np.empty((n, ntot, models[0].nsensordata)))
             state_out, sens_out = self._out[0][:n], self._out[1][:n]
-            self._pool.rollout(models, self._datas, np.asarray(states), np.asarray(ctrls), nstep=nstep,
+            self._pool.rollout(models, self._datas, np.asarray(states), np.asarray(ctrls), nstep=ntot,
                                state=state_out, sensordata=sens_out)
             sens = sens_out
             for j, (spec, dr) in enumerate(zip(part, draws)):
-                yield self._postprocess(idx[j], spec, dr, sens[j], ctrls[j],
-                                        start_sample + (c0 + j) * nstep, sensors, nominal)
+                pre = pres[j]
+                yield self._postprocess(idx[j], spec, dr, sens[j, pre:pre + nstep], ctrls[j][pre:pre + nstep],
+                                        start_sample + (c0 + j) * nstep, sensors, nominal, pre)
             if progress is not None:
                 progress(len(part))
 
     # ------------------------------------------------------------------ sensors
     def _postprocess(self, index: int, spec: TrialSpec, dr: TrialDraws, sd: np.ndarray,
-                     ctrl: np.ndarray, s0: int, sensors: set, nominal: bool) -> TrialData:
+                     ctrl: np.ndarray, s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
         p, lay, rig = self.params, self.rig.layout, self.rig
         t = p.timing
         nstep = sd.shape[0]
         dt = t.timestep
-        tt = np.arange(nstep) * dt
+        tt = (np.arange(nstep) + pre) * dt   # sensor drift counts from the grasp (as live)
         rng = np.random.default_rng(dr.noise_seed)
         n = p.arm.n_modules
         gauges = None
@@ -287,7 +346,7 @@ class BatchSimulator:
         if "markers" in sensors:
             pts = sd[fsteps][:, lay.markers].reshape(len(fsteps), -1, 3)[:, self.marker_perm]
             uv, front = self.camera.project(pts)
-            ft = fsteps * dt
+            ft = (fsteps + pre) * dt   # the tracker's drift counts from the grasp (as live)
             uv = uv + dr.cam_shift + dr.cam_drift * ft[:, None, None] + dr.cam_marker_offset[self.marker_perm]
             if not nominal:
                 uv = uv + p.camera.pixel_noise_px * rng.standard_normal(uv.shape)

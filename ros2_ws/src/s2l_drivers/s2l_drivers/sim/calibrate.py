@@ -15,6 +15,16 @@ Task III tilt (``tune_tilt``)
     The grasp pitch stiffness and the bar's own mass that make the demo tilt 43.15 deg after the
     first grasp (60 g at o=+4, grasp at the bar's centre) and 21.51 deg after the regrasp by
     ``params.regrasp_cells`` toward the payload (o=+2).
+
+Joint calibration (``s2l-sim calibrate --fit``)
+    Every result of the paper at once (:mod:`.paper_targets`): a few physical and variability
+    parameters (:data:`FIT_PARAMETERS`) are fitted with scipy's Nelder-Mead against the whole
+    target table, each candidate measured as the mean over *tuning* seed sets (dataset seeds
+    >= 900000, never used by ``make paper``), with the Task III tilt re-tuned for each candidate.
+    Every candidate tried is appended to a JSON-lines record; a second run with the same record
+    replays it (deterministic) and goes on where the first stopped. The result is written as the
+    calibrated default parameter file (``config/sim_calibrated.yaml``, read by
+    ``SimParams.default``).
 """
 
 from __future__ import annotations
@@ -22,18 +32,17 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
+from typing import Callable, Sequence
 
 import numpy as np
 
 from .batch import BatchSimulator
+from .paper_targets import PAPER_TASK1, PAPER_TILT as TILT_TARGETS
+from .paper_targets import TUNING_SEED_MIN as TUNING_SEED_BASE  # tuning dataset seeds are >= this
 from .params import CROSS_LABELS, SimParams, TrialSpec
 
-PAPER_TASK1 = {  # sensing -> mass [g] -> (correct, total)
-    "bending": {100: (78, 80), 40: (68, 80), 20: (54, 80)},
-    "camera": {100: (44, 48), 40: (44, 48), 20: (41, 48)},
-}
 PER_CLASS = {"bending": 20, "camera": 12}
-TILT_TARGETS = (43.15, 21.51)
 
 
 def _readout_api():
@@ -79,7 +88,7 @@ def task1(sensing: str, mass_g: float, seed: int, params: SimParams | None = Non
     return out
 
 
-def calibration_table(seeds=(1, 2, 3, 4, 5), masses=(100, 40, 20), params_by_sensing=None,
+def calibration_table(seeds=(900001, 900002, 900003, 900004, 900005), masses=(100, 40, 20), params_by_sensing=None,
                       file=sys.stdout) -> list[dict]:
     """Print paper vs simulation; the simulated counts are the mean over ``seeds`` datasets."""
     rows = []
@@ -138,14 +147,337 @@ def tune_tilt(params: SimParams | None = None) -> tuple[float, float, tuple[floa
     return k, bm, tilts(k, bm)
 
 
+# --------------------------------------------------------------------------------------------
+# The whole target table on simulated trials (no bags: the same windows the bag path cuts)
+# --------------------------------------------------------------------------------------------
+BAR_LABELS_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
+TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
+FIG6B_WINDOWS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
+BAR_MASS_G = 60.0
+
+
+def tuning_seed(seed_set: int, k: int) -> int:
+    """Dataset seed of dataset ``k`` of tuning seed set ``seed_set`` (>= TUNING_SEED_BASE)."""
+    return TUNING_SEED_BASE + 100 * int(seed_set) + int(k)
+
+
+def _trials(sim: BatchSimulator, specs, seed: int, sensing: str = "bending", full: bool = False):
+    """Readout-core Trials of simulated trials: the 3 s window from SHAKE_END (``full``: the whole
+    ringdown from SHAKE_END, for window sweeps), labelled."""
+    from s2l_inference.core import Trial
+    which = ("gauges",) if sensing == "bending" else ("markers",)
+    out = []
+    for i, t in enumerate(sim.simulate(specs, seed=seed, sensors=which)):
+        if sensing == "bending":
+            d = t.gauges[t.shake_end_step:] if full else t.window_gauges()
+            fs = 1.0 / sim.params.timing.timestep
+        else:
+            d = t.window_markers()
+            fs = sim.params.camera.rate_hz
+        out.append(Trial(np.asarray(d, np.float64), fs, trial_id=f"{seed}-{i}", label=specs[i].label))
+    return out
+
+
+def task1_metrics(sims: dict, seed_set: int, masses=(100, 40, 20)) -> dict:
+    """Task I raw balanced LOO accuracy and the spectral Fisher area A_m per sensing and mass."""
+    from s2l_inference.core import balanced_loo, spectral_fisher_ratio
+    out = {}
+    for sensing, sim in sims.items():
+        p = sim.params
+        for k, m in enumerate(masses):
+            specs = [TrialSpec.make("cross", m, lab, params=p) for _ in range(PER_CLASS[sensing])
+                     for lab in CROSS_LABELS]
+            tr = _trials(sim, specs, tuning_seed(seed_set, k + (10 if sensing == "camera" else 0)), sensing)
+            res = balanced_loo(tr, None, "cross", representation="raw")
+            out[f"t1_{sensing}_{m:g}"] = res.correct / res.total
+            fr = spectral_fisher_ratio(tr, [s.label for s in specs], tr[0].sample_rate)
+            out[f"A_{sensing}_{m:g}"] = fr.area(0.0, 15.0)
+    return out
+
+
+def bar_metrics(sim: BatchSimulator, seed_set: int) -> dict:
+    """Task II (+-2, +-3 LOO, interpolation), Task III (+4 from +-3) and Fig. 6A/6B on the bar."""
+    from s2l_inference.core import leave_one_out, train_test_by_label, window_sweep
+    p = sim.params
+
+    def specs(labels, n):
+        return [TrialSpec.make("bar", BAR_MASS_G, lab, params=p) for _ in range(n) for lab in labels]
+
+    def seed(k):
+        return tuning_seed(seed_set, 50 + k)
+
+    out = {}
+    t2, t3 = _trials(sim, specs(["-2", "+2"], 6), seed(0)), _trials(sim, specs(["-3", "+3"], 6), seed(1))
+    for key, tr in (("pm2", t2), ("pm3", t3)):
+        for rep in ("raw", "summary"):
+            out[f"t2_{key}_{rep}"] = leave_one_out(tr, None, "bar", representation=rep,
+                                                   candidates=TASK2_CANDIDATES).correct
+    for rep in ("raw", "summary"):
+        out[f"t2_interp_{rep}"] = train_test_by_label(t3 + t2, None, "bar", ["-3", "+3"], TASK2_CANDIDATES,
+                                                      representation=rep, candidates=TASK2_CANDIDATES).correct
+    tr3 = _trials(sim, specs(["-3", "+3"], 14), seed(2))
+    te3 = _trials(sim, specs(["+4"], 10), seed(3))
+    res = train_test_by_label(tr3 + te3, None, "bar", ["-3", "+3"], ["+4"], representation="summary",
+                              candidates=BAR_LABELS_ALL)
+    yb = res.outputs[:, 0]
+    out.update(t3_ybar=float(yb.mean()), t3_heavy=int((yb > 2.5).sum()),
+               t3_exact=int(sum(x == "+4" for x in res.predicted)))
+    tr6, te6 = _trials(sim, specs(["-3", "-1", "+1", "+3"], 6), seed(4)), _trials(sim, specs(["-2", "+2"], 8), seed(5))
+    res = train_test_by_label(tr6 + te6, None, "bar", ["-3", "-1", "+1", "+3"], ["-2", "+2"], representation="summary")
+    out["f6a_exact"] = res.exact_cell_accuracy(cells=range(-3, 4)).accuracy
+    out["f6a_sigma"] = max(r.std for r in res.regression().values())
+    p6 = p.copy()
+    p6.timing.ringdown_s = p6.timing.window_s = max(FIG6B_WINDOWS)
+    with BatchSimulator(p6, "bar", nthread=sim.nthread) as s6:
+        full = _trials(s6, specs(TASK2_CANDIDATES, 10), seed(6), full=True)
+    rows = window_sweep(full, None, "bar", FIG6B_WINDOWS, protocol=leave_one_out, representation="summary",
+                        candidates=TASK2_CANDIDATES)
+    out["f6b_windows"] = list(FIG6B_WINDOWS)
+    out["f6b_acc"] = [r.correct / r.total for r in rows]
+    return out
+
+
+def static_tilts(p: SimParams) -> tuple[float, float]:
+    """Static tilt [deg] with 60 g at o = +4 (grasp at the centre) and after the regrasp."""
+    from .model import RigModel
+    from .physics import static_tilt_deg
+    rig = RigModel(p, "bar")
+    s = p.regrasp_cells
+    return (static_tilt_deg(rig, TrialSpec.make("bar", BAR_MASS_G, "+4", params=p)),
+            static_tilt_deg(rig, TrialSpec.make("bar", BAR_MASS_G, f"{4 - s:+g}", grasp_cell=s, params=p)))
+
+
+def table_metrics(p_bending: SimParams, p_camera: SimParams, seed_sets: Sequence[int],
+                  progress: Callable[[str], None] | None = None) -> list[dict]:
+    """The metrics of :mod:`.paper_targets` for each tuning seed set."""
+    t1, t2 = static_tilts(p_bending)
+    rows = []
+    with BatchSimulator(p_bending, "cross") as sb, BatchSimulator(p_camera, "cross") as sc, \
+            BatchSimulator(p_bending, "bar") as sbar:
+        for s in seed_sets:
+            m = {"tilt_first": t1, "tilt_second": t2}
+            m.update(task1_metrics({"bending": sb, "camera": sc}, s))
+            m.update(bar_metrics(sbar, s))
+            rows.append(m)
+            if progress:
+                progress(f"seed set {s} done")
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Joint calibration
+# --------------------------------------------------------------------------------------------
+#: (dotted parameter, lower, upper): what the joint calibration fits. Everything else keeps its
+#: documented value. Each is physical (docs/simulation.md says why):
+FIT_PARAMETERS = (
+    ("variability.gauge_offset_v", 0.03, 0.6),              # per-trial bridge offset [V]
+    ("variability.cross_grasp_position_jitter", 0.001, 0.015),  # grasp scatter on the cross [m]
+    ("arm.creep_fraction", 0.3, 6.0),                       # delayed / instantaneous crease compliance
+    ("arm.creep_tau_s", 0.8, 6.0),                          # crease retardation time [s]
+    ("variability.residual_angle_rad", 0.0005, 0.004),      # sway left by grasp + lift [rad] (rate 10x per s)
+    ("variability.gauge_drift_v_per_s", 0.0003, 0.004),     # bridge drift during a trial [V/s]
+    ("arm.drag_rate", 0.05, 0.4),                           # viscous medium: the ringdown's time scale
+    ("variability.grasp_position_jitter", 0.0003, 0.003),   # grasp scatter on the bar's adapters [m]
+    ("variability.container_yaw_jitter_deg", 0.5, 6.0),     # yaw of the container in the fingers [deg]
+    ("variability.camera_shift_px", 0.1, 2.0),              # per-trial image shift (tripod, tracker) [px]
+    ("variability.camera_outlier_px", 1.0, 20.0),           # a bad camera trial's extra shift [px]
+)
+CALIBRATED_FILE = "config/sim_calibrated.yaml"
+FAILED_LOSS = 1.0e6   #: the loss of a candidate the simulator cannot run (recorded with the reason)
+
+
+def _set(p: SimParams, dotted: str, value: float) -> None:
+    sec, name = dotted.split(".")
+    setattr(getattr(p, sec), name, float(value))
+    if dotted == "variability.residual_angle_rad":  # the sway's rate: the same sway at ~1.6 Hz
+        p.variability.residual_rate_rad_s = 10.0 * float(value)
+
+
+def _get(p: SimParams, dotted: str) -> float:
+    sec, name = dotted.split(".")
+    return float(getattr(getattr(p, sec), name))
+
+
+def candidate(values: Sequence[float], base: dict | None = None) -> tuple[SimParams, SimParams]:
+    """(bending, camera) parameter sets with the fitted values and the Task III tilt re-tuned."""
+    out = []
+    for arm in ("bending", "camera"):
+        p = SimParams.default(arm, calibrated=False) if base is None else SimParams.from_dict(base[arm])
+        for (name, _lo, _hi), v in zip(FIT_PARAMETERS, values):
+            _set(p, name, v)
+        out.append(p)
+    k, bm, _ = tune_tilt(out[0])
+    for p in out:
+        p.arm.grasp_pitch_stiffness, p.container.bar_mass = float(k), float(bm)
+    return out[0], out[1]
+
+
+class CalibrationRecord:
+    """Append-only JSON-lines record of every candidate tried (resumable: a candidate already in
+    the record is not simulated again)."""
+
+    def __init__(self, path):
+        import json
+        self.path = Path(path)
+        self.rows: dict = {}
+        if self.path.exists():
+            for line in self.path.read_text().splitlines():
+                if line.strip():
+                    r = json.loads(line)
+                    self.rows[self.key(r["values"])] = r
+
+    @staticmethod
+    def key(values: Sequence[float]) -> str:
+        return ",".join(f"{float(v):.6g}" for v in values)
+
+    def get(self, values):
+        return self.rows.get(self.key(values))
+
+    def add(self, row: dict) -> None:
+        import json
+        self.rows[self.key(row["values"])] = row
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self.path.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+
+
+def evaluate_candidate(values, seed_sets, record: CalibrationRecord | None = None) -> dict:
+    """Loss and mean metrics of one candidate (from the record if it was tried before)."""
+    from .paper_targets import mean_metrics, total_loss
+    if record is not None and (hit := record.get(values)) is not None and hit["seed_sets"] == list(seed_sets):
+        return hit
+    names = [n for n, _, _ in FIT_PARAMETERS]
+    try:
+        pb, pc = candidate(values)
+        per_seed = table_metrics(pb, pc, seed_sets)
+    except (RuntimeError, ValueError) as exc:   # e.g. no static equilibrium: a rig that cannot hold the bar
+        row = {"values": [float(v) for v in values], "names": names, "seed_sets": list(seed_sets),
+               "loss": FAILED_LOSS, "error": str(exc)}
+    else:
+        mean = {k: (v.tolist() if isinstance(v, np.ndarray) else float(v))
+                for k, v in mean_metrics(per_seed).items()}
+        row = {"values": [float(v) for v in values], "names": names, "seed_sets": list(seed_sets),
+               "loss": total_loss(mean), "mean": mean,
+               "grasp_pitch_stiffness": pb.arm.grasp_pitch_stiffness, "bar_mass": pb.container.bar_mass}
+    if record is not None:
+        record.add(row)
+    return row
+
+
+def fit(start: Sequence[float], seed_sets: Sequence[int], budget: int, record_path,
+        file=sys.stderr) -> dict:
+    """Nelder-Mead (scipy.optimize) over FIT_PARAMETERS, scaled to [0, 1] within their bounds."""
+    from scipy.optimize import minimize
+    from tqdm import tqdm
+
+    lo = np.array([b[1] for b in FIT_PARAMETERS])
+    hi = np.array([b[2] for b in FIT_PARAMETERS])
+    record = CalibrationRecord(record_path)
+    best: dict = {}
+    bar = tqdm(total=budget, desc="s2l-sim calibrate", unit="candidate", file=file)
+
+    def objective(u):
+        x = lo + np.clip(u, 0.0, 1.0) * (hi - lo)
+        row = evaluate_candidate(x, seed_sets, record)
+        if not best or row["loss"] < best["loss"]:
+            best.clear()
+            best.update(row)
+        bar.update(1)
+        bar.set_postfix(loss=f"{row['loss']:.3g}", best=f"{best['loss']:.3g}")
+        return row["loss"] + float(np.sum(np.clip(u - 1, 0, None) ** 2 + np.clip(-u, 0, None) ** 2))
+
+    u0 = (np.asarray(start, float) - lo) / (hi - lo)
+    simplex = [u0] + [u0 + np.eye(len(u0))[i] * (0.18 if u0[i] < 0.8 else -0.18) for i in range(len(u0))]
+    minimize(objective, u0, method="Nelder-Mead",
+             options={"maxfev": budget, "initial_simplex": np.array(simplex), "xatol": 0.02, "fatol": 0.05})
+    bar.close()
+    return best
+
+
+def write_calibrated(row: dict, path, command: str) -> None:
+    """The calibrated default parameter file: the fitted values and the re-tuned tilt parameters."""
+    import datetime
+
+    import yaml
+    d: dict = {}
+    for name, v in zip(row["names"], row["values"]):
+        sec, field_ = name.split(".")
+        d.setdefault(sec, {})[field_] = float(f"{v:.6g}")
+        if name == "variability.residual_angle_rad":
+            d[sec]["residual_rate_rad_s"] = float(f"{10 * v:.6g}")
+    d.setdefault("arm", {})["grasp_pitch_stiffness"] = float(f"{row['grasp_pitch_stiffness']:.6g}")
+    d.setdefault("container", {})["bar_mass"] = float(f"{row['bar_mass']:.6g}")
+    header = (f"# Calibrated defaults of the simulated rig, written by\n#   {command}\n"
+              f"# on {datetime.date.today().isoformat()}: joint fit against the paper's target table\n"
+              f"# (sim/paper_targets.py) on tuning seed sets {row['seed_sets']} (dataset seeds >= "
+              f"{TUNING_SEED_BASE}); loss {row['loss']:.4g}.\n"
+              "# SimParams.default() applies these over the dataclass defaults; docs/simulation.md\n"
+              "# explains every parameter and why its value is physical.\n")
+    Path(path).write_text(header + yaml.safe_dump(d, sort_keys=True))
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m s2l_drivers.sim.calibrate",
-                                 description="Task I calibration of the simulated rig vs the paper")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5],
-                    help="dataset seeds; the table shows the mean over them")
-    ap.add_argument("--quick", action="store_true", help="100 g and 20 g only")
+    ap = argparse.ArgumentParser(prog="s2l-sim calibrate",
+                                 description="Calibrate the simulated rig against the paper: the Task I "
+                                             "table (default), the whole target table (--table) or the "
+                                             "joint fit (--fit [--write])")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[TUNING_SEED_BASE + k for k in range(1, 6)],
+                    help="Task I table: dataset seeds (default: tuning seeds 900001..900005); the "
+                         "table shows the mean over them")
+    ap.add_argument("--quick", action="store_true", help="Task I table: 100 g and 20 g only")
     ap.add_argument("--tilt", action="store_true", help="also re-derive the Task III tilt parameters")
+    ap.add_argument("--table", action="store_true",
+                    help="the whole target table (every row of the paper) for the current defaults")
+    ap.add_argument("--fit", action="store_true",
+                    help="joint fit of FIT_PARAMETERS against the whole target table (scipy Nelder-Mead)")
+    ap.add_argument("--seed-sets", type=int, nargs="+", default=[1, 2, 3],
+                    help="tuning seed sets for --table/--fit (dataset seeds 900000 + 100 * set + k)")
+    ap.add_argument("--budget", type=int, default=40, help="--fit: candidates to try at most")
+    ap.add_argument("--record", default="out/calibration/record.jsonl",
+                    help="--fit: JSON-lines record of every candidate (resumes from it)")
+    ap.add_argument("--start", nargs="+", default=[], metavar="NAME=VALUE",
+                    help="--fit: start values (e.g. arm.creep_fraction=2.5), default the current defaults")
+    ap.add_argument("--write", metavar="YAML", nargs="?", const="", default=None,
+                    help="--fit: write the best candidate as the calibrated default parameter file "
+                         f"(default: the package's {CALIBRATED_FILE})")
     a = ap.parse_args(argv)
+    if a.budget < 1:
+        ap.error(f"--budget must be >= 1, got {a.budget}")
+    if any(s < 0 for s in a.seed_sets):
+        ap.error(f"--seed-sets must be >= 0, got {a.seed_sets}")
+    if a.write and Path(a.write).exists():
+        ap.error(f"--write {a.write} exists; give a new file (or --write alone for the package's defaults)")
+    if a.fit or a.table:
+        from .paper_targets import mean_metrics, table, total_loss
+        if a.fit:
+            p0 = SimParams.default("bending")
+            given = {}
+            for item in a.start:
+                name, _, val = item.partition("=")
+                if name not in {n for n, _, _ in FIT_PARAMETERS}:
+                    ap.error(f"--start: {name!r} is not fitted; choose from {[n for n, _, _ in FIT_PARAMETERS]}")
+                try:
+                    given[name] = float(val)
+                except ValueError:
+                    ap.error(f"--start: {item!r} is not NAME=NUMBER")
+            start = [min(max(given.get(n, _get(p0, n)), lo), hi) for n, lo, hi in FIT_PARAMETERS]
+            best = fit(start, a.seed_sets, a.budget, a.record)
+            print("best candidate: " + ", ".join(f"{n}={v:.4g}" for n, v in zip(best["names"], best["values"])))
+            print(table(best["mean"]))
+            print(f"loss {best['loss']:.4g} (0 = every target met), tuning seed sets {a.seed_sets}")
+            if a.write is not None:
+                from .params import calibrated_file
+                path = a.write or calibrated_file()
+                write_calibrated(best, path, "s2l-sim calibrate " + " ".join(
+                    sys.argv[1:] if argv is None else argv))
+                print(f"wrote {path}")
+            return 0
+        pb, pc = SimParams.default("bending"), SimParams.default("camera")
+        per_seed = table_metrics(pb, pc, a.seed_sets, progress=lambda s: print(f"  {s}", file=sys.stderr))
+        m = mean_metrics(per_seed)
+        print(table(m))
+        print(f"loss {total_loss(m):.4g} (0 = every target met), tuning seed sets {a.seed_sets}")
+        return 0
     if a.tilt:
         k, bm, (t1, t2) = tune_tilt()
         print(f"Task III tilt: grasp_pitch_stiffness={k:.6f} N*m/rad, bar_mass={bm * 1000:.2f} g "

@@ -6,6 +6,8 @@
     s2l-sim params --arm bending > my_params.yaml        # dump the parameter set (edit, --params)
     s2l-sim mjcf --arm bending --container bar > rig.xml # the generated MuJoCo model
     s2l-sim calibrate                                    # Task I: paper vs simulation table
+    s2l-sim calibrate --table                            # every result of the paper (tuning seeds)
+    s2l-sim calibrate --fit --write                      # joint fit -> config/sim_calibrated.yaml
     s2l-sim regrasp-table                                # side-servo angle per regrasp cell (YAML)
 """
 
@@ -123,14 +125,6 @@ def cmd_mjcf(a) -> int:
     return 0
 
 
-def cmd_calibrate(a) -> int:
-    from . import calibrate
-    argv = ["--seeds", *[str(x) for x in a.seeds]]
-    if a.quick:
-        argv.append("--quick")
-    return calibrate.main(argv)
-
-
 def cmd_regrasp_table(a) -> int:
     import yaml
 
@@ -140,7 +134,8 @@ def cmd_regrasp_table(a) -> int:
     doc = {"regrasp_table": {
         "description": "side-servo angle [rad] that displaces the open gripper by n bar cells "
                        f"({p.container.bar_cell_pitch * 1000:g} mm each) along x; n < 0 bend_left, "
-                       "n > 0 bend_right, the other side servo at 0; angle null = beyond max_angle",
+                       "n > 0 bend_right, the other side servo at 0; angle null = beyond max_angle (or, "
+                       "displacement null too, beyond the crept arm's last rest pose)",
         "arm": p.arm_variant, "max_angle": a.max_angle,
         "cells": {n: {"servo": v["servo"], "angle": v["angle"], "displacement_m": v["x_m"]}
                   for n, v in table.items()}}}
@@ -192,10 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     common(mj)
     mj.set_defaults(func=cmd_mjcf)
 
-    c = sub.add_parser("calibrate", help="Task I calibration: paper vs simulation (takes minutes)")
-    c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
-    c.add_argument("--quick", action="store_true", help="100 g and 20 g only")
-    c.set_defaults(func=cmd_calibrate)
+    # `s2l-sim calibrate ...` is handed to the calibration's own command line (main, below)
+    sub.add_parser("calibrate", add_help=False,
+                   help="calibration against the paper: Task I table, --table, --fit (s2l-sim calibrate --help)")
     r = sub.add_parser("regrasp-table", help="side-servo angle that moves the gripper n bar cells (YAML)")
     common(r, container=False)
     r.add_argument("--cells", type=int, default=4, help="tabulate n = -cells..+cells")
@@ -206,6 +200,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["calibrate"]:
+        from . import calibrate
+        try:
+            return calibrate.main(argv[1:])
+        except SimParamError as exc:
+            print(f"s2l-sim calibrate: error: {exc}", file=sys.stderr)
+            return 2
     ap = build_parser()
     a = ap.parse_args(argv)
     try:

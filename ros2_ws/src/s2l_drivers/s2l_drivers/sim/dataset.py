@@ -208,7 +208,14 @@ def generate_bag(out: str | Path, params: SimParams, specs: Sequence[TrialSpec],
                                     sensors=sensors):
             sw.write_trial(tr, container)
         counts = dict(w.counts)
-    meta = {
+    meta = dataset_meta(params, specs, seed, container)
+    (out / "sim_params.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+    return GenerateResult(out, len(specs), counts, time.perf_counter() - t0)
+
+
+def dataset_meta(params: SimParams, specs, seed: int, container: str) -> dict:
+    """What a generated bag's ``sim_params.yaml`` holds: seed, the trial table, every parameter."""
+    return {
         "generator": "s2l_drivers.sim (s2l-sim generate)",
         "seed": int(seed),
         "container": container,
@@ -218,8 +225,6 @@ def generate_bag(out: str | Path, params: SimParams, specs: Sequence[TrialSpec],
                     "radius": s.radius} for i, s in enumerate(specs)],
         "params": _plain(params.to_dict()),
     }
-    (out / "sim_params.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
-    return GenerateResult(out, len(specs), counts, time.perf_counter() - t0)
 
 
 def _plain(x):

@@ -28,6 +28,7 @@ BAR_LABELS = ("-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4")
 #: c_k targets of the paper in the container frame (c1=[1,0], c2=[0,1], c3=[-1,0], c4=[0,-1]).
 CROSS_DIRECTIONS = {"coor1": (1.0, 0.0), "coor2": (0.0, 1.0), "coor3": (-1.0, 0.0), "coor4": (0.0, -1.0)}
 SERVO_NAMES = ("shake", "bend_left", "bend_right", "gripper")
+LIFT_STAGES = 8   #: the lift transfers the container's weight to the arm in this many equal steps
 
 
 class SimParamError(ValueError):
@@ -229,9 +230,12 @@ class TimingParams:
     #: impulse profile: servo command +amplitude for out_fraction*impulse_s, then 0 (hold)
     impulse_amplitude_deg: float = 14.0
     impulse_out_fraction: float = 0.35
-    #: time the payload has been hanging on the arm (grasp + lift) before the trial starts [s];
-    #: sets how far the viscoelastic creep has progressed (arm.creep_fraction)
+    #: time from the grasp (the fingers close on the container) to the trial's first sample [s]:
+    #: the lift, the swing and the creep (arm.creep_fraction) in between are simulated
     load_age_s: float = 1.0
+    #: the lift takes the container off the table: its weight comes on the arm over this time,
+    #: in LIFT_STAGES equal steps (the table carries the rest) [s]
+    lift_s: float = 0.4
 
     def validate(self) -> None:
         _check(self.timestep > 0, "timing.timestep must be > 0")
@@ -242,6 +246,16 @@ class TimingParams:
                f"({self.window_delay_s + self.window_s})")
         _check(0 < self.impulse_out_fraction < 1, "timing.impulse_out_fraction must be in (0,1)")
         _check(self.load_age_s >= 0, "timing.load_age_s must be >= 0")
+        _check(0 <= self.lift_s <= self.load_age_s,
+               f"timing.lift_s must be in 0..load_age_s ({self.load_age_s}), got {self.lift_s!r}")
+
+    def lift_support(self, steps_since_grasp):
+        """Share of the container's weight the table still carries, steps_since_grasp after the
+        grasp (LIFT_STAGES equal steps down to 0 over lift_s; the same in batch and live)."""
+        import numpy as np
+        n = max(1, int(round(self.lift_s / self.timestep)))
+        stage = np.floor(np.asarray(steps_since_grasp, float) * LIFT_STAGES / n)
+        return np.clip(1.0 - (stage + 1.0) / LIFT_STAGES, 0.0, 1.0)
 
     @property
     def trial_s(self) -> float:
@@ -269,7 +283,14 @@ class VariabilityParams:
     impulse_duration_jitter_s: float = 0.004  #: std of the outward phase length [s]
     # per-trial physics
     trial_stiffness_rel: float = 0.01       #: per-trial stiffness change (creep, temperature) [-]
-    grasp_position_jitter: float = 0.002    #: std of the grasp point along/across the container [m]
+    #: std of the grasp point along/across the bar [m]: the bar is grasped at its adapters
+    #: (paper Sec. 3.3), which register the soft fingers to within a few millimetres
+    grasp_position_jitter: float = 0.002
+    #: std of the grasp point along/across the cross [m]: the cross has no adapters; where the
+    #: soft fingers close on its hub varies with the container's placement on the table and how
+    #: it slides while the fingers close. An offset grasp shifts the container's own mass
+    #: against the payload's moment: a mass-dependent confusion (Task I: lighter is harder)
+    cross_grasp_position_jitter: float = 0.002
     container_yaw_jitter_deg: float = 4.0   #: std of the container yaw in the gripper [deg]
     residual_angle_rad: float = 0.004       #: std of the initial deflection per bending DOF [rad]
     residual_rate_rad_s: float = 0.04       #: std of the initial angular rate per DOF [rad/s]
@@ -321,11 +342,20 @@ class SimParams:
     rig_seed: int = 20261201
 
     @classmethod
-    def default(cls, arm_variant: str = "bending") -> "SimParams":
-        """Calibrated defaults of one arm variant ("bending": 4 modules, "camera": 3 modules)."""
+    def default(cls, arm_variant: str = "bending", calibrated: bool = True) -> "SimParams":
+        """Calibrated defaults of one arm variant ("bending": 4 modules, "camera": 3 modules).
+
+        The dataclass defaults overlaid with the calibrated parameter file
+        (``config/sim_calibrated.yaml``, written by ``s2l-sim calibrate --fit --write``);
+        ``calibrated=False`` gives the dataclass defaults alone.
+        """
         _check(arm_variant in ARM_VARIANTS,
                f"unknown arm variant {arm_variant!r}; expected one of {ARM_VARIANTS}")
-        p = cls(arm_variant=arm_variant)
+        d = cls(arm_variant=arm_variant).to_dict()
+        if calibrated:
+            for sec, vals in _calibrated_overlay().items():
+                d[sec].update(vals)
+        p = cls.from_dict(d)
         p.arm.n_modules = 4 if arm_variant == "bending" else 3
         return p
 
@@ -379,6 +409,35 @@ class SimParams:
 
     def marker_ids(self) -> list[str]:
         return [f"m{j:02d}" for j in range(self.camera.n_markers)]
+
+
+def calibrated_file():
+    """The calibrated default parameter file: share/s2l_drivers/config/sim_calibrated.yaml when
+    installed, else the source tree's config/sim_calibrated.yaml."""
+    import pathlib
+    source_root = pathlib.Path(__file__).resolve().parents[2]
+    try:
+        from s2l_common.paths import package_file
+    except ImportError:  # plain Python on the source tree without the interface package
+        return source_root / "config" / "sim_calibrated.yaml"
+    return package_file("s2l_drivers", "config/sim_calibrated.yaml", source_root)
+
+
+_OVERLAY: dict | None = None
+
+
+def _calibrated_overlay() -> dict:
+    """{section: {field: value}} of the calibrated file (read once; {} if there is none)."""
+    global _OVERLAY
+    if _OVERLAY is None:
+        import yaml
+        path = calibrated_file()
+        d = yaml.safe_load(path.read_text()) if path.exists() else None
+        d = d or {}
+        _check(isinstance(d, dict) and all(isinstance(v, dict) for v in d.values()),
+               f"{path}: expected a mapping of sections to {{parameter: value}}")
+        _OVERLAY = d
+    return _OVERLAY
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,8 +29,7 @@ tabulates the side-servo angle that displaces the gripper by n cells.
 gravity-compensated, so it moves with the arm on rendered images while it is "set down".)
 Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials,
 and uses all of it as a batch trial does: the shake servo's throw is scaled by the draw's impulse_gain, and the
-first shake command after the grasp (|shake| > SHAKE_ONSET_RAD) adds the draw's residual motion dq0/dv0, evolved
-over rest_s + latency_s as in a batch trial (see _start_trial).
+grasp adds the draw's residual sway dq0/dv0 (a batch trial starts at its grasp too: batch.py).
 One sim step = 1 ms = one gauge sample; the camera samples the global 30 Hz grid.
 """
 
@@ -50,7 +49,6 @@ from .params import SERVO_NAMES, SimParams, TrialSpec, _check
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, trial_draws
 
-SHAKE_ONSET_RAD = 0.01   # a shake command beyond this (from neutral 0) starts a shake
 
 
 @dataclass
@@ -96,7 +94,6 @@ class RigSim:
         self.seed = int(seed)
         self.noise = bool(noise)
         self.render_samples = int(render_samples)
-        self._trial_due = False     # the grasp's trial (its first shake) has not started yet
         self.dt = p.timing.timestep
         self.dt_ns = int(round(self.dt * 1e9))
         self._rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(4,)))
@@ -110,6 +107,7 @@ class RigSim:
         self.n_grasps = 0
         self.draws = nominal_draws(p)
         self._grasp_sample = 0
+        self._lift_steps = int(round(p.timing.lift_s / self.dt))
         a = p.arm
         self.gripper_closed = a.gripper_closed_angle
         self._speed = np.array([a.shake_speed, a.bend_speed, a.bend_speed, a.gripper_speed])
@@ -206,46 +204,24 @@ class RigSim:
         self.n_grasps += 1
         self.spec = TrialSpec.make(self.container, self.spec.payload_mass_g, self._label_now(),
                                    grasp_cell=self.grasp_cell, radius=self.spec.radius, params=p)
-        self.draws = (trial_draws(p, self.build, self.seed, 10_000 + self.n_grasps) if self.noise
+        self.draws = (trial_draws(p, self.build, self.seed, 10_000 + self.n_grasps, self.container)
+                      if self.noise
                       else nominal_draws(p))
         dr = self.draws
         m2 = self.rig.trial_model(self.spec, dr.stiffness_scale, dr.grasp_scale, dr.grasp_offset,
                                   dr.yaw_rad)
         # copy the changed fields into the live model (same sizes; MjData stays valid)
         for f in ("body_pos", "body_quat", "body_mass", "body_inertia", "body_ipos", "body_iquat",
-                  "body_gravcomp", "jnt_stiffness"):
+                  "body_gravcomp", "jnt_stiffness", "dof_damping"):
             getattr(self.m, f)[:] = getattr(m2, f)
         gq = self.m.jnt_qposadr[self.rig.grasp_joint_ids]
         self.d.qpos[gq] = 0.0  # the container is picked up level
         self.d.qvel[self.m.jnt_dofadr[self.rig.grasp_joint_ids]] = 0.0
+        # the sway the approach left, as a batch trial starts at its grasp (batch.py)
+        self.d.qpos[self.rig.module_qpos.ravel()] += dr.dq0.ravel()
+        self.d.qvel[self.rig.module_dofs.ravel()] += dr.dv0.ravel()
         self.holding = True
         self._grasp_sample = self.sample
-        self._trial_due = True
-
-    def _start_trial(self) -> None:
-        """The shake command starts (the first time since the grasp): add the grasp's residual
-        motion (draws.dq0/dv0 on the module joints), as a batch trial has it. There it is the
-        initial state, rest_s + latency_s before the impulse moves; here it is added when the
-        shake command starts, as the perturbation of the current state evolved over that time
-        (the same linear response), so the shake meets the same residual motion as in a batch
-        trial. (The sensor drift keeps counting from the grasp: no step in the signals.)"""
-        self._trial_due = False
-        m, d, rig, dr = self.m, self.d, self.rig, self.draws
-        n = int(round((self.params.timing.rest_s + dr.latency_s) / self.dt))
-        if not (np.any(dr.dq0) or np.any(dr.dv0)):
-            return
-        ref, pert = mujoco.MjData(m), mujoco.MjData(m)
-        for x in (ref, pert):
-            x.qpos[:], x.qvel[:], x.ctrl[:] = d.qpos, d.qvel, d.ctrl
-            if m.na:
-                x.act[:] = d.act
-        pert.qpos[rig.module_qpos.ravel()] += dr.dq0.ravel()
-        pert.qvel[rig.module_dofs.ravel()] += dr.dv0.ravel()
-        for _ in range(n):
-            mujoco.mj_step(m, ref)
-            mujoco.mj_step(m, pert)
-        d.qpos[:] += pert.qpos - ref.qpos
-        d.qvel[:] += pert.qvel - ref.qvel
 
     def _detach(self) -> None:
         set_holding_masses(self.rig, self.m, False, self.spec)
@@ -293,12 +269,14 @@ class RigSim:
             s = self.sample
             while self._shake_schedule and self._shake_schedule[0][0] <= s:
                 self.cmd[0] = self._shake_schedule.pop(0)[1]
-            if self._trial_due and self.holding and abs(self.cmd[0]) > SHAKE_ONSET_RAD:
-                self._start_trial()
             target = self.cmd.copy()
             target[0] *= self.draws.impulse_gain   # the shake servo's throw varies per grasp
             self.servo += np.clip(target - self.servo, -lim, lim)
             self._update_grasp()
+            if self.holding and s - self._grasp_sample <= self._lift_steps:
+                # the lift: the table carries a share of the container's weight (as in batch.py)
+                m.body_gravcomp[self.rig.container_body] = float(
+                    self.params.timing.lift_support(s - self._grasp_sample))
             d.ctrl[:] = self._ctrl()
             exposure = s == self._frame_step_of(self._next_frame)
             # the image of the state this step starts from = what the frame's markers record
@@ -400,24 +378,35 @@ def rendered_shake_clip(seconds: float = 2.0) -> list:
 def side_servo_table(params: SimParams | None = None, container: str = "bar",
                      cells=range(-4, 5), max_angle: float = math.pi / 2, tol_m: float = 2e-4) -> dict:
     """Side-servo angle that displaces the gripper (grasp point) by n bar cells, for the rig as
-    the live sim builds it (rig seed build asymmetries included), container set down.
+    the live sim builds it (rig seed build asymmetries included), container set down; the arm's
+    elastic response (creep hinges held: the reposition is much faster than the creep).
 
     n < 0 moves the gripper toward -x (bend_left pulls the left tendon), n > 0 toward +x
     (bend_right). Static equilibrium, the other side servo at 0, shake at 0, gripper open.
     Returns {n: {"servo": name or None, "angle": rad or None, "x_m": reached displacement}};
-    angle None means the displacement is beyond max_angle (the servo map's limit).
+    angle None means the displacement is beyond max_angle (the servo map's limit), or beyond the
+    last rest pose the long-term (crept) arm has under the pull (then x_m is None too).
     """
     sim = RigSim(params, container, seed=0, noise=False)
     p = sim.params
     pitch = p.container.bar_cell_pitch
+    if sim.rig.creep_joint_ids is not None:
+        # the elastic (fast) response: the reposition primitive bends the arm for ~1.75 s, well
+        # under the creases' retardation time, so the creep hinges stay near their unloaded rest
+        sim.m.jnt_stiffness[sim.rig.creep_joint_ids] *= 1e4
     d = mujoco.MjData(sim.m)
     x0 = sim.grasp_x()
     q_rest = sim.d.qpos.copy()
 
     def dx(servo: str, angle: float) -> float:
+        """Grasp-point displacement at rest with the servo at angle; inf where the pull bends the
+        (creeping, long-term compliant) arm so far that no rest pose is found: beyond any cell."""
         servos = {"shake": 0.0, "bend_left": 0.0, "bend_right": 0.0, "gripper": 0.0, servo: angle}
-        q = static_equilibrium(sim.m, d, sim.rig.ctrl_from_servo(*(servos[n] for n in SERVO_NAMES)),
-                               q_rest)
+        try:
+            q = static_equilibrium(sim.m, d, sim.rig.ctrl_from_servo(*(servos[n] for n in SERVO_NAMES)),
+                                   q_rest)
+        except RuntimeError:
+            return math.copysign(math.inf, 1.0 if servo == "bend_right" else -1.0)
         d.qpos[:] = q
         mujoco.mj_kinematics(sim.m, d)
         return float(d.xpos[sim._grasp_body][0]) - x0
@@ -443,6 +432,9 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
                 hi = mid
         angle = 0.5 * (lo + hi)
         x = dx(servo, angle)
+        if not math.isfinite(x):   # the rest pose is lost before this cell: no angle reaches it
+            table[n] = {"servo": servo, "angle": None, "x_m": None}
+            continue
         _check(abs(abs(x) - want) < max(tol_m, 1e-3), f"side servo table: cell {n} not reached ({x:.4f} m)")
         table[n] = {"servo": servo, "angle": round(angle, 4), "x_m": round(x, 5)}
     sim.close()

@@ -63,7 +63,11 @@ def trial_rng(dataset_seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(int(dataset_seed), spawn_key=(2, int(index))))
 
 
-def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: int) -> TrialDraws:
+def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: int,
+                container: str = "bar") -> TrialDraws:
+    """Everything random about trial ``index`` of dataset ``dataset_seed`` on a rig holding
+    ``container`` (the grasp-point scatter is the container's: the bar has grasp adapters, the
+    cross has none; the same random numbers are drawn either way)."""
     v, t = params.variability, params.timing
     n = params.arm.n_modules
     nch = params.n_gauges
@@ -76,7 +80,8 @@ def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: 
     out_s = float(np.clip(out_s, 0.2 * t.impulse_s, 0.8 * t.impulse_s))
     stiff = build.stiffness_scale * (1.0 + v.trial_stiffness_rel * rng.standard_normal((n, 3)))
     grasp = build.grasp_scale * (1.0 + v.trial_stiffness_rel * rng.standard_normal())
-    goff = tuple(v.grasp_position_jitter * rng.standard_normal(2))
+    jitter = v.cross_grasp_position_jitter if container == "cross" else v.grasp_position_jitter
+    goff = tuple(jitter * rng.standard_normal(2))
     yaw = math.radians(v.container_yaw_jitter_deg) * rng.standard_normal()
     dq0 = v.residual_angle_rad * rng.standard_normal((n, 3))
     dv0 = v.residual_rate_rad_s * rng.standard_normal((n, 3))

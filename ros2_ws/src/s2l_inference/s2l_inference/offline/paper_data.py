@@ -1,0 +1,265 @@
+"""The datasets of ``s2l-paper``: simulated, then either written as bags or kept in memory.
+
+Two sources give the same trials for the same seeds (``tests/offline/test_paper_sources.py``):
+
+``bags``
+    ``s2l_drivers.sim.dataset.generate_bag`` (the code of ``s2l-sim generate``) writes a rosbag2
+    MCAP bag and :func:`~.bag_trials.load_trials` cuts it, exactly like recorded data. This is
+    the real bag -> trial path; it costs ~5x the simulation (message serialisation).
+``memory``
+    ``BatchSimulator`` (the same simulator, the same call as ``generate_bag``: one fresh simulator
+    per dataset, start sample 0) and the bag rules applied to the simulated arrays directly:
+    the window starts at the first sample at or after SHAKE_END (+ delay), has
+    ``round_half_up(window_s * fs)`` samples, must end before WINDOW_END; gauges at the
+    SensorBlock rate, markers at the rate ``load_trials`` measures from the frame stamps,
+    channels, labels and trial ids as ``load_trials`` builds them.
+
+The report uses the bag source for the first seed set(s) and memory for the rest, so it still
+exercises the bag path but fits in its time budget.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from ..core import Trial
+from ..core.errors import S2LConfigError, WindowError
+from ..core.trials import WindowSpec
+from ..window_buffer import marker_channel_names
+from .bag_trials import Extraction, _frame_rate, _label_value, load_trials
+
+SOURCES = ("bags", "memory")
+
+
+@dataclass
+class Dataset:
+    """One simulated dataset of the report: what it holds, its seed, and how it was made."""
+
+    name: str                   # unique in the report: s<seed set>_<dataset key>
+    key: str                    # dataset key (paper_targets.DATASET_SLOTS)
+    seed_set: int
+    arm: str
+    container: str
+    masses_g: List[float]
+    positions: Optional[List[str]]
+    trials_per_position: int
+    seed: int
+    sensors: List[str]
+    timing: Dict[str, float] = field(default_factory=dict)
+    purpose: str = ""
+    source: str = "bags"
+    path: Optional[Path] = None   # the bag folder (source "bags")
+    n_trials: int = 0
+    seconds: float = 0.0
+    size_mb: float = 0.0
+
+    def describe(self) -> Dict[str, Any]:
+        """JSON-friendly description (results.json; without the bag's temporary path)."""
+        return {k: v for k, v in vars(self).items() if k != "path"}
+
+
+@dataclass
+class _Recording:
+    """The in-memory equivalent of one bag: per trial its whole recorded ringdown per stream."""
+
+    params: Any
+    trial_ids: List[str]
+    specs: List[Any]
+    streams: Dict[str, List[np.ndarray]]   # sensing -> per trial (samples SHAKE_END..WINDOW_END, C)
+    rates: Dict[str, float]
+    channels: Dict[str, tuple]
+
+
+class Generator:
+    """Makes the report's datasets (``make``) and cuts their trials (``load``), from bags or
+    from memory; keeps every dataset's description and writes its ``sim_params.yaml`` copy."""
+
+    def __init__(self, workdir: Path, outdir: Path, progress: bool, log=None):
+        self.workdir = workdir
+        self.outdir = outdir
+        self.progress = progress
+        self.log = log or (lambda msg: None)
+        self.datasets: List[Dataset] = []
+        self._memory: Dict[str, _Recording] = {}
+        (outdir / "datasets").mkdir(parents=True, exist_ok=True)
+
+    # ------------------------------------------------------------------ make
+    def params(self, ds: Dataset):
+        """The dataset's simulator parameters: the default rig of its arm plus its timing overrides."""
+        from s2l_drivers.sim.params import SimParams
+
+        p = SimParams.default(ds.arm)
+        for k, v in ds.timing.items():
+            setattr(p.timing, k, v)
+        return p.validate()
+
+    def make(self, ds: Dataset) -> Dataset:
+        """Simulate ``ds`` from its source; its trials are then available to :meth:`load`."""
+        from s2l_drivers.sim.dataset import dataset_specs
+
+        if ds.source not in SOURCES:
+            raise S2LConfigError(f"dataset {ds.name}: unknown source {ds.source!r}; expected {SOURCES}")
+        if any(d.name == ds.name for d in self.datasets):
+            raise S2LConfigError(f"dataset {ds.name} is made twice; dataset names must be unique")
+        p = self.params(ds)
+        specs = dataset_specs(p, ds.container, ds.masses_g, ds.positions, ds.trials_per_position,
+                              seed=ds.seed)
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(specs), unit="trial", desc=f"s2l-paper: simulate {ds.name}",
+                       file=sys.stderr, leave=False)
+        t0 = time.perf_counter()
+        try:
+            if ds.source == "bags":
+                self._make_bag(ds, p, specs, bar)
+            else:
+                self._make_memory(ds, p, specs, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+        ds.n_trials, ds.seconds = len(specs), time.perf_counter() - t0
+        self.datasets.append(ds)
+        self.log(f"dataset {ds.name}: {ds.n_trials} trials (seed {ds.seed}, {ds.source}) in {ds.seconds:.1f} s")
+        return ds
+
+    def _make_bag(self, ds: Dataset, p, specs, bar) -> None:
+        from s2l_drivers.sim.dataset import generate_bag
+
+        ds.path = self.workdir / ds.name
+        generate_bag(ds.path, p, specs, seed=ds.seed, sensors=tuple(ds.sensors),
+                     progress=bar.update if bar else None)
+        ds.size_mb = sum(f.stat().st_size for f in ds.path.rglob("*") if f.is_file()) / 1e6
+        shutil.copy(ds.path / "sim_params.yaml", self.outdir / "datasets" / f"{ds.name}.yaml")
+
+    def _make_memory(self, ds: Dataset, p, specs, bar) -> None:
+        import yaml
+
+        from s2l_drivers.sim.batch import BatchSimulator
+
+        rec = _Recording(p, [], list(specs), {}, {}, {})
+        sensings = [s for s, sensor in (("bending", "gauges"), ("camera", "markers")) if sensor in ds.sensors]
+        cuts: Dict[str, List[np.ndarray]] = {s: [] for s in sensings}
+        frame_steps: List[np.ndarray] = []
+        frame_index: List[np.ndarray] = []
+        with BatchSimulator(p, ds.container) as sim:
+            for tr in sim.iter_simulate(specs, seed=ds.seed, progress=bar.update if bar else None,
+                                        sensors=tuple(ds.sensors)):
+                for s in sensings:
+                    cuts[s].append(_ringdown(tr, s))
+                if "camera" in sensings:
+                    frame_steps.append(tr.start_sample + tr.frame_step)
+                    frame_index.append(tr.frame_index)
+        if "bending" in sensings:
+            _check_gauge_clock(p)
+            rec.rates["bending"] = float(p.gauges.rate_hz)
+            rec.channels["bending"] = tuple(p.gauge_channel_names())
+        if "camera" in sensings:
+            dt_ns = int(round(p.timing.timestep * 1e9))
+            stamps = np.concatenate(frame_steps).astype(np.int64) * dt_ns + int(p.epoch_ns)
+            rec.rates["camera"] = _frame_rate(stamps, np.concatenate(frame_index).astype(np.int64),
+                                              Path(ds.name))
+            rec.channels["camera"] = tuple(marker_channel_names(p.marker_ids()))
+        rec.streams = cuts
+        rec.trial_ids = [_trial_id(p, i) for i in range(len(specs))]
+        self._memory[ds.name] = rec
+        meta = sim_params_meta(p, specs, ds.seed, ds.container)
+        (self.outdir / "datasets" / f"{ds.name}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
+
+    # ------------------------------------------------------------------ load
+    def load(self, datasets: Sequence[Dataset], sensing: str, window_s: Optional[float]) -> Extraction:
+        """The trials of ``datasets`` (in order) cut like :func:`load_trials` does: a ``window_s``
+        window from SHAKE_END, or (``None``) the whole recorded ringdown."""
+        sources = {d.source for d in datasets}
+        if len(sources) != 1:
+            raise S2LConfigError(f"datasets {[d.name for d in datasets]} mix sources {sorted(sources)}; "
+                                 "load bag and memory datasets separately")
+        if sources == {"bags"}:
+            return load_trials([d.path for d in datasets], sensing, window_s)
+        return memory_trials([self._memory[d.name] for d in datasets], [d.name for d in datasets],
+                             sensing, window_s)
+
+    def forget(self, datasets: Sequence[Dataset]) -> None:
+        """Free the in-memory trials of ``datasets`` (the report keeps only its numbers)."""
+        for d in datasets:
+            self._memory.pop(d.name, None)
+
+
+# ------------------------------------------------------------------------ the bag rules in memory
+
+
+def _check_gauge_clock(p) -> None:
+    """The bag writer emits one gauge sample per physics step, stamped on the physics clock; the
+    in-memory cut relies on the same (sample k at k * timestep)."""
+    if not np.isclose(p.gauges.rate_hz * p.timing.timestep, 1.0, rtol=0, atol=1e-12):
+        raise S2LConfigError(
+            f"gauge rate {p.gauges.rate_hz:g} Hz is not one sample per physics step "
+            f"({p.timing.timestep:g} s); the in-memory source assumes it - use bags (--bag-sets)")
+
+
+def _ringdown(tr, sensing: str) -> np.ndarray:
+    """Samples of one stream from SHAKE_END up to (not including) WINDOW_END, as float32 like
+    the bag's messages. Gauge sample k is stamped at step k; a frame at its exposure step."""
+    if sensing == "bending":
+        return np.ascontiguousarray(tr.gauges[tr.shake_end_step:tr.window_end_step], dtype=np.float32)
+    sel = (tr.frame_step >= tr.shake_end_step) & (tr.frame_step < tr.window_end_step)
+    xy = tr.markers_xy[sel].astype(np.float32)
+    vis = np.repeat(tr.markers_visible[sel], 2, axis=1)
+    return np.where(vis, xy, np.float32("nan"))
+
+
+def _trial_id(p, index: int) -> str:
+    from s2l_drivers.sim.dataset import trial_id
+    return trial_id(p, index)
+
+
+def memory_trials(recordings: Sequence[_Recording], names: Sequence[str], sensing: str,
+                  window_s: Optional[float]) -> Extraction:
+    """Trials of in-memory recordings, as :func:`load_trials` would cut their bags (same window
+    rule, channels, rates, labels; trial ids shared by several recordings qualified with the
+    recording's name, like a bag's folder name)."""
+    if sensing not in ("bending", "camera"):
+        raise S2LConfigError(f"the in-memory source has sensing bending or camera, got {sensing!r}")
+    window = None if window_s is None else WindowSpec(float(window_s), 0.0)
+    seen: Dict[str, int] = {}
+    for r in recordings:
+        for t in r.trial_ids:
+            seen[t] = seen.get(t, 0) + 1
+    trials: List[Trial] = []
+    records: List[Dict[str, Any]] = []
+    for rec, name in zip(recordings, names):
+        if sensing not in rec.streams:
+            raise S2LConfigError(f"dataset {name} has no {sensing} stream; simulate its sensor")
+        fs, chans = rec.rates[sensing], rec.channels[sensing]
+        for tid0, spec, x in zip(rec.trial_ids, rec.specs, rec.streams[sensing]):
+            tid = f"{name}:{tid0}" if seen[tid0] > 1 else tid0
+            n = x.shape[0] if window is None else window.n_frames(fs)
+            if n > x.shape[0]:
+                raise WindowError(f"trial {tid} of dataset {name}: the {window_s:g} s window needs {n} "
+                                  f"samples at {fs:g} Hz, only {x.shape[0]} were recorded")
+            label = _label_value(spec.label)
+            mass = float(spec.payload_mass_g)
+            trials.append(Trial(x[:n], fs, chans, trial_id=tid, sensing=sensing, container=spec.container,
+                                payload_mass_g=mass, label=label, shake_end_s=0.0, window=window,
+                                meta={"dataset": name, "source": "memory", "bag_trial_id": tid0}))
+            records.append({"trial_id": tid, "bag": f"memory:{name}", "label": label,
+                            "container": spec.container, "payload_mass_g": mass,
+                            "label_source": "events", "n_frames": [int(n)]})
+    return Extraction(trials, records, [], [], sensing, window, 0.0)
+
+
+def sim_params_meta(p, specs, seed: int, container: str) -> Dict[str, Any]:
+    """What ``generate_bag`` writes as the bag's ``sim_params.yaml`` (seed, trial table, params)."""
+    from s2l_drivers.sim.dataset import dataset_meta
+
+    return dataset_meta(p, specs, seed, container)
+
+
+__all__ = ["Dataset", "Generator", "memory_trials", "sim_params_meta", "SOURCES"]
