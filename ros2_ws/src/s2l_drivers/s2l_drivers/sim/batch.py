@@ -207,16 +207,15 @@ class BatchSimulator:
         done = 0
         while done < n and support[done] > 0:
             k = done + int(np.sum(support[done:] == support[done]))   # end of this stage
-            staged = []
-            for m in models:
-                mg = m.__copy__()
-                mg.body_gravcomp[b] = support[done]
-                staged.append(mg)
+            for m in models:   # in place (copies cost more than the stage's physics)
+                m.body_gravcomp[b] = support[done]
             out = np.empty((len(models), k - done, self.rig.nstate))
             ctrl = np.tile(self.rest_ctrl(), (len(models), k - done, 1))
-            self._pool.rollout(staged, self._datas, states, ctrl, nstep=k - done, state=out)
+            self._pool.rollout(models, self._datas, states, ctrl, nstep=k - done, state=out)
             states = out[:, -1].copy()
             done = k
+        for m in models:   # lifted: the arm carries all of it
+            m.body_gravcomp[b] = 0.0
         return states, done
 
     def grasp_steps(self, dr: TrialDraws) -> int:
