@@ -455,7 +455,7 @@ def findings(res: Dict[str, Any]) -> List[str]:
         line = (f"Bar signal (nominal rig, no variability): one cell (+2 -> +3) moves the window-mean gauge "
                 f"voltage by at most {dg['cell_shift_v']:.3f} V (strongest channel), the side (-2 -> +2) by "
                 f"{dg['side_shift_v']:.3f} V; the variability model gives every trial a gauge offset of "
-                f"{dg['offset_std_v']:.2f} V std per channel (plus {1000 * dg['drift_v_per_s']:.0f} mV/s drift), "
+                f"{dg['offset_std_v']:.2f} V std per channel (plus {1000 * dg['drift_v_per_s']:.1f} mV/s drift), "
                 f"so one cell is {ratio:.2f} offset std.")
         bar_rows = [r for r in res["rows"] if r["key"].startswith(("task2", "task3", "fig6"))]
         failed = [r["result"] for r in bar_rows if not r["met"]]
