@@ -5,8 +5,8 @@
 
 - a bad parameter (`ParameterError`) or a missing device (`StartupError`) is logged as one clear
   line and the process exits with status 2 instead of a traceback;
-- Ctrl-C / SIGINT and SIGTERM (as KeyboardInterrupt) and `ExternalShutdownException` end the
-  node cleanly (status 0);
+- Ctrl-C / SIGINT and SIGTERM (noted by the handler, the spin loop ends within 0.1 s) and
+  `ExternalShutdownException` end the node cleanly (status 0);
 - the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices.
 
 rclpy's own signal handler is not installed: it shuts the context down from the signal, while a
@@ -34,8 +34,12 @@ def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    stop: list = []
+
     def _interrupt(signum, _frame):
-        raise KeyboardInterrupt(f"signal {signum}")
+        # only note it: an exception raised from the handler can land inside a pybind11 call of
+        # rclpy (take_message) and come out as "Unable to convert call argument" (exit 1)
+        stop.append(signum)
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
@@ -46,7 +50,8 @@ def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
         node = factory()
         executor = (executor_factory or SingleThreadedExecutor)()
         executor.add_node(node)
-        executor.spin()
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)   # a signal ends the loop within 0.1 s
     except (ParameterError, StartupError) as exc:
         print(f"[{getattr(factory, '__name__', 'node')}] cannot start: {exc}", file=sys.stderr)
         status = 2
