@@ -163,38 +163,27 @@ class BatchSimulator:
         pts = d.sensordata[self.rig.layout.markers].reshape(-1, 3)
         return marker_order(self.camera, pts)
 
-    def equilibrium(self, m: mujoco.MjModel, spec: TrialSpec) -> np.ndarray:
-        """Rest qpos of trial model m. Newton starts from the nominal rig's rest pose for this
-        spec (cached; a deterministic function of the spec), so a trial's result never depends
-        on which trials were simulated before it."""
-        key = (spec.payload_mass_g, spec.label, spec.grasp_cell, spec.radius)
+    def rest_pose(self, m: mujoco.MjModel, spec: TrialSpec, holding: bool = True) -> np.ndarray:
+        """Rest qpos of trial model m, holding the container's weight or (holding=False) before the
+        grasp, the container weightless in the open fingers. Chord Newton from the nominal rig's
+        rest pose for this spec (cached; a deterministic function of the spec), so a trial's
+        result never depends on which trials were simulated before it."""
+        key = (holding, spec.payload_mass_g if holding else 0.0, spec.label, spec.grasp_cell, spec.radius)
         d = self._datas[0]
+        if not holding:
+            m = m.__copy__()
+            set_holding_masses(self.rig, m, False, spec)
         hit = self._eq_cache.get(key)
         if hit is None:
             m0 = self.rig.trial_model(spec)
+            if not holding:
+                set_holding_masses(self.rig, m0, False, spec)
             q0 = static_equilibrium(m0, d, self.rest_ctrl())
             hit = self._eq_cache[key] = (q0, equilibrium_jacobian(m0, d, self.rest_ctrl(), q0))
         q0, j0 = hit
         # chord Newton with the nominal rig's Jacobian (the trial's build/grasp variations are
         # small): one forward pass per iteration instead of nv + 1
         return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
-
-    def unloaded_equilibrium(self, m: mujoco.MjModel, spec: TrialSpec) -> np.ndarray:
-        """Rest qpos of trial model m *before the grasp*: the arm hanging with the container
-        weightless in the open fingers (set down, as at the moment the gripper closes). Chord
-        Newton from the nominal rig's unloaded pose (cached per grasp geometry)."""
-        key = ("unloaded", spec.label if spec.container == "cross" else "", spec.grasp_cell, spec.radius)
-        d = self._datas[0]
-        mu = m.__copy__()
-        set_holding_masses(self.rig, mu, False, spec)
-        hit = self._eq_cache.get(key)
-        if hit is None:
-            m0 = self.rig.trial_model(spec)
-            set_holding_masses(self.rig, m0, False, spec)
-            q0 = static_equilibrium(m0, d, self.rest_ctrl())
-            hit = self._eq_cache[key] = (q0, equilibrium_jacobian(m0, d, self.rest_ctrl(), q0))
-        q0, j0 = hit
-        return static_equilibrium_chord(mu, d, self.rest_ctrl(), q0, j0)
 
     def _lift(self, models: list, states: np.ndarray) -> tuple[np.ndarray, int]:
         """Roll the trials through the lift stages in which the table still carries part of the
@@ -282,7 +271,7 @@ class BatchSimulator:
                 # rest with the container level in the fingers, the sway the approach left, and
                 # the creases unloaded; the payload's weight comes on and the arm swings, sags and
                 # creeps for the grasp-to-shake time (pre) before the trial's first sample.
-                q = self.unloaded_equilibrium(m, spec)
+                q = self.rest_pose(m, spec, holding=False)
                 d = self._datas[0]
                 d.qpos[:] = q
                 d.qvel[:] = 0

@@ -63,15 +63,10 @@ def task1_trials(sensing: str, mass_g: float, seed: int, params: SimParams | Non
     own = sim is None
     sim = sim or BatchSimulator(p, "cross")
     try:
-        which = ("gauges",) if sensing == "bending" else ("markers",)
-        trials = sim.simulate(specs, seed=seed, sensors=which)
+        X = [t.data for t in _trials(sim, specs, seed, sensing)]
     finally:
         if own:
             sim.close()
-    if sensing == "bending":
-        X = [t.window_gauges().astype(np.float64) for t in trials]
-    else:
-        X = [t.window_markers().astype(np.float64) for t in trials]
     return X, [s.label for s in specs]
 
 
