@@ -2,7 +2,6 @@ cmake_minimum_required(VERSION 3.8)
 project(s2l_msgs)
 
 find_package(ament_cmake REQUIRED)
-find_package(ament_cmake_python REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
@@ -19,10 +18,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "action/CollectTrials.action"
   DEPENDENCIES std_msgs geometry_msgs
 )
-
-# The topic contract (names, types, QoS) as a small ROS-free Python module, shipped with the
-# interfaces because every package uses both.
-ament_python_install_package(s2l_common)
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()
