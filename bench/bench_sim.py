@@ -3,7 +3,8 @@
 
     PYTHONPATH=ros2_ws/src/s2l_drivers python bench/bench_sim.py [--trials 200]
 
-1. batch generation of gauge + marker data with mujoco.rollout (3.3 s trials): >= 50 trials/s
+1. batch generation of gauge + marker data with mujoco.rollout (3.3 s trials, each simulated from
+   its grasp: + the lift and the ~1 s to the shake): >= 100 trials/s (issue 10, item 5)
 2. the step-wise API without rendering: >= 5x faster than real time
 3. offscreen rendering at 640x480: >= 30 frames/s (or "rendering unavailable")
 
@@ -24,6 +25,9 @@ from s2l_drivers.sim.batch import BatchSimulator  # noqa: E402
 from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec  # noqa: E402
 from s2l_drivers.sim.sensors import rendering_available  # noqa: E402
 from s2l_drivers.sim.stepper import RigSim  # noqa: E402
+
+
+BATCH_TARGET = 100   #: trials/s on this project's 2-core reference machine
 
 
 def bench_batch(n: int, threads: int | None) -> float:
@@ -79,9 +83,9 @@ def main(argv=None) -> int:
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     ok = True
     tps = bench_batch(a.trials, a.threads)
-    r = tps >= 50
+    r = tps >= BATCH_TARGET
     ok &= r
-    print(f"batch (rollout, gauges + markers, 3.3 s trials): {tps:7.1f} trials/s   target >= 50   "
+    print(f"batch (rollout, gauges + markers, 3.3 s trials): {tps:7.1f} trials/s   target >= {BATCH_TARGET}  "
           f"{'PASS' if r else 'FAIL'}")
     rtf = bench_stepper(a.stepper_seconds)
     r = rtf >= 5

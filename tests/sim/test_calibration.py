@@ -160,3 +160,28 @@ def test_fit_records_every_candidate_resumes_and_writes_the_defaults(monkeypatch
     assert p.variability.gauge_offset_v == pytest.approx(best["values"][0], rel=1e-5)
     assert p.arm.grasp_pitch_stiffness == pytest.approx(best["grasp_pitch_stiffness"], rel=1e-5)
     assert out.read_text().startswith("# Calibrated defaults")
+
+
+def test_a_record_from_another_rig_is_not_replayed(monkeypatch, tmp_path):
+    """Candidates measured on other physics (another MJCF or other defaults) stay in the file but
+    are measured again: a record is only a cache for the rig that wrote it."""
+    calls = []
+
+    def fake_table(pb, pc, seed_sets, progress=None):
+        calls.append(1)
+        return [_metrics()] * len(seed_sets)
+
+    monkeypatch.setattr(calibrate, "table_metrics", fake_table)
+    start = [(lo + hi) / 2 for _n, lo, hi in calibrate.FIT_PARAMETERS]
+    rec = tmp_path / "record.jsonl"
+    calibrate.fit(start, [1], budget=2, record_path=rec, file=open("/dev/null", "w"))
+    n = len(calls)
+    rows = [json.loads(x) for x in rec.read_text().splitlines()]
+    assert n >= 1 and all(r["rig"] == calibrate.rig_fingerprint() for r in rows)
+    rec.write_text("".join(json.dumps({**r, "rig": "another-rig"}) + "\n" for r in rows))
+    log = tmp_path / "log.txt"
+    with log.open("w") as f:
+        calibrate.fit(start, [1], budget=2, record_path=rec, file=f)
+    assert len(calls) > n
+    assert "measured on another rig" in log.read_text()
+    assert len(rec.read_text().splitlines()) > len(rows)      # the old rows are kept

@@ -37,11 +37,14 @@ def test_static_bending_bias_points_toward_com(cross_rig, label):
     u = np.array(CROSS_DIRECTIONS[label])
     along = d @ u
     across = d @ np.array([-u[1], u[0]])
-    # the arm hangs like a chain: the modules below the top bend toward the COM, most at the
-    # bottom; the top module, nearly unloaded once the chain swings the COM under the mount,
-    # may counter-bend a little (the compliant, creeping arm takes an S shape)
-    assert np.all(along[1:] > 1e-3) and np.all(np.diff(along) > 0), (label, d)
-    assert abs(along[0]) < 0.1 * along[-1], (label, d)
+    # the arm hangs like a chain: the modules below the top bend toward the COM, more the lower
+    # they are among modules of the same (long-term) compliance: the creeping top
+    # arm.n_creep_modules and the elastic ones below; the top module, nearly unloaded once the
+    # chain swings the COM under the mount, may counter-bend a little (an S shape)
+    nc = cross_rig.params.arm.n_creep_modules
+    assert np.all(along[1:] > 1e-3), (label, d)
+    assert np.all(np.diff(along[:nc]) > 0) and np.all(np.diff(along[nc:]) > 0), (label, d)
+    assert abs(along[0]) < along[1:].min(), (label, d)
     assert np.all(np.abs(across) < 0.05 * along.max()), (label, d)
 
 
@@ -145,7 +148,8 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
     window mean lies beyond the early one, proportional to the load (none for the empty bar)."""
     assert bend_params.arm.creep_fraction > 0
     rig = RigModel(bend_params, "bar")
-    assert rig.creep_qpos is not None and rig.creep_qpos.shape == (bend_params.arm.n_modules, 2)
+    nc = bend_params.arm.n_creep_modules
+    assert rig.creep_qpos is not None and rig.creep_qpos.shape == (nc, 2)
     with BatchSimulator(bend_params, "bar", nthread=1) as sim:
         tr = sim.simulate([TrialSpec.make("bar", m, l) for m, l in ((0, "0"), (60, "+3"), (60, "-3"))],
                           seed=0, nominal=True, sensors=("gauges",))
@@ -162,7 +166,7 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
     p0 = bend_params.copy()
     p0.arm.creep_fraction = 0.0
     r0 = RigModel(p0, "bar")
-    assert r0.creep_qpos is None and r0.model.nq == rig.model.nq - 2 * bend_params.arm.n_modules
+    assert r0.creep_qpos is None and r0.model.nq == rig.model.nq - 2 * nc
 
 
 def test_chord_equilibrium_matches_newton(bend_params):
@@ -184,3 +188,94 @@ def test_chord_equilibrium_matches_newton(bend_params):
     m = rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale, dr.grasp_offset, dr.yaw_rad)
     np.testing.assert_allclose(static_equilibrium_chord(m, d, ctrl, q0, j0),
                                static_equilibrium(m, d, ctrl, qpos0=q0), atol=1e-8)
+
+
+def _shake_dof(sim) -> int:
+    import mujoco
+    return int(sim.m.jnt_dofadr[mujoco.mj_name2id(sim.m, mujoco.mjtObj.mjOBJ_JOINT, "shake")])
+
+
+def test_the_shake_servo_moves_without_step_rate_chatter(bend_params):
+    """The shake servo's damping is its motor's back-EMF as joint damping, which the integrator
+    treats implicitly: during and after the impulse the shaft's velocity changes sign only as the
+    motion does (a few times), not at every physics step as an explicit velocity gain on the
+    servo's small effective inertia did (500 Hz chatter at 1 ms, the drive banging between its
+    torque limits)."""
+    from s2l_drivers.sim.stepper import RigSim
+    r = bend_params.timing.samples_per_step
+    sim = RigSim(bend_params, "bar", seed=0, noise=False)
+    sim.set_object(60, "+3")
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(1000)
+    sim.start_impulse()
+    dof = _shake_dof(sim)
+    v = []
+    for _ in range(400 // r):   # 0.4 s: the impulse and the servo settling
+        sim.step(r)              # one physics step
+        v.append(sim.d.qvel[dof])
+    v = np.array(v)
+    flips = int(np.sum(np.sign(v[1:]) != np.sign(v[:-1])))
+    assert flips < 20, flips
+    assert np.max(np.abs(sim.d.actuator_force[:1])) < bend_params.arm.shake_torque + 1e-9
+
+
+def test_the_shake_servo_is_limited_by_its_no_load_speed(bend_params):
+    """Stall torque against back-EMF damping: with the drive saturated the shaft cannot turn
+    faster than the servo's no-load speed; the fixed impulse drives it close to that speed and
+    the throw to about its commanded angle."""
+    import math
+
+    from s2l_drivers.sim.stepper import RigSim
+    a, t = bend_params.arm, bend_params.timing
+    assert a.shake_back_emf_damping == pytest.approx(a.shake_torque / a.shake_speed)
+    sim = RigSim(bend_params, "bar", seed=0, noise=False)
+    sim.set_object(60, "+3")
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(1000)
+    sim.start_impulse()
+    dof = _shake_dof(sim)
+    speed, angle = [], []
+    for _ in range(300 // t.samples_per_step):
+        sim.step(t.samples_per_step)
+        speed.append(abs(sim.d.qvel[dof]))
+        angle.append(sim.servo_positions()["shake"])
+    assert 0.6 * a.shake_speed < max(speed) <= 1.02 * a.shake_speed
+    assert max(angle) == pytest.approx(math.radians(t.impulse_amplitude_deg), rel=0.01)
+
+
+def test_physics_dt_is_a_whole_number_of_samples():
+    from s2l_drivers.sim.params import SimParamError
+    p = SimParams.default("bending")
+    p.timing.physics_dt = 0.0015
+    with pytest.raises(SimParamError, match="physics_dt"):
+        p.validate()
+
+
+def test_gauge_coordinates_are_the_gauge_sensors(bend_params):
+    """The gauges are read from the joint state (so that samples between physics steps can be
+    interpolated): the linear map must give what MuJoCo's jointpos/tendonpos sensors give."""
+    import mujoco
+    rig = RigModel(bend_params, "bar")
+    m = rig.trial_model(TrialSpec.make("bar", 60, "+2"))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    d.qpos[:] = rng.normal(0, 0.1, m.nq)
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(rig.gauge_coordinates(d.qpos), d.sensordata[rig.layout.joints], atol=1e-12)
+
+
+def test_samples_between_physics_steps_follow_the_1_ms_physics(bend_params):
+    """The 2 ms physics with interpolated 1 ms samples gives the ringdown of a 1 ms physics run
+    to within a few per cent of the signal (the integrator's own error dominates)."""
+    p1 = bend_params.copy()
+    p1.timing.physics_dt = p1.timing.timestep
+    out = []
+    for p in (bend_params, p1):
+        with BatchSimulator(p, "bar", nthread=1) as sim:
+            (t,) = sim.simulate([TrialSpec.make("bar", 60, "+3")], seed=0, nominal=True)
+        out.append((t.window_gauges().astype(float), t.window_markers().astype(float), t.static_tilt_deg))
+    (g2, m2, tilt2), (g1, m1, tilt1) = out
+    assert bend_params.timing.samples_per_step == 2
+    assert np.sqrt(np.mean((g2 - g1) ** 2)) < 0.05 * g1.std(0).mean()
+    assert np.nanmax(np.abs(m2 - m1)) < 0.5    # px
+    assert tilt2 == pytest.approx(tilt1, abs=0.05)

@@ -1,6 +1,7 @@
 """Batch generation of many trials with ``mujoco.rollout`` (one thread per core).
 
-A trial is ``params.timing.nstep`` physics steps (1 ms each = one gauge sample)::
+A trial is ``params.timing.nstep`` gauge samples (1 ms each); the physics steps every
+``timing.physics_dt`` (2 ms) and the samples between its steps are interpolated (resample.py)::
 
     (before 0)           the grasp: the arm at its unloaded rest with the container level in the
                          fingers (+ the approach's residual sway); the payload's weight comes on,
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import math
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Iterator, Sequence
 
@@ -40,8 +42,13 @@ from mujoco import rollout as mj_rollout
 from .model import (RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium,
                     static_equilibrium_chord)
 from .params import SimParams, TrialSpec, _check
+from .resample import hermite, linear, step_position
 from .sensors import GaugeModel, PinholeCamera, marker_order
 from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
+
+
+#: trials of this many chunks are rolled out in the order of their grasp-to-shake times
+SORT_CHUNKS = 4
 
 
 @dataclass
@@ -126,7 +133,8 @@ class BatchSimulator:
         self._datas = [mujoco.MjData(self.rig.model) for _ in range(self.nthread)]
         self._eq_cache: dict = {}
         self._pool = mj_rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
-        self._out = None   # reused rollout output buffers (state, sensordata)
+        self._prep_data = mujoco.MjData(self.rig.model)   # the main thread's (rest poses, states)
+        self._bufs: dict = {}   # reused rollout output buffers, two slots (see _buffer)
         self.marker_perm = self._reference_marker_order()
 
     def close(self) -> None:
@@ -167,12 +175,11 @@ class BatchSimulator:
         """Rest qpos of trial model m, holding the container's weight or (holding=False) before the
         grasp, the container weightless in the open fingers. Chord Newton from the nominal rig's
         rest pose for this spec (cached; a deterministic function of the spec), so a trial's
-        result never depends on which trials were simulated before it."""
+        result never depends on which trials were simulated before it. m (a trial model holding
+        its container) is released for the solve and given back holding: the two
+        set_holding_masses calls are exact inverses, cheaper than a model copy."""
         key = (holding, spec.payload_mass_g if holding else 0.0, spec.label, spec.grasp_cell, spec.radius)
-        d = self._datas[0]
-        if not holding:
-            m = m.__copy__()
-            set_holding_masses(self.rig, m, False, spec)
+        d = self._prep_data
         hit = self._eq_cache.get(key)
         if hit is None:
             m0 = self.rig.trial_model(spec)
@@ -181,17 +188,23 @@ class BatchSimulator:
             q0 = static_equilibrium(m0, d, self.rest_ctrl())
             hit = self._eq_cache[key] = (q0, equilibrium_jacobian(m0, d, self.rest_ctrl(), q0))
         q0, j0 = hit
-        # chord Newton with the nominal rig's Jacobian (the trial's build/grasp variations are
-        # small): one forward pass per iteration instead of nv + 1
-        return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
+        if holding:
+            return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
+        set_holding_masses(self.rig, m, False, spec)
+        try:
+            # chord Newton with the nominal rig's Jacobian (the trial's build/grasp variations are
+            # small): one forward pass per iteration instead of nv + 1
+            return static_equilibrium_chord(m, d, self.rest_ctrl(), q0, j0)
+        finally:
+            set_holding_masses(self.rig, m, True, spec)
 
     def _lift(self, models: list, states: np.ndarray) -> tuple[np.ndarray, int]:
         """Roll the trials through the lift stages in which the table still carries part of the
         container's weight (gravity compensation = TimingParams.lift_support). Returns the states
-        after them and how many steps they took (every trial the same)."""
+        after them and how many physics steps they took (every trial the same)."""
         t = self.params.timing
-        n = int(round(t.lift_s / t.timestep))
-        support = t.lift_support(np.arange(n))
+        n = int(round(t.lift_s / t.physics_dt))
+        support = t.lift_support(np.arange(n) * t.samples_per_step)
         b = self.rig.container_body
         done = 0
         while done < n and support[done] > 0:
@@ -243,97 +256,174 @@ class BatchSimulator:
                       start_sample: int = 0, chunk: int = 64, nominal: bool = False,
                       sensors: Iterable[str] = ("gauges", "markers"),
                       progress: Callable[[int], None] | None = None) -> Iterator[TrialData]:
-        """Yield TrialData for each spec, rolling out ``chunk`` trials at a time.
+        """Yield TrialData for each spec (in order), rolling out ``chunk`` trials at a time.
 
         seed         dataset seed; trial i's variability comes from (seed, first_index + i)
         nominal      no variability at all (ideal rig, noise-free sensors; for physics tests)
         sensors      subset of {"gauges", "markers"} to compute
         progress     called with the number of trials finished after each chunk
+
+        A trial's result depends only on (seed, index, spec), never on the chunking: the trials
+        of up to SORT_CHUNKS chunks are rolled out in the order of their grasp-to-shake times
+        (a rollout runs as long as its longest trial), and the next chunk's physics runs in a
+        worker thread while this one's sensors are computed (the rollout releases the GIL).
         """
         sensors = set(sensors)
         _check(sensors <= {"gauges", "markers"}, f"unknown sensors {sensors - {'gauges', 'markers'}}")
         specs = list(specs)
+        for spec in specs:
+            _check(spec.container == self.container,
+                   f"trial container {spec.container!r} != simulator's {self.container!r}")
+        p = self.params
+        chunk = max(1, int(chunk))
+        draws = [nominal_draws(p) if nominal else trial_draws(p, self.build, seed, first_index + i, self.container)
+                 for i in range(len(specs))]
+        pres = np.array([self.grasp_steps(dr) for dr in draws], np.int64)
+        window = chunk * SORT_CHUNKS
+        order = np.concatenate([w0 + np.argsort(pres[w0:w0 + window], kind="stable")
+                                for w0 in range(0, len(specs), window)]) if specs else np.array([], int)
+        groups = [order[c0:c0 + chunk] for c0 in range(0, len(specs), chunk)]
+        done: dict[int, TrialData] = {}
+        nxt = 0
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="s2l-rollout") as worker:
+            jobs = [None, None]   # (future, prepared) per output buffer slot
+            if groups:
+                prep = self._prepare([specs[i] for i in groups[0]], [draws[i] for i in groups[0]], pres[groups[0]])
+                jobs[0] = (worker.submit(self._physics, prep, 0), prep)
+            for g, members in enumerate(groups):
+                fut, prep = jobs[g % 2]
+                if g + 1 < len(groups):   # prepared here, rolled out while this chunk is read
+                    nm = groups[g + 1]
+                    nprep = self._prepare([specs[i] for i in nm], [draws[i] for i in nm], pres[nm])
+                else:
+                    nprep = None
+                phys = fut.result()
+                if nprep is not None:
+                    jobs[(g + 1) % 2] = (worker.submit(self._physics, nprep, (g + 1) % 2), nprep)
+                for j, i in enumerate(members):
+                    i = int(i)
+                    done[i] = self._read(first_index + i, specs[i], draws[i], int(pres[i]), prep, phys, j,
+                                         start_sample + i * p.timing.nstep, sensors, nominal)
+                if progress is not None:
+                    progress(len(members))
+                while nxt in done:
+                    yield done.pop(nxt)
+                    nxt += 1
+
+    def _prepare(self, part: list, draws: list, pres: np.ndarray) -> dict:
+        """The trial models, their states at the grasp and their controls (main thread)."""
         p = self.params
         nstep = p.timing.nstep
-        for c0 in range(0, len(specs), chunk):
-            part = specs[c0:c0 + chunk]
-            idx = [first_index + c0 + j for j in range(len(part))]
-            draws = [nominal_draws(p) if nominal else trial_draws(p, self.build, seed, i, self.container)
-                     for i in idx]
-            models, states, ctrls, pres = [], [], [], []
-            npre = int(round(self.max_load_age_s / p.timing.timestep))
-            for spec, dr in zip(part, draws):
-                _check(spec.container == self.container,
-                       f"trial container {spec.container!r} != simulator's {self.container!r}")
-                m = self.rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale,
-                                         dr.grasp_offset, dr.yaw_rad)
-                # The trial starts where the live one does: at the grasp, the arm at its unloaded
-                # rest with the container level in the fingers, the sway the approach left, and
-                # the creases unloaded; the payload's weight comes on and the arm swings, sags and
-                # creeps for the grasp-to-shake time (pre) before the trial's first sample.
-                q = self.rest_pose(m, spec, holding=False)
-                d = self._datas[0]
-                d.qpos[:] = q
-                d.qvel[:] = 0
-                d.qpos[self.rig.module_qpos.ravel()] += dr.dq0.ravel()
-                d.qvel[self.rig.module_dofs.ravel()] += dr.dv0.ravel()
-                d.time = 0.0
-                d.ctrl[:] = self.rest_ctrl()
-                st = np.empty(self.rig.nstate)
-                mujoco.mj_getState(m, d, st, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-                pre = self.grasp_steps(dr)
-                shake, s0, s1 = impulse_command(p, dr, nstep)
-                ctrl = np.empty((npre + nstep, m.nu))
-                ctrl[:] = self.rest_ctrl()
-                ctrl[pre:pre + nstep, 0] = shake
-                models.append(m)
-                states.append(st)
-                ctrls.append(ctrl)
-                pres.append(pre)
-            # the lift: the container's weight comes on the arm in stages (the table carries the
-            # rest), each stage a short rollout from the previous one's last state
-            states, lifted = self._lift(models, np.asarray(states))
-            # Output buffers are reused across calls: fresh ones (~250 MB per 64 trials) cost
-            # more in page faults than a good part of the physics.
-            n = len(models)
-            ctrls = [c[lifted:] for c in ctrls]
-            pres = [pp - lifted for pp in pres]
-            ntot = npre - lifted + nstep
-            if self._out is None or self._out[0].shape[0] < n or self._out[0].shape[1] != ntot:
-                self._out = (np.empty((n, ntot, self.rig.nstate)), np.empty((n, ntot, models[0].nsensordata)))
-            state_out, sens_out = self._out[0][:n], self._out[1][:n]
-            self._pool.rollout(models, self._datas, np.asarray(states), np.asarray(ctrls), nstep=ntot,
-                               state=state_out, sensordata=sens_out)
-            sens = sens_out
-            for j, (spec, dr) in enumerate(zip(part, draws)):
-                pre = pres[j]
-                yield self._postprocess(idx[j], spec, dr, sens[j, pre:pre + nstep], ctrls[j][pre:pre + nstep],
-                                        start_sample + (c0 + j) * nstep, sensors, nominal, pre)
-            if progress is not None:
-                progress(len(part))
+        npre = int(pres.max())
+        models, states, ctrls = [], [], []
+        d = self._prep_data
+        for spec, dr, pre in zip(part, draws, pres):
+            m = self.rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale,
+                                     dr.grasp_offset, dr.yaw_rad)
+            # The trial starts where the live one does: at the grasp, the arm at its unloaded
+            # rest with the container level in the fingers, the sway the approach left, and
+            # the creases unloaded; the payload's weight comes on and the arm swings, sags and
+            # creeps for the grasp-to-shake time (pre) before the trial's first sample.
+            q = self.rest_pose(m, spec, holding=False)
+            d.qpos[:] = q
+            d.qvel[:] = 0
+            d.qpos[self.rig.module_qpos.ravel()] += dr.dq0.ravel()
+            d.qvel[self.rig.module_dofs.ravel()] += dr.dv0.ravel()
+            d.time = 0.0
+            d.ctrl[:] = self.rest_ctrl()
+            st = np.empty(self.rig.nstate)
+            mujoco.mj_getState(m, d, st, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            shake, _, _ = impulse_command(p, dr, nstep)
+            ctrl = np.empty((npre + nstep, m.nu))
+            ctrl[:] = self.rest_ctrl()
+            ctrl[pre:pre + nstep, 0] = shake
+            models.append(m)
+            states.append(st)
+            ctrls.append(ctrl)
+        return {"models": models, "states": np.asarray(states), "ctrls": ctrls, "npre": npre}
+
+    def _physics(self, prep: dict, slot: int) -> dict:
+        """The lift, then every trial to the physics step after its last sample (the one with
+        the longest grasp-to-shake time sets the length); physics step `lifted + k` applies
+        the control of its first sample. Runs in the worker thread; writes output buffer slot."""
+        t = self.params.timing
+        r = t.samples_per_step
+        models = prep["models"]
+        states, lifted = self._lift(models, prep["states"])
+        n, last = len(models), prep["npre"] + t.nstep - 1
+        nphys = last // r + 2 - lifted
+        at = np.minimum((lifted + np.arange(nphys)) * r, last)
+        ctrl = np.asarray([c[at] for c in prep["ctrls"]])
+        state_out = self._buffer(slot, 0, (n, nphys, self.rig.nstate))
+        sens = self._buffer(slot, 1, (n, nphys, models[0].nsensordata))
+        self._pool.rollout(models, self._datas, states, ctrl, nstep=nphys, state=state_out,
+                           sensordata=sens)
+        return {"lifted": lifted, "state": state_out, "sens": sens}
+
+    def _buffer(self, slot: int, which: int, shape: tuple) -> np.ndarray:
+        """A C-contiguous view of the reusable output buffer (fresh arrays of ~100 MB per chunk
+        cost more in page faults than a good part of the physics)."""
+        size = int(np.prod(shape))
+        key = (slot, which)
+        if key not in self._bufs or self._bufs[key].size < size:
+            self._bufs[key] = np.empty(size)
+        return self._bufs[key][:size].reshape(shape)
+
+    def _read(self, index: int, spec: TrialSpec, dr: TrialDraws, pre: int, prep: dict,
+              phys: dict, j: int, s0: int, sensors: set, nominal: bool) -> TrialData:
+        """Trial j of a rolled-out chunk: its samples read between the physics states."""
+        t = self.params.timing
+        r, h, nstep = t.samples_per_step, t.physics_dt, t.nstep
+        nq = self.rig.model.nq
+        k, u = step_position(pre + np.arange(nstep), r)
+        k -= phys["lifted"]   # index into the rollout: its step k starts from state k
+        _check(k[0] >= 1, f"the grasp-to-shake time ({pre} samples) is shorter than the lift")
+        # the states the trial's samples lie between: state k + 1 is the rollout's state[k]
+        k0, k1 = k[0], k[-1] + 1
+        st = phys["state"][j, k0 - 1:k1]
+        gmap = self.rig.gauge_qpos_map.T
+        gq, gv = st[:, 1:1 + nq] @ gmap, st[:, 1 + nq:1 + 2 * nq] @ gmap
+        sd = phys["sens"][j, k0:k1 + 1]
+        k = k - k0
+        uu = u[:, None]
+        q = hermite(gq[k], gv[k], gq[k + 1], gv[k + 1], h, uu)
+        ax = sd[:, self._aux_cols]
+        aux = linear(ax[k], ax[k + 1], uu)
+        frames, fsteps = self.frame_grid(s0, nstep)
+        mk = self.rig.layout.markers
+        kf, uf = k[fsteps], u[fsteps, None]
+        pts = linear(sd[kf, mk], sd[kf + 1, mk], uf)
+        return self._postprocess(index, spec, dr, q, aux, frames, fsteps, pts, s0, sensors, nominal, pre)
 
     # ------------------------------------------------------------------ sensors
-    def _postprocess(self, index: int, spec: TrialSpec, dr: TrialDraws, sd: np.ndarray,
-                     ctrl: np.ndarray, s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
-        p, lay, rig = self.params, self.rig.layout, self.rig
+    @property
+    def _aux_cols(self) -> np.ndarray:
+        """sensordata columns read at every sample: shake, jaw, container x axis, object COM."""
+        lay = self.rig.layout
+        return np.r_[lay.shake, lay.jaw, np.arange(lay.container_x.start, lay.container_x.stop),
+                     np.arange(lay.com.start, lay.com.stop)]
+
+    def _postprocess(self, index: int, spec: TrialSpec, dr: TrialDraws, q: np.ndarray,
+                     aux: np.ndarray, frames: np.ndarray, fsteps: np.ndarray, pts: np.ndarray,
+                     s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
+        """The sensors' view of one trial: q (nstep, 3 n_modules) gauge coordinates, aux
+        (nstep, 8) the _aux_cols, pts (frames, 3 n_markers) marker positions at the frames."""
+        p = self.params
         t = p.timing
-        nstep = sd.shape[0]
+        nstep = q.shape[0]
         dt = t.timestep
         tt = (np.arange(nstep) + pre) * dt   # sensor drift counts from the grasp (as live)
         rng = np.random.default_rng(dr.noise_seed)
         n = p.arm.n_modules
         gauges = None
         if "gauges" in sensors:
-            q = sd[:, lay.joints].reshape(nstep, n, 3)
-            e = self.gauge_model.strain(q)
+            e = self.gauge_model.strain(q.reshape(nstep, n, 3))
             noise = (0.0 if nominal else
-                     p.gauges.noise_v * rng.standard_normal(e.shape))
+                     p.gauges.noise_v * rng.standard_normal(e.shape, dtype=np.float32))
             gauges = self.gauge_model.volts(e, tt, dr.gauge_offset, dr.gauge_drift, dr.gauge_gain, noise)
-        frames, fsteps = self.frame_grid(s0, nstep)
         xy = vis = None
         if "markers" in sensors:
-            pts = sd[fsteps][:, lay.markers].reshape(len(fsteps), -1, 3)[:, self.marker_perm]
-            uv, front = self.camera.project(pts)
+            uv, front = self.camera.project(pts.reshape(len(fsteps), -1, 3)[:, self.marker_perm])
             ft = (fsteps + pre) * dt   # the tracker's drift counts from the grasp (as live)
             uv = uv + dr.cam_shift + dr.cam_drift * ft[:, None, None] + dr.cam_marker_offset[self.marker_perm]
             if not nominal:
@@ -343,16 +433,16 @@ class BatchSimulator:
             xy = uv.reshape(len(fsteps), -1).astype(np.float32)
         a = p.arm
         servo = np.empty((nstep, 4), np.float32)
-        servo[:, 0] = sd[:, lay.shake]
+        servo[:, 0] = aux[:, 0]
         servo[:, 1] = 0.0  # side servos at their rest angle (tendons slack)
         servo[:, 2] = 0.0
-        servo[:, 3] = sd[:, lay.jaw] / a.jaw_travel * a.gripper_closed_angle
-        cx = sd[:, lay.container_x]
+        servo[:, 3] = aux[:, 1] / a.jaw_travel * a.gripper_closed_angle
+        cx = aux[:, 2:5]
         tilt = np.degrees(np.arcsin(np.clip(-cx[:, 2], -1, 1))).astype(np.float32)
         shake_start = int(round(t.rest_s / dt))
         shake_end = shake_start + int(round(t.impulse_s / dt))
         w0 = shake_end + int(round(t.window_delay_s / dt))
         w1 = w0 + int(round(t.window_s / dt))
         return TrialData(index, spec, s0, nstep, dt, gauges, frames, fsteps, xy, vis, servo,
-                         sd[:, lay.com].astype(np.float32), tilt, shake_start, shake_end, w0, w1,
+                         aux[:, 5:8].astype(np.float32), tilt, shake_start, shake_end, w0, w1,
                          spec.grasp_cell, dr)

@@ -306,18 +306,41 @@ def candidate(values: Sequence[float], base: dict | None = None) -> tuple[SimPar
     return out[0], out[1]
 
 
+def rig_fingerprint() -> str:
+    """Hash of what a candidate's result depends on besides its fitted values: the MJCF the rig
+    compiles to (model structure, servo and integrator settings) and every parameter, for both
+    arms and both containers, from the dataclass defaults the candidates start from."""
+    import hashlib
+    import json
+
+    from .model import build_mjcf
+    h = hashlib.sha256()
+    for arm in ("bending", "camera"):
+        p = SimParams.default(arm, calibrated=False)
+        h.update(json.dumps(p.to_dict(), sort_keys=True, default=str).encode())
+        for container in ("bar", "cross"):
+            h.update(build_mjcf(p, container).encode())
+    return h.hexdigest()[:16]
+
+
 class CalibrationRecord:
     """Append-only JSON-lines record of every candidate tried (resumable: a candidate already in
-    the record is not simulated again)."""
+    the record is not simulated again). Rows measured on another rig (rig_fingerprint) are kept
+    in the file but never replayed."""
 
     def __init__(self, path):
         import json
         self.path = Path(path)
+        self.rig = rig_fingerprint()
         self.rows: dict = {}
+        self.stale = 0
         if self.path.exists():
             for line in self.path.read_text().splitlines():
                 if line.strip():
                     r = json.loads(line)
+                    if r.get("rig") != self.rig:
+                        self.stale += 1
+                        continue
                     self.rows[self.key(r["values"])] = r
 
     @staticmethod
@@ -329,6 +352,7 @@ class CalibrationRecord:
 
     def add(self, row: dict) -> None:
         import json
+        row = {**row, "rig": self.rig}
         self.rows[self.key(row["values"])] = row
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with self.path.open("a") as f:
@@ -367,6 +391,9 @@ def fit(start: Sequence[float], seed_sets: Sequence[int], budget: int, record_pa
     lo = np.array([b[1] for b in FIT_PARAMETERS])
     hi = np.array([b[2] for b in FIT_PARAMETERS])
     record = CalibrationRecord(record_path)
+    if record.stale:
+        print(f"{record.path}: {record.stale} candidate(s) measured on another rig (other physics or "
+              "defaults) are not replayed", file=file)
     best: dict = {}
     bar = tqdm(total=budget, desc="s2l-sim calibrate", unit="candidate", file=file)
 

@@ -22,8 +22,9 @@ MuJoCo's own dynamics); nothing label-dependent is anywhere else. Because the pa
 inside the container, its mass and inertia are folded into the container body as one composite
 rigid body (exactly what MuJoCo does with welded bodies), so that it gets no drag of its own.
 
-Contacts are disabled (the arm never touches anything in a trial); the integrator is
-``implicitfast`` at 1 ms (= the gauge sample period). Ringdown damping is the joint damping plus
+Contacts are disabled (the arm never touches anything in a trial); the integrator is Euler
+at ``timing.physics_dt`` (2 ms) with implicit joint damping (``eulerdamp``); the gauge samples at
+1 ms between the steps are interpolated (resample.py). Ringdown damping is the joint damping plus
 MuJoCo's viscous medium (``option viscosity``), which drags every body in proportion to its size
 and so damps the ~1 Hz pendulum mode and the bending modes alike.
 """
@@ -103,9 +104,9 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     w = lines.append
     w(f'<mujoco model="s2l_rig_{p.arm_variant}_{container}">')
     w('  <compiler angle="radian" autolimits="true"/>')
-    w(f'  <option timestep="{p.timing.timestep:.6g}" integrator="Euler" gravity="0 0 -9.81"'
+    w(f'  <option timestep="{p.timing.physics_dt:.6g}" integrator="Euler" gravity="0 0 -9.81"'
       f' viscosity="{a.drag_rate:.6g}" density="0">')
-    w('    <flag contact="disable" warmstart="disable" eulerdamp="disable" constraint="disable" limit="disable"/>')
+    w('    <flag contact="disable" warmstart="disable" constraint="disable" limit="disable"/>')
     w('  </option>')
     w(f'  <visual><global offwidth="{cam.width}" offheight="{cam.height}"/>'
       '<quality shadowsize="0"/><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/></visual>')
@@ -128,7 +129,7 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     # shake link
     w('    <body name="shake_link" pos="0 0 0">')
     w(f'      <joint name="shake" type="hinge" axis="{_f(math.cos(ax), math.sin(ax), 0)}"'
-      f' armature="{a.shake_armature:.6g}" range="-1.2 1.2" damping="0.002"/>')
+      f' armature="{a.shake_armature:.6g}" range="-1.2 1.2" damping="{a.shake_back_emf_damping:.6g}"/>')
     w('      ' + inertial(a.mount_mass, (0, 0, -a.mount_length / 2), (0.04, 0.04, a.mount_length)))
     w(f'      <geom type="cylinder" pos="{_f(0, 0, -a.mount_length / 2)}" size="{_f(R * 0.9, a.mount_length / 2)}" material="alu"/>')
     indent = "      "
@@ -222,7 +223,7 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
                   f'<joint joint="creep_{c}_{k}" coef="1"/></fixed>')
     w('  </tendon>')
     w('  <actuator>')
-    w(f'    <position name="shake" joint="shake" kp="{a.shake_kp:.6g}" dampratio="1" forcerange="{_f(-a.shake_torque, a.shake_torque)}" ctrlrange="-1.2 1.2"/>')
+    w(f'    <position name="shake" joint="shake" kp="{a.shake_kp:.6g}" forcerange="{_f(-a.shake_torque, a.shake_torque)}" ctrlrange="-1.2 1.2"/>')
     for side in ("left", "right"):
         w(f'    <position name="bend_{side}" tendon="kevlar_{side}" kp="{a.tendon_kp:.6g}" forcerange="{_f(-a.tendon_force, 0)}" ctrlrange="0 1"/>')
     w(f'    <position name="gripper" joint="jaw" kp="{a.jaw_kp:.6g}" dampratio="1" ctrlrange="0 {a.jaw_travel * 1.05:.6g}"/>')
@@ -308,6 +309,13 @@ class RigModel:
         self.tendon_rest = d.ten_length.copy()  # both tendons at the straight arm
         self.container_pos0 = m.body_pos[self.container_body].copy()
         self.nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.gauge_qpos_map = _sensor_qpos_map(m, self.layout.joints)
+
+    def gauge_coordinates(self, qpos: np.ndarray) -> np.ndarray:
+        """(..., 3 n_modules) bend_x, bend_y, twist of each module (what the gauges see: the
+        total bending, elastic + creep hinge) from (..., nq) joint positions; the same values
+        as the sensors layout.joints, but at any (interpolated) state."""
+        return qpos @ self.gauge_qpos_map.T
 
     # ------------------------------------------------------------------ servo -> ctrl
     def load_object(self, m: mujoco.MjModel, payload_kg: float, payload_pos, holding: bool = True):
@@ -415,6 +423,25 @@ def set_holding_masses(rig: RigModel, m: mujoco.MjModel, holding: bool, spec: Tr
     pk = (spec.payload_mass_g / 1000.0) if (spec is not None and holding) else 0.0
     pos = m.body_pos[rig.payload_body].copy()
     _load_object(rig, m, pk, pos, holding)
+
+
+def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
+    """(n, nq) matrix G with sensordata[sensors] = G @ qpos for jointpos sensors and tendonpos
+    sensors of fixed tendons (linear in qpos)."""
+    ids = range(sensors.start, sensors.stop)
+    g = np.zeros((len(ids), m.nq))
+    for row, sid in enumerate(ids):
+        _check(m.sensor_dim[sid] == 1 and m.sensor_adr[sid] == sid, "gauge sensors must be scalar, in order")
+        typ, obj = m.sensor_type[sid], m.sensor_objid[sid]
+        if typ == mujoco.mjtSensor.mjSENS_JOINTPOS:
+            g[row, m.jnt_qposadr[obj]] = 1.0
+        elif typ == mujoco.mjtSensor.mjSENS_TENDONPOS:
+            for w in range(m.tendon_adr[obj], m.tendon_adr[obj] + m.tendon_num[obj]):
+                _check(m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT, "gauge tendons must be fixed tendons")
+                g[row, m.jnt_qposadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        else:
+            raise ValueError(f"gauge sensor {sid} has type {typ}: expected jointpos or tendonpos")
+    return g
 
 
 def static_equilibrium(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0=None,

@@ -80,7 +80,9 @@ class ArmParams:
     # --- servos (hobby servos: P-controlled shaft, torque and speed limited) ---
     shake_kp: float = 30.0              #: MG996R position gain [N*m/rad]
     shake_torque: float = 1.1           #: MG996R stall torque (6 V) [N*m]
-    shake_armature: float = 2.0e-4      #: reflected rotor inertia [kg*m^2]
+    #: reflected rotor inertia [kg*m^2]: the motor's mechanical time constant (~15 ms for a
+    #: 130-size servo motor) times stall torque over no-load speed, 0.015 * 1.1 / 6.2
+    shake_armature: float = 2.7e-3
     shake_speed: float = 6.2            #: MG996R no-load speed 0.17 s/60 deg [rad/s]
     bend_speed: float = 6.2             #: side MG996R speed [rad/s]
     bend_horn_radius: float = 0.018     #: tendon spool radius on the side servos [m]
@@ -100,7 +102,7 @@ class ArmParams:
     creep_tau_s: float = 1.5            #: creep (retardation) time [s]
     #: creep hinges in the top this many modules (-1 = all); the top modules carry the largest
     #: bending stress and creep most, and each creep hinge pair costs ~8 % simulation speed
-    creep_modules: int = -1
+    creep_modules: int = 2
     #: inertia of a creep hinge [kg*m^2]; keeps its (explicit, eulerdamp off) damping stable at
     #: 1 ms: damping * timestep / armature must stay < 2 (it is ~0.5 at the defaults)
     creep_armature: float = 8.0e-3
@@ -124,6 +126,15 @@ class ArmParams:
             v = getattr(self, name)
             _check(math.isfinite(v) and v >= 0, f"arm.{name} must be >= 0, got {v!r}")
 
+
+    @property
+    def shake_back_emf_damping(self) -> float:
+        """The shake motor's back-EMF as viscous damping of the shaft [N*m*s/rad]: at the
+        no-load speed the stalled drive's torque is spent on it (stall torque / no-load speed).
+        It acts whatever the drive does (the drive's torque limit clips the P term only), and it
+        is joint damping, which the Euler integrator treats implicitly (no explicit servo
+        velocity gain: that one chattered at 500 Hz on the servo's small effective inertia)."""
+        return self.shake_torque / self.shake_speed
 
     @property
     def n_creep_modules(self) -> int:
@@ -220,7 +231,11 @@ class CameraParams:
 class TimingParams:
     """One trial: rest, the impulse, the ringdown (3.3 s by default)."""
 
-    timestep: float = 0.001             #: physics step = gauge sample period [s]
+    timestep: float = 0.001             #: gauge sample period [s]
+    #: MuJoCo step [s], a whole number of gauge samples: the samples in between are read from
+    #: the two neighbouring physics states (resample.py). 2 ms resolves the fastest mode
+    #: (~118 Hz, strongly damped) with the Euler integrator's implicit joint damping
+    physics_dt: float = 0.002
     rest_s: float = 0.08                #: rest (residual motion) before SHAKE_START [s]
     impulse_s: float = 0.20             #: SHAKE_START -> SHAKE_END (impulse profile length) [s]
     ringdown_s: float = 3.00            #: recorded ringdown after SHAKE_END (>= window) [s]
@@ -239,6 +254,10 @@ class TimingParams:
 
     def validate(self) -> None:
         _check(self.timestep > 0, "timing.timestep must be > 0")
+        r = self.physics_dt / self.timestep if self.physics_dt > 0 else 0.0
+        _check(r >= 1 - 1e-9 and abs(r - round(r)) < 1e-6,
+               f"timing.physics_dt ({self.physics_dt!r}) must be a whole number (>= 1) of "
+               f"timing.timestep ({self.timestep!r})")
         _check(self.rest_s >= 0 and self.impulse_s > 0, "timing: rest_s >= 0, impulse_s > 0")
         _check(self.window_delay_s >= 0 and self.window_s > 0, "timing: window must be positive")
         _check(self.ringdown_s + 1e-9 >= self.window_delay_s + self.window_s,
@@ -256,6 +275,11 @@ class TimingParams:
         n = max(1, int(round(self.lift_s / self.timestep)))
         stage = np.floor(np.asarray(steps_since_grasp, float) * LIFT_STAGES / n)
         return np.clip(1.0 - (stage + 1.0) / LIFT_STAGES, 0.0, 1.0)
+
+    @property
+    def samples_per_step(self) -> int:
+        """Gauge samples per physics step (physics_dt / timestep)."""
+        return int(round(self.physics_dt / self.timestep))
 
     @property
     def trial_s(self) -> float:
@@ -528,15 +552,3 @@ def format_bar_label(o: Any) -> str:
 def parse_bar_label(label: str) -> int:
     s = format_bar_label(label)
     return int(s)
-
-
-def labels_for(container: str) -> tuple[str, ...]:
-    _check(container in CONTAINERS, f"unknown container {container!r}; expected one of {CONTAINERS}")
-    return CROSS_LABELS if container == "cross" else BAR_LABELS
-
-
-def target_for(container: str, label: str) -> tuple[float, float]:
-    """The paper's readout target c for a label: cross c_k, bar [o, 0]."""
-    if container == "cross":
-        return CROSS_DIRECTIONS[label]
-    return (float(parse_bar_label(label)), 0.0)

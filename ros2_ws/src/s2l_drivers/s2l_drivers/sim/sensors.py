@@ -124,11 +124,6 @@ class RenderUnavailable(RuntimeError):
     """Offscreen rendering is not available on this machine (no EGL / OSMesa)."""
 
 
-def render_backend() -> str | None:
-    """The MUJOCO_GL backend chosen at import ("egl", "osmesa", ...) or None."""
-    return _gl.GL_BACKEND
-
-
 class Renderer:
     """Offscreen RGB images of the "tracker" camera (use as a context manager or call close())."""
 

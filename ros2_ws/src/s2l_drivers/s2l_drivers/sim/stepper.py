@@ -30,7 +30,9 @@ gravity-compensated, so it moves with the arm on rendered images while it is "se
 Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials,
 and uses all of it as a batch trial does: the shake servo's throw is scaled by the draw's impulse_gain, and the
 grasp adds the draw's residual sway dq0/dv0 (a batch trial starts at its grasp too: batch.py).
-One sim step = 1 ms = one gauge sample; the camera samples the global 30 Hz grid.
+One sample = 1 ms = one gauge sample; the physics steps every 2 ms (timing.physics_dt) on the global
+sample grid and the samples in between are interpolated as in batch.py; the camera samples the
+global 30 Hz grid.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import mujoco
 from .batch import BatchSimulator  # noqa: F401  (re-exported convenience)
 from .model import RigModel, set_holding_masses, static_equilibrium
 from .params import SERVO_NAMES, SimParams, TrialSpec, _check
+from .resample import hermite, linear
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, trial_draws
 
@@ -126,6 +129,14 @@ class RigSim:
         # marker ids from the reference frame (same as the batch generator)
         self.marker_perm = marker_order(self.camera, self.d.sensordata[self.rig.layout.markers].reshape(-1, 3))
         self._renderer = None
+        # the physics step in progress (stepper.step): its first sample, the state it started
+        # from (qpos, qvel) and the gauge coordinates and marker positions at both ends
+        self._h = p.timing.physics_dt
+        self._q0 = None
+        self._step_sample = 0
+        self._scratch = None
+        self._g0 = self._g1 = self._gauge_state()
+        self._mk0 = self._mk1 = None
         self._grasp_body = mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_BODY, "grasp")
         # the container starts set down under the straight arm: the first close grasps it at
         # grasp_cell; later closes are relative to where the gripper let go of it
@@ -252,16 +263,20 @@ class RigSim:
         return self.rig.ctrl_from_servo(*self.servo)
 
     def step(self, n: int = 1, render: bool = False) -> StepOutput:
-        """Advance n steps (n ms); returns the gauge samples and camera frames of these steps.
+        """Advance n samples (n ms); returns the gauge samples and camera frames of these steps.
+
+        The physics steps every timing.physics_dt on the global sample grid (sample % r == 0,
+        r = timing.samples_per_step); a physics step takes the servo commands, the grasp and the
+        lift stage of its first sample, and the samples inside it are read from the states at
+        its two ends (resample.py), as batch trials are.
 
         render=True also renders each camera frame at its exposure (CameraFrame.image), in the
         calling thread (raises sensors.RenderUnavailable without EGL/OSMesa)."""
         _check(int(n) >= 1, "step(n) needs n >= 1")
         n = int(n)
-        p = self.params
         m, d, lay = self.m, self.d, self.rig.layout
-        nj = lay.joints.stop
-        q = np.empty((n, nj))
+        r = self.params.timing.samples_per_step
+        q = np.empty((n, lay.joints.stop))
         first = self.sample
         frames_raw = []
         lim = self._speed * self.dt
@@ -272,25 +287,70 @@ class RigSim:
             target = self.cmd.copy()
             target[0] *= self.draws.impulse_gain   # the shake servo's throw varies per grasp
             self.servo += np.clip(target - self.servo, -lim, lim)
-            self._update_grasp()
-            if self.holding and s - self._grasp_sample <= self._lift_steps:
-                # the lift: the table carries a share of the container's weight (as in batch.py)
-                m.body_gravcomp[self.rig.container_body] = float(
-                    self.params.timing.lift_support(s - self._grasp_sample))
-            d.ctrl[:] = self._ctrl()
-            exposure = s == self._frame_step_of(self._next_frame)
-            # the image of the state this step starts from = what the frame's markers record
-            image = self.render() if exposure and render else None
-            mujoco.mj_step(m, d)
-            sd = d.sensordata
-            q[k] = sd[:nj]
-            if exposure:
-                frames_raw.append((self._next_frame, s, sd[lay.markers].copy(), image))
+            u = (s % r) / r
+            if u == 0.0:
+                self._physics_step()
+            q[k] = hermite(self._g0[0], self._g0[1], self._g1[0], self._g1[1], self._h, u)
+            if s == self._frame_step_of(self._next_frame):
+                # the image of the state at this sample = what the frame's markers record
+                image = self._render_data(self._data_at(u)) if render else None
+                pts = self._mk0 if u == 0.0 else linear(self._mk0, self._marker_points_after(), u)
+                frames_raw.append((self._next_frame, s, pts, image))
                 self._next_frame += 1
             self.sample += 1
         gauges = self._gauges(q, first)
         frames = [self._frame(fi, s, pts, img) for fi, s, pts, img in frames_raw]
         return StepOutput(first, gauges, frames, self.servo.copy())
+
+    def _physics_step(self) -> None:
+        """One MuJoCo step from the current sample (a physics step boundary)."""
+        m, d = self.m, self.d
+        s = self.sample
+        self._update_grasp()
+        if self.holding and s - self._grasp_sample <= self._lift_steps:
+            # the lift: the table carries a share of the container's weight (as in batch.py)
+            m.body_gravcomp[self.rig.container_body] = float(
+                self.params.timing.lift_support(s - self._grasp_sample))
+        d.ctrl[:] = self._ctrl()
+        self._g0 = self._gauge_state()
+        self._q0 = (d.qpos.copy(), d.qvel.copy())
+        self._step_sample = s
+        mujoco.mj_step(m, d)
+        self._mk0 = d.sensordata[self.rig.layout.markers].copy()   # sensors: the pre-step state
+        self._mk1 = None
+        self._g1 = self._gauge_state()
+
+    def _data_at(self, u: float) -> mujoco.MjData:
+        """The rig's data at the fraction u of the physics step in progress: the live data itself
+        when that step is complete (u >= 1) or none was taken, else a scratch copy at the
+        interpolated joint state."""
+        if self._q0 is None or u >= 1.0:
+            return self.d
+        q0, v0 = self._q0
+        qpos = q0 if u == 0.0 else hermite(q0, v0, self.d.qpos, self.d.qvel, self._h, u)
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self.m)
+        self._scratch.qpos[:] = qpos
+        self._scratch.qvel[:] = 0.0
+        self._scratch.ctrl[:] = self.d.ctrl
+        return self._scratch
+
+    def _now_u(self) -> float:
+        """Fraction of the physics step in progress at the current sample (1 = it is complete)."""
+        return (self.sample - self._step_sample) / self.params.timing.samples_per_step
+
+    def _gauge_state(self) -> tuple[np.ndarray, np.ndarray]:
+        g = self.rig.gauge_qpos_map
+        return g @ self.d.qpos, g @ self.d.qvel
+
+    def _marker_points_after(self) -> np.ndarray:
+        """Marker positions at the state after the current physics step (computed on demand:
+        MuJoCo's sensors of a step are those of the state it starts from)."""
+        if self._mk1 is None:
+            mujoco.mj_fwdPosition(self.m, self.d)
+            mujoco.mj_sensorPos(self.m, self.d)
+            self._mk1 = self.d.sensordata[self.rig.layout.markers].copy()
+        return self._mk1
 
     def _frame_step_of(self, k: int) -> int:
         return int(math.floor(k * self._frame_per + 0.5))
@@ -303,10 +363,6 @@ class RigSim:
         t = (np.arange(first, first + n) - self._grasp_sample) * self.dt
         noise = p.gauges.noise_v * self._rng.standard_normal(e.shape) if self.noise else 0.0
         return self.gauge_model.volts(e, t, dr.gauge_offset, dr.gauge_drift, dr.gauge_gain, noise)
-
-    def next_frame_sample(self) -> int:
-        """Sample index of the next camera exposure (30 Hz grid)."""
-        return self._frame_step_of(self._next_frame)
 
     def _frame(self, fi: int, s: int, pts: np.ndarray, image: np.ndarray | None = None) -> CameraFrame:
         p = self.params
@@ -327,17 +383,17 @@ class RigSim:
 
     def truth(self) -> dict:
         """Ground truth now: object COM (world) [m], tilt [deg], label, grasp cell, holding."""
-        lay = self.rig.layout
-        # sensordata holds the pre-step state; recompute positions for the current state
-        mujoco.mj_kinematics(self.m, self.d)
-        mujoco.mj_comPos(self.m, self.d)
+        # the state at the current sample (between two physics steps: interpolated)
+        d = self._data_at(self._now_u())
+        mujoco.mj_kinematics(self.m, d)
+        mujoco.mj_comPos(self.m, d)
         b = self.rig.container_body
-        xz = self.d.xmat[b].reshape(3, 3)[:, 0]
+        xz = d.xmat[b].reshape(3, 3)[:, 0]
         return {
             "container": self.container,
             "payload_mass_g": self.spec.payload_mass_g,
             "label": self._label_now() if self.holding or self.container == "cross" else self.spec.label,
-            "com_world": self.d.subtree_com[b].copy(),
+            "com_world": d.subtree_com[b].copy(),
             "tilt_deg": math.degrees(math.asin(max(-1.0, min(1.0, -xz[2])))),
             "grasp_cell": float(self.grasp_cell),
             "holding": self.holding,
@@ -345,12 +401,17 @@ class RigSim:
         }
 
     def render(self, width: int | None = None, height: int | None = None) -> np.ndarray:
-        """RGB image of the tracker camera (raises sensors.RenderUnavailable without EGL/OSMesa)."""
+        """RGB image of the tracker camera at the current sample (raises
+        sensors.RenderUnavailable without EGL/OSMesa)."""
+        return self._render_data(self._data_at(self._now_u()), width, height)
+
+    def _render_data(self, d: mujoco.MjData, width: int | None = None,
+                     height: int | None = None) -> np.ndarray:
         if self._renderer is None:
             self.m.vis.quality.offsamples = self.render_samples   # before the GL buffers exist
             self._renderer = Renderer(self.m, width, height)
-        mujoco.mj_forward(self.m, self.d)
-        return self._renderer.render(self.d)
+        mujoco.mj_forward(self.m, d)
+        return self._renderer.render(d)
 
     def close(self) -> None:
         if self._renderer is not None:
