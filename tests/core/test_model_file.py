@@ -1,8 +1,10 @@
-"""Model file: round trip, provenance, compatibility checks, corrupt / foreign files."""
+"""Model file: round trip, provenance, compatibility checks, corrupt / foreign files; the
+readout's state export / import that the file stores."""
 
 import datetime as dt
 import io
 import json
+import pathlib
 import zipfile
 
 import numpy as np
@@ -10,7 +12,7 @@ import pytest
 
 from s2l_inference.core import (
     MODEL_FORMAT_VERSION, ModelCompatibilityError, ModelFileError, ModelVersionError,
-    NotFittedError, Readout, __version__, read_model_file, window_trials,
+    NotFittedError, Readout, S2LDataError, __version__, read_model_file, window_trials,
 )
 
 
@@ -182,3 +184,55 @@ def test_save_unfitted_and_fused_round_trip(tmp_path, synth):
             back.predict([(cam[0], bend[0].replace(sample_rate=50.0))])
         with pytest.raises(ModelCompatibilityError, match="one sample rate per stream"):
             back.check_compatible(sample_rate=100.0)
+
+
+# ----------------------------------------------------------------------- state export / import
+FIXTURES = pathlib.Path(__file__).resolve().parents[1] / "fixtures"
+
+
+def _assert_same_state(a, b):
+    assert sorted(a["arrays"]) == sorted(b["arrays"])
+    for name, x in a["arrays"].items():
+        y = b["arrays"][name]
+        assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), name
+    assert a["metadata"] == b["metadata"]
+
+
+@pytest.mark.parametrize("representation", ["summary", "raw"])
+def test_state_round_trip_without_a_file(synth, representation):
+    labels = [f"coor{1 + i % 4}" for i in range(12)]
+    tr = synth(labels, T=90, C=3, seed=23, as_trial=True)
+    ro = Readout(representation, ridge=0.02).fit_labels(tr, None, "cross")
+    state = ro.state()
+    back = Readout.from_state(state)
+    assert np.array_equal(back.predict(tr), ro.predict(tr))
+    assert back.predict_labels(tr).labels == ro.predict_labels(tr).labels
+    _assert_same_state(back.state(), state)
+    assert json.loads(json.dumps(state["metadata"])) == state["metadata"]    # plain JSON values only
+    state["arrays"]["coef"][:] = 0.0                                         # a copy, not the readout's own
+    assert np.array_equal(ro.predict(tr), back.predict(tr))
+
+
+def test_state_of_an_unfitted_or_inconsistent_readout(fitted):
+    with pytest.raises(NotFittedError):
+        Readout().state()
+    state = fitted[0].state()
+    state["metadata"]["n_features"] = 7
+    with pytest.raises(S2LDataError, match="do not fit 7 features"):
+        Readout.from_state(state)
+    del state["arrays"]["scale"]
+    with pytest.raises(S2LDataError, match="KeyError"):
+        Readout.from_state(state)
+
+
+@pytest.mark.parametrize("name", ["live_readout.npz", "retrained.npz"])
+def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
+    """The committed model files are the format's contract: they load, their state is what the
+    file holds, and saving that state again gives the same arrays and metadata."""
+    arrays, meta = read_model_file(FIXTURES / name)
+    ro = Readout.load(FIXTURES / name)
+    state = ro.state()
+    _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta[k] for k in state["metadata"]}})
+    again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
+    _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
+                       {"arrays": arrays, "metadata": {**meta, "saved_by_library_version": __version__}})

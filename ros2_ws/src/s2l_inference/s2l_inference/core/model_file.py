@@ -1,4 +1,8 @@
-"""Versioned, non-executable model file for a fitted :class:`Readout`.
+"""Versioned, non-executable model file for a fitted :class:`Readout`: bytes, checksums, versions.
+
+What is stored is the readout's own state (:meth:`Readout.state` / :meth:`Readout.from_state`);
+this module only turns it into a file and back, and refuses damaged or newer files. It imports
+nothing of the readout.
 
 Format ``s2l-readout`` version 1: a NumPy ``.npz`` archive (a zip of ``.npy`` arrays; it is read
 with ``allow_pickle=False``, so loading never executes code) with these members:
@@ -27,16 +31,14 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Dict, Union
+from typing import Any, Dict, Mapping, Tuple, Union
 
 import numpy as np
 
 from ._version import MODEL_FORMAT_NAME, MODEL_FORMAT_VERSION, __version__
-from .errors import ModelFileError, ModelVersionError, NotFittedError
-from .features import StreamLayout
-from .targets import TargetScheme
-from .trials import WindowSpec
+from .errors import ModelFileError, ModelVersionError
 
+#: the arrays of a model file (a readout's state, :meth:`Readout.state`), beside ``metadata``
 ARRAYS = ("coef", "mean", "scale", "active", "train_targets", "target_vectors")
 
 
@@ -47,47 +49,34 @@ def _array_digest(a: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def save_readout(ro: Any, path: Union[str, Path]) -> Path:
-    if not ro.is_fitted:
-        raise NotFittedError("cannot save an unfitted Readout; call fit() first")
-    p = ro.params
-    k = p.coef.shape[1]
-    arrays: Dict[str, np.ndarray] = {
-        "coef": np.asarray(p.coef, dtype="<f8"),
-        "mean": np.asarray(p.mean, dtype="<f8"),
-        "scale": np.asarray(p.scale, dtype="<f8"),
-        "active": np.asarray(p.active, dtype=bool),
-        "train_targets": np.asarray(ro.train_targets, dtype="<f8"),
-        "target_vectors": (np.asarray(ro.scheme.vectors, dtype="<f8") if ro.scheme is not None
-                           else np.zeros((0, k), dtype="<f8")),
-    }
-    meta = {
+def write_model_file(state: Mapping[str, Any], path: Union[str, Path]) -> Path:
+    """Write a readout's state (:meth:`Readout.state`) as a model file, atomically.
+
+    The state's metadata is stored as it is, plus the format name and version, the library
+    version that saves it and a SHA-256 of every array.
+
+    Args:
+        state: ``{"arrays": {name: ndarray}, "metadata": {...}}`` with exactly the members
+            :data:`ARRAYS` and JSON-serialisable, finite metadata.
+        path: the file to write (no suffix is added); its folder is created.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        ValueError: the state's arrays are not the format's members, or the metadata is not
+            strict JSON (NaN / inf).
+    """
+    arrays = dict(state["arrays"])
+    if set(arrays) != set(ARRAYS):
+        raise ValueError(f"a model file holds the arrays {list(ARRAYS)}, the state has {sorted(arrays)}")
+    meta = dict(state["metadata"])
+    meta.update({
         "format": MODEL_FORMAT_NAME,
         "format_version": MODEL_FORMAT_VERSION,
-        "library_version": ro.library_version,
         "saved_by_library_version": __version__,
-        "created_utc": ro.created_utc,
-        "representation": ro.representation,
-        "ridge": ro.ridge,
-        "early": ro.early,
-        "late": ro.late,
-        "window": ro.window.to_dict() if ro.window is not None else None,
-        "streams": [s.to_dict() for s in ro.layout],
-        "channels": ro.channels,
-        "sample_rate": ro.sample_rate,
-        "n_frames": list(ro.n_frames) if ro.n_frames is not None else None,
-        "n_features": int(p.mean.size),
-        "n_outputs": int(k),
-        "feature_names": ro.feature_names,
-        "targets": ({"name": ro.scheme.name, "labels": list(ro.scheme.labels)} if ro.scheme is not None else None),
-        "train": {
-            "n_trials": int(ro.train_targets.shape[0]),
-            "trial_ids": list(ro.train_trial_ids),
-            "data_sha256": ro.train_data_sha256,
-            "hash_recipe": "s2l-train-sha256-v1",
-        },
-        "arrays_sha256": {name: _array_digest(a) for name, a in arrays.items()},
-    }
+        "arrays_sha256": {name: _array_digest(arrays[name]) for name in ARRAYS},
+    })
     blob = json.dumps(meta, indent=1, sort_keys=True, allow_nan=False).encode("utf-8")
     arrays["metadata"] = np.frombuffer(blob, dtype=np.uint8)
     path = Path(path)
@@ -95,7 +84,7 @@ def save_readout(ro: Any, path: Union[str, Path]) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent))
     try:
         with os.fdopen(fd, "wb") as fh:  # a file object: numpy does not append ".npz"
-            np.savez(fh, **arrays)
+            np.savez(fh, **{name: arrays[name] for name in (*ARRAYS, "metadata")})
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -104,8 +93,21 @@ def save_readout(ro: Any, path: Union[str, Path]) -> Path:
     return path
 
 
-def read_model_file(path: Union[str, Path]) -> tuple:
-    """Read and verify a model file -> (arrays, metadata). Raises :class:`ModelFileError`."""
+def read_model_file(path: Union[str, Path]) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]:
+    """Read a model file and verify its format, version and checksums.
+
+    Args:
+        path: a file written by :func:`write_model_file`.
+
+    Returns:
+        ``(arrays, metadata)``: the :data:`ARRAYS` members and the whole JSON metadata, which
+        :meth:`Readout.from_state` turns into a readout.
+
+    Raises:
+        ModelFileError: missing, not a model file, corrupt, or an array that does not match its
+            checksum.
+        ModelVersionError: an invalid or newer format version.
+    """
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"no model file at {path}; check the path or train and save a readout first")
@@ -152,47 +154,4 @@ def read_model_file(path: Union[str, Path]) -> tuple:
     return arrays, meta
 
 
-def load_readout(path: Union[str, Path]) -> Any:
-    from .readout import LinearParams, Readout
-
-    arrays, meta = read_model_file(path)
-    try:
-        ro = Readout(meta["representation"], ridge=meta["ridge"], early=meta["early"], late=meta["late"])
-        d, k = int(meta["n_features"]), int(meta["n_outputs"])
-        coef, mean, scale, active = arrays["coef"], arrays["mean"], arrays["scale"], arrays["active"]
-        if coef.shape != (1 + d, k) or mean.shape != (d,) or scale.shape != (d,) or active.shape != (d,):
-            raise ValueError(f"array shapes {coef.shape}, {mean.shape}, {scale.shape}, {active.shape} "
-                             f"do not fit {d} features x {k} outputs")
-        if active.dtype != bool or not (np.isfinite(coef).all() and np.isfinite(mean).all()
-                                        and np.isfinite(scale).all() and (scale > 0).all()):
-            raise ValueError("non-finite weights/statistics or non-positive scale")
-        layout = tuple(StreamLayout.from_dict(s) for s in meta["streams"])
-        per_stream = 8 if meta["representation"] == "summary" else 1
-        if sum(s.n_channels for s in layout) * per_stream != d:
-            raise ValueError(f"stream layout ({[s.n_channels for s in layout]} channels) does not give {d} features")
-        ro._params = LinearParams(mean.astype(np.float64), scale.astype(np.float64), active.copy(),
-                                  coef.astype(np.float64))
-        ro.layout = layout
-        ro.n_frames = tuple(int(v) for v in meta["n_frames"]) if meta.get("n_frames") is not None else None
-        ro.window = WindowSpec.from_dict(meta["window"]) if meta.get("window") else None
-        tg = meta.get("targets")
-        ro.scheme = (TargetScheme(tg["name"], tuple(tg["labels"]), arrays["target_vectors"].astype(np.float64))
-                     if tg else None)
-        ro.train_targets = arrays["train_targets"].astype(np.float64)
-        tr = meta["train"]
-        ro.train_trial_ids = [str(t) for t in tr["trial_ids"]]
-        ro.train_data_sha256 = str(tr["data_sha256"])
-        ro.created_utc = str(meta["created_utc"])
-        ro.library_version = str(meta["library_version"])
-        if ro.train_targets.shape != (int(tr["n_trials"]), k) or len(ro.train_trial_ids) != int(tr["n_trials"]):
-            raise ValueError("training record (targets / trial ids) is inconsistent")
-    except ModelFileError:
-        raise
-    except Exception as exc:  # any inconsistency in a file that passed the checksums
-        raise ModelFileError(f"{path}: inconsistent model file ({type(exc).__name__}: {exc}); "
-                             "re-save it from the training run") from None
-    ro.metadata = meta
-    return ro
-
-
-__all__ = ["save_readout", "load_readout", "read_model_file"]
+__all__ = ["ARRAYS", "write_model_file", "read_model_file"]

@@ -33,17 +33,20 @@ import datetime as _dt
 import hashlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import scipy.linalg
 
 from ._version import __version__
-from .errors import InsufficientDataError, ModelCompatibilityError, NotFittedError, S2LConfigError, S2LDataError
+from .errors import (
+    InsufficientDataError, ModelCompatibilityError, ModelFileError, NotFittedError, S2LConfigError, S2LDataError,
+)
 from .features import (
-    Prepared, StreamLayout, describe_channel_mismatch, feature_names, layout_mismatch, prepare,
+    N_SUMMARY, Prepared, StreamLayout, describe_channel_mismatch, feature_names, layout_mismatch, prepare,
     prepare_one, raw_frames, segment_lengths, summary_features,
 )
+from .model_file import read_model_file, write_model_file
 from .targets import Decoding, TargetScheme, as_scheme
 from .trials import WindowSpec
 
@@ -439,15 +442,155 @@ class Readout:
         if problems:
             raise ModelCompatibilityError("readout does not match the stream: " + " | ".join(problems))
 
+    # -- state export / import ---------------------------------------------------------------
+
+    def state(self) -> Dict[str, Any]:
+        """The fitted readout as plain data, the inverse of :meth:`from_state`.
+
+        Returns:
+            ``{"arrays": {name: ndarray}, "metadata": {...}}``: ``arrays`` holds the numbers
+            (the model file's members, :data:`.model_file.ARRAYS`: weights, normalisation,
+            constant-feature mask, training targets and the scheme's target vectors, zero rows
+            without a scheme), ``metadata`` only JSON values (representation, ridge, segment
+            fractions, window, stream layout, frame counts, feature names, target labels, the
+            training record, library version). Copies: changing them leaves the readout as it is.
+            The model file stores exactly this.
+
+        Raises:
+            NotFittedError: the readout has not been fitted or loaded.
+        """
+        if self._params is None:
+            raise NotFittedError("an unfitted Readout has no state to save or export; call fit() first")
+        p = self._params
+        k = p.coef.shape[1]
+        arrays: Dict[str, np.ndarray] = {
+            "coef": np.array(p.coef, dtype="<f8"),
+            "mean": np.array(p.mean, dtype="<f8"),
+            "scale": np.array(p.scale, dtype="<f8"),
+            "active": np.array(p.active, dtype=bool),
+            "train_targets": np.array(self.train_targets, dtype="<f8"),
+            "target_vectors": (np.array(self.scheme.vectors, dtype="<f8") if self.scheme is not None
+                               else np.zeros((0, k), dtype="<f8")),
+        }
+        metadata = {
+            "library_version": self.library_version,
+            "created_utc": self.created_utc,
+            "representation": self.representation,
+            "ridge": self.ridge,
+            "early": self.early,
+            "late": self.late,
+            "window": self.window.to_dict() if self.window is not None else None,
+            "streams": [s.to_dict() for s in self.layout],
+            "channels": self.channels,
+            "sample_rate": self.sample_rate,
+            "n_frames": list(self.n_frames) if self.n_frames is not None else None,
+            "n_features": int(p.mean.size),
+            "n_outputs": int(k),
+            "feature_names": self.feature_names,
+            "targets": ({"name": self.scheme.name, "labels": list(self.scheme.labels)}
+                        if self.scheme is not None else None),
+            "train": {
+                "n_trials": int(self.train_targets.shape[0]),
+                "trial_ids": list(self.train_trial_ids),
+                "data_sha256": self.train_data_sha256,
+                "hash_recipe": HASH_RECIPE,
+            },
+        }
+        return {"arrays": arrays, "metadata": metadata}
+
+    @classmethod
+    def from_state(cls, state: Mapping[str, Any]) -> "Readout":
+        """A fitted readout from :meth:`state`'s output (or a model file's arrays and metadata).
+
+        Every array is checked against the metadata (shapes, finite weights, positive scales,
+        the stream layout against the feature count, the training record against the targets),
+        so an inconsistent state never gives a readout that predicts garbage. Keys the readout
+        does not use (a model file's format and checksums) are kept in :attr:`metadata`.
+
+        Args:
+            state: ``{"arrays": {name: array}, "metadata": {...}}`` as :meth:`state` returns it.
+
+        Returns:
+            A new fitted :class:`Readout`; its ``metadata`` is a copy of ``state["metadata"]``.
+
+        Raises:
+            S2LDataError: a key is missing or the arrays and metadata do not fit together.
+        """
+        try:
+            arrays, meta = state["arrays"], state["metadata"]
+            ro = cls(meta["representation"], ridge=meta["ridge"], early=meta["early"], late=meta["late"])
+            d, k = int(meta["n_features"]), int(meta["n_outputs"])
+            coef, mean, scale, active = (np.asarray(arrays[n]) for n in ("coef", "mean", "scale", "active"))
+            if coef.shape != (1 + d, k) or mean.shape != (d,) or scale.shape != (d,) or active.shape != (d,):
+                raise ValueError(f"array shapes {coef.shape}, {mean.shape}, {scale.shape}, {active.shape} "
+                                 f"do not fit {d} features x {k} outputs")
+            if active.dtype != bool or not (np.isfinite(coef).all() and np.isfinite(mean).all()
+                                            and np.isfinite(scale).all() and (scale > 0).all()):
+                raise ValueError("non-finite weights/statistics or non-positive scale")
+            layout = tuple(StreamLayout.from_dict(s) for s in meta["streams"])
+            per_stream = N_SUMMARY if meta["representation"] == "summary" else 1
+            if sum(s.n_channels for s in layout) * per_stream != d:
+                raise ValueError(f"stream layout ({[s.n_channels for s in layout]} channels) does not give "
+                                 f"{d} features")
+            ro._params = LinearParams(mean.astype(np.float64), scale.astype(np.float64), active.copy(),
+                                      coef.astype(np.float64))
+            ro.layout = layout
+            ro.n_frames = tuple(int(v) for v in meta["n_frames"]) if meta.get("n_frames") is not None else None
+            ro.window = WindowSpec.from_dict(meta["window"]) if meta.get("window") else None
+            tg = meta.get("targets")
+            ro.scheme = (TargetScheme(tg["name"], tuple(tg["labels"]),
+                                      np.asarray(arrays["target_vectors"]).astype(np.float64)) if tg else None)
+            ro.train_targets = np.asarray(arrays["train_targets"]).astype(np.float64)
+            tr = meta["train"]
+            ro.train_trial_ids = [str(t) for t in tr["trial_ids"]]
+            ro.train_data_sha256 = str(tr["data_sha256"])
+            ro.created_utc = str(meta["created_utc"])
+            ro.library_version = str(meta["library_version"])
+            if ro.train_targets.shape != (int(tr["n_trials"]), k) or len(ro.train_trial_ids) != int(tr["n_trials"]):
+                raise ValueError("training record (targets / trial ids) is inconsistent")
+        except (KeyError, TypeError, ValueError) as exc:   # S2LConfigError from a bad setting included
+            raise S2LDataError(f"{type(exc).__name__}: {exc}") from exc
+        ro.metadata = dict(meta)
+        return ro
+
     def save(self, path: Union[str, Path]) -> Path:
-        from .model_file import save_readout
-        return save_readout(self, path)
+        """Write the readout's :meth:`state` as a model file (docs/readout.md), atomically.
+
+        Args:
+            path: the file to write (no suffix is added); its folder is created.
+
+        Returns:
+            ``path`` as a :class:`~pathlib.Path`.
+
+        Raises:
+            NotFittedError: the readout has not been fitted.
+        """
+        return write_model_file(self.state(), path)
 
     @classmethod
     def load(cls, path: Union[str, Path], *, channels: Optional[Sequence[str]] = None,
              sample_rate: Optional[Union[float, Sequence[float]]] = None) -> "Readout":
-        from .model_file import load_readout
-        ro = load_readout(path)
+        """Read a model file and, given ``channels`` / ``sample_rate``, check it fits the stream.
+
+        Args:
+            path: a file written by :meth:`save`.
+            channels: the stream's channel names, checked with :meth:`check_compatible`.
+            sample_rate: the stream's rate (one per stream for a fused readout).
+
+        Returns:
+            The fitted readout; ``metadata`` holds the file's whole JSON metadata.
+
+        Raises:
+            ModelFileError: missing, corrupt, edited or inconsistent file.
+            ModelVersionError: written in a newer format version.
+            ModelCompatibilityError: the readout does not fit ``channels`` / ``sample_rate``.
+        """
+        arrays, meta = read_model_file(path)
+        try:
+            ro = cls.from_state({"arrays": arrays, "metadata": meta})
+        except S2LDataError as exc:   # the checksums passed, so the writer itself was inconsistent
+            raise ModelFileError(f"{path}: inconsistent model file ({exc}); re-save it from the "
+                                 "training run") from None
         if channels is not None or sample_rate is not None:
             ro.check_compatible(channels=channels, sample_rate=sample_rate)
         return ro
