@@ -81,7 +81,7 @@ def test_daq_driver_node_publishes_blocks_over_dds(ros):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from s2l_common.blocks import unpack
-    from s2l_drivers.daq_driver import DaqDriver
+    from s2l_drivers.daq_driver_node import DaqDriver
     from s2l_msgs.msg import SensorBlock
 
     got = ros.collect(SensorBlock, "/s2l/bending/raw")

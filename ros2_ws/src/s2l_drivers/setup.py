@@ -24,10 +24,10 @@ setup(
         "console_scripts": [
             # executables are installed to lib/s2l_drivers (setup.cfg): `ros2 run s2l_drivers <exe>`
             "s2l-sim = s2l_drivers.sim.cli:main",
-            "servo_driver = s2l_drivers.servo_driver:main",
-            "daq_driver = s2l_drivers.daq_driver:main",
-            "camera_tracker = s2l_drivers.camera_tracker:main",
-            "rig_sim = s2l_drivers.rig_sim:main",
+            "servo_driver = s2l_drivers.servo_driver_node:main",
+            "daq_driver = s2l_drivers.daq_driver_node:main",
+            "camera_tracker = s2l_drivers.camera_tracker_node:main",
+            "rig_sim = s2l_drivers.rig_sim_node:main",
             "s2l-track = s2l_drivers.track_video:main",
         ],
     },
