@@ -20,9 +20,16 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 
+# Executables that moved package with the one-way layers (issue 11): s2l-sim is installed by
+# s2l_tasks since its `calibrate` needs the rig and the readout. Callers still naming the old
+# package are sent to the new one; delete an entry when no test names the old package any more.
+MOVED_EXECUTABLES = {("s2l_drivers", "s2l-sim"): "s2l_tasks"}
+
+
 def executable_path(pkg: str, exe: str) -> str:
     from ament_index_python.packages import get_package_prefix
 
+    pkg = MOVED_EXECUTABLES.get((pkg, exe), pkg)
     return os.path.join(get_package_prefix(pkg), "lib", pkg, exe)
 
 

@@ -35,7 +35,7 @@ def _cli(pkg, exe, *args, timeout=300):
 def readout(tmp_path_factory):
     """The paper's Task III training set (60 g, o = -3/+3), generated and trained with the CLIs."""
     d = tmp_path_factory.mktemp("readout")
-    _cli("s2l_drivers", "s2l-sim", "generate", "--arm", "bending", "--container", "bar", "--mass", "60",
+    _cli("s2l_tasks", "s2l-sim", "generate", "--arm", "bending", "--container", "bar", "--mass", "60",
          "--positions", "-3", "+3", "--trials", "14", "--seed", "2", "--out", str(d / "train"), "--no-progress")
     _cli("s2l_inference", "s2l-train", str(d / "train"), "--representation", "summary", "--model",
          str(d / "bar.npz"), "--report", str(d / "bar.json"), "--no-progress")

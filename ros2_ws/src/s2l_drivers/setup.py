@@ -23,7 +23,6 @@ setup(
     entry_points={
         "console_scripts": [
             # executables are installed to lib/s2l_drivers (setup.cfg): `ros2 run s2l_drivers <exe>`
-            "s2l-sim = s2l_drivers.sim.cli:main",
             "servo_driver = s2l_drivers.servo_driver_node:main",
             "daq_driver = s2l_drivers.daq_driver_node:main",
             "camera_tracker = s2l_drivers.camera_tracker_node:main",

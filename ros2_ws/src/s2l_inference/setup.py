@@ -21,7 +21,6 @@ setup(
         "console_scripts": [
             "inference_node = s2l_inference.inference_node:main",
             "s2l-train = s2l_inference.offline.train:main",
-            "s2l-paper = s2l_inference.offline.paper:main",
         ],
     },
 )

@@ -29,6 +29,10 @@ setup(
             "player = s2l_tasks.player_node:main",
             "s2l-bag = s2l_tasks.bagtool:main",
             "s2l-graph = s2l_tasks.graph:main",
+            # the rig's command line with its calibration, and the paper's report (both need the
+            # rig and the readout): the CLI names of the layers below, provided from here
+            "s2l-sim = s2l_tasks.sim_cli:main",
+            "s2l-paper = s2l_tasks.paper.experiments:main",
         ],
     },
 )

@@ -1,4 +1,8 @@
-"""``s2l-sim``: command line of the simulated rig (also ``python -m s2l_drivers.sim.cli``).
+"""``s2l-sim``: command line of the simulated rig.
+
+The ``s2l-sim`` executable is installed by s2l_tasks (``s2l_tasks.sim_cli``): its ``calibrate``
+subcommand fits the rig against the paper with the readout core, which this layer does not
+import; every other subcommand is :func:`main` here (also ``python -m s2l_drivers.sim.cli``).
 
     s2l-sim generate --arm bending --container cross --mass 100 40 20 --trials 20 --seed 1 --out data/cross_bend
     s2l-sim generate --arm bending --container bar --mass 60 --positions -3 +3 --trials 14 --out data/bar_pm3
@@ -16,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Mapping, Optional, Sequence
 
 from .params import ARM_VARIANTS, CONTAINERS, SimParamError, SimParams
 
@@ -143,7 +148,16 @@ def cmd_regrasp_table(a) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(handed_off: Optional[Mapping[str, str]] = None) -> argparse.ArgumentParser:
+    """The ``s2l-sim`` argument parser.
+
+    Args:
+        handed_off: ``{subcommand: help}`` of subcommands that a higher layer runs itself
+            (``calibrate``); they are listed in ``--help`` but not parsed here.
+
+    Returns:
+        The parser; each subcommand sets ``func``.
+    """
     ap = argparse.ArgumentParser(prog="s2l-sim", description="shake2learn simulated rig (MuJoCo)")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
@@ -187,28 +201,29 @@ def build_parser() -> argparse.ArgumentParser:
     common(mj)
     mj.set_defaults(func=cmd_mjcf)
 
-    # `s2l-sim calibrate ...` is handed to the calibration's own command line (main, below)
-    sub.add_parser("calibrate", add_help=False,
-                   help="calibration against the paper: Task I table, --table, --fit (s2l-sim calibrate --help)")
     r = sub.add_parser("regrasp-table", help="side-servo angle that moves the gripper n bar cells (YAML)")
     common(r, container=False)
     r.add_argument("--cells", type=int, default=4, help="tabulate n = -cells..+cells")
     r.add_argument("--max-angle", type=float, default=1.5708,
                    help="side-servo limit [rad] (config/servo_map.yaml max_angle)")
     r.set_defaults(func=cmd_regrasp_table)
+    for name, text in (handed_off or {}).items():
+        sub.add_parser(name, add_help=False, help=text)
     return ap
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[Sequence[str]] = None, handed_off: Optional[Mapping[str, str]] = None) -> int:
+    """Run one ``s2l-sim`` subcommand.
+
+    Args:
+        argv: the arguments (default ``sys.argv[1:]``).
+        handed_off: passed to :func:`build_parser`; the caller runs those subcommands.
+
+    Returns:
+        The exit status: 0, or 2 with ``s2l-sim: error: ...`` for an invalid parameter.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["calibrate"]:
-        from . import calibrate
-        try:
-            return calibrate.main(argv[1:])
-        except SimParamError as exc:
-            print(f"s2l-sim calibrate: error: {exc}", file=sys.stderr)
-            return 2
-    ap = build_parser()
+    ap = build_parser(handed_off)
     a = ap.parse_args(argv)
     try:
         return int(a.func(a) or 0)

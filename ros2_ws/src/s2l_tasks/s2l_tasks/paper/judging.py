@@ -27,7 +27,7 @@ import numpy as np
 
 # The paper's numbers and the targets have one definition, the simulated rig's own target table
 # (s2l-sim calibrate fits the simulator against the same numbers, on seeds >= TUNING_SEED_MIN).
-from s2l_drivers.sim.paper_targets import (
+from .targets import (
     FIG6A_EXACT_NEED, FIG6A_SIGMA_MAX, FIG6B_BEST_RANGE, FIG6B_SHORT_DROP, FIG6B_SHORT_S, PAPER,
     TASK1_TOL_PP, TASK2_NEED, TASK3_EXACT_NEED, TASK3_HEAVY_Y, TASK3_YBAR_NEED, TILT_TOL_DEG,
     TUNING_SEED_MIN,

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from s2l_inference.offline import paper_targets as T
+from s2l_tasks.paper import judging as T
 
 
 # ------------------------------------------------------------------------ seeds

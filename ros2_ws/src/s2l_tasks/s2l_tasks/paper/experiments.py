@@ -33,15 +33,16 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..core import (
+from s2l_inference.core import (
     Readout, Trial, balanced_loo, leave_one_out, pls_raw, pls_summary, spectral_fisher_ratio,
     train_test_by_label, window_sweep,
 )
-from . import paper_targets as T
-from .bag_trials import _label_key
-from .paper_data import Dataset, Generator
-from .paper_targets import PAPER, RowResult, dataset_seed, seed_table
-from .train import _jsonable
+from s2l_inference.offline.bag_trials import _label_key
+from s2l_inference.offline.train import _jsonable
+
+from . import judging as T
+from .datasets import Dataset, Generator
+from .judging import PAPER, RowResult, dataset_seed, seed_table
 
 TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 BAR_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
@@ -480,7 +481,7 @@ def _sources(seed_sets: Sequence[int], bag_sets: int) -> Dict[int, str]:
 def run(out: Path, quick: bool, seed_sets: Sequence[int] = T.DEFAULT_SEED_SETS, keep_data: Optional[Path] = None,
         progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1) -> Dict[str, Any]:
     """The whole report into ``out``; returns everything that results.json holds."""
-    from .paper_report import figures, write_readme
+    from .figures import figures, write_readme
 
     t0 = time.perf_counter()
     seed_sets = T.check_seed_sets(seed_sets)

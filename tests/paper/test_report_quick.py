@@ -8,7 +8,7 @@ import json
 
 import yaml
 
-from s2l_inference.offline import paper, paper_targets as T
+from s2l_tasks.paper import experiments as paper, judging as T
 
 
 def test_paper_quick_report(tmp_path):

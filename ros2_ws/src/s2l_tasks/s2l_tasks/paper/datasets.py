@@ -29,11 +29,11 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..core import Trial
-from ..core.errors import S2LConfigError, WindowError
-from ..core.trials import WindowSpec
-from ..window_buffer import marker_channel_names
-from .bag_trials import Extraction, _frame_rate, _label_value, load_trials
+from s2l_inference.core import Trial
+from s2l_inference.core.errors import S2LConfigError, WindowError
+from s2l_inference.core.trials import WindowSpec
+from s2l_inference.offline.bag_trials import Extraction, _frame_rate, _label_value, load_trials
+from s2l_inference.window_buffer import marker_channel_names
 
 SOURCES = ("bags", "memory")
 

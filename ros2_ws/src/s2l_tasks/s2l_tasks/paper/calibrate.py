@@ -36,10 +36,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .batch import BatchSimulator
-from .paper_targets import PAPER_TASK1, PAPER_TILT as TILT_TARGETS
-from .paper_targets import TUNING_SEED_MIN as TUNING_SEED_BASE  # tuning dataset seeds are >= this
-from .params import CROSS_LABELS, SimParams, TrialSpec
+from s2l_drivers.sim.batch import BatchSimulator
+from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec
+
+from .targets import PAPER_TASK1, PAPER_TILT as TILT_TARGETS
+from .targets import TUNING_SEED_MIN as TUNING_SEED_BASE  # tuning dataset seeds are >= this
 
 PER_CLASS = {"bending": 20, "camera": 12}
 
@@ -118,8 +119,8 @@ def tune_tilt(params: SimParams | None = None) -> tuple[float, float, tuple[floa
     """(grasp_pitch_stiffness, bar_mass, (tilt first, tilt regrasp)) for the Task III demo."""
     from scipy.optimize import brentq
 
-    from .model import RigModel
-    from .physics import static_tilt_deg
+    from s2l_drivers.sim.model import RigModel
+    from s2l_drivers.sim.physics import static_tilt_deg
 
     base = (params or SimParams.default("bending")).copy()
     shift = base.regrasp_cells
@@ -233,8 +234,8 @@ def bar_metrics(sim: BatchSimulator, seed_set: int) -> dict:
 
 def static_tilts(p: SimParams) -> tuple[float, float]:
     """Static tilt [deg] with 60 g at o = +4 (grasp at the centre) and after the regrasp."""
-    from .model import RigModel
-    from .physics import static_tilt_deg
+    from s2l_drivers.sim.model import RigModel
+    from s2l_drivers.sim.physics import static_tilt_deg
     rig = RigModel(p, "bar")
     s = p.regrasp_cells
     return (static_tilt_deg(rig, TrialSpec.make("bar", BAR_MASS_G, "+4", params=p)),
@@ -337,7 +338,7 @@ class CalibrationRecord:
 
 def evaluate_candidate(values, seed_sets, record: CalibrationRecord | None = None) -> dict:
     """Loss and mean metrics of one candidate (from the record if it was tried before)."""
-    from .paper_targets import mean_metrics, total_loss
+    from .targets import mean_metrics, total_loss
     if record is not None and (hit := record.get(values)) is not None and hit["seed_sets"] == list(seed_sets):
         return hit
     names = [n for n, _, _ in FIT_PARAMETERS]
@@ -442,7 +443,7 @@ def main(argv=None) -> int:
     if a.write and Path(a.write).exists():
         ap.error(f"--write {a.write} exists; give a new file (or --write alone for the package's defaults)")
     if a.fit or a.table:
-        from .paper_targets import mean_metrics, table, total_loss
+        from .targets import mean_metrics, table, total_loss
         if a.fit:
             p0 = SimParams.default("bending")
             given = {}
@@ -460,7 +461,7 @@ def main(argv=None) -> int:
             print(table(best["mean"]))
             print(f"loss {best['loss']:.4g} (0 = every target met), tuning seed sets {a.seed_sets}")
             if a.write is not None:
-                from .params import calibrated_file
+                from s2l_drivers.sim.params import calibrated_file
                 path = a.write or calibrated_file()
                 write_calibrated(best, path, "s2l-sim calibrate " + " ".join(
                     sys.argv[1:] if argv is None else argv))

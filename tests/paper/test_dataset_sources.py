@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import balanced_loo, leave_one_out, train_test_by_label, window_sweep
-from s2l_inference.offline.paper_data import Dataset, Generator
+from s2l_tasks.paper.datasets import Dataset, Generator
 
 
 def _datasets(source):

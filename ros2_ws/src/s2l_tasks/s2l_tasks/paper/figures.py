@@ -15,10 +15,11 @@ from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
-from ..core._version import __version__
-from . import paper_targets as T
-from .paper import BAR_MASS_G, FISHER_BAND_HZ as FISHER_BAND, summary_table
-from .paper_targets import PAPER, RowResult, fmt_pm
+from s2l_inference.core._version import __version__
+
+from . import judging as T
+from .experiments import BAR_MASS_G, FISHER_BAND_HZ as FISHER_BAND, summary_table
+from .judging import PAPER, RowResult, fmt_pm
 
 
 def _plt():

@@ -8,12 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from s2l_drivers.sim import calibrate, params as params_mod
+from s2l_drivers.sim import params as params_mod
 from s2l_drivers.sim.model import RigModel
-from s2l_drivers.sim.paper_targets import ROWS, fig6b_shape, mean_metrics, table, total_loss
 from s2l_drivers.sim.params import SimParamError, SimParams, TrialSpec
 from s2l_drivers.sim.physics import rest_state
 from s2l_drivers.sim.variability import build_draws, trial_draws
+from s2l_tasks.paper import calibrate
+from s2l_tasks.paper.targets import ROWS, fig6b_shape, mean_metrics, table, total_loss
 
 
 # ----------------------------------------------------------------------- physical elements
