@@ -8,12 +8,12 @@ import json
 
 import yaml
 
-from s2l_tasks.paper import experiments as paper, judging as T
+from s2l_tasks.paper import cli, seed_sets as T
 
 
 def test_paper_quick_report(tmp_path):
     out = tmp_path / "report"
-    res = paper.run(out, quick=True, seed_sets=[3, 4], keep_data=None, progress=False,
+    res = cli.run(out, quick=True, seed_sets=[3, 4], keep_data=None, progress=False,
                     command="s2l-paper --quick --seed-sets 3 4")
     readme = (out / "README.md").read_text()
     for section in ("## Summary: the target table", "## Task I", "## Task II", "## Task III", "## Figure 6A",
@@ -71,7 +71,7 @@ def test_paper_cli_refuses_bad_seed_sets(capsys):
     import pytest
 
     with pytest.raises(SystemExit) as e:
-        paper.main(["--out", "/nonexistent", "--seed-sets", "1", "1"])
+        cli.main(["--out", "/nonexistent", "--seed-sets", "1", "1"])
     assert e.value.code == 2 and "given twice" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        paper.main(["--out", "/nonexistent", "--seed", "1", "--seed-sets", "2"])
+        cli.main(["--out", "/nonexistent", "--seed", "1", "--seed-sets", "2"])

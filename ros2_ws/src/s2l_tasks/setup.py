@@ -32,7 +32,7 @@ setup(
             # the rig's command line with its calibration, and the paper's report (both need the
             # rig and the readout): the CLI names of the layers below, provided from here
             "s2l-sim = s2l_tasks.sim_cli:main",
-            "s2l-paper = s2l_tasks.paper.experiments:main",
+            "s2l-paper = s2l_tasks.paper.cli:main",
         ],
     },
 )

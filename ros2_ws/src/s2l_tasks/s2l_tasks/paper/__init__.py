@@ -3,6 +3,8 @@
 - `targets`: the paper's numbers and target bands, one loss per row (the one target table).
 - `calibrate`: ``s2l-sim calibrate``, the rig measured and fitted against the target table on
   the tuning seeds.
-- ``s2l-paper`` / ``make paper``, the report on the evaluation seed sets: `experiments`,
-  `datasets` (simulated, as bags or in memory), `judging` (each row met / not met), `figures`.
+- ``s2l-paper`` / ``make paper``, the report on the evaluation seed sets: `seed_sets` (dataset
+  seeds), `datasets` (simulated, as bags or in memory), `experiments` (one function per
+  experiment), `judging` (each row of the target table met / not met), `findings` (the judged
+  rows and the findings), `figures` (PNGs), `report` (README.md) and `cli` (the command line).
 """

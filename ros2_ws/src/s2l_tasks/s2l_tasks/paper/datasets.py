@@ -1,6 +1,6 @@
 """The datasets of ``s2l-paper``: simulated, then either written as bags or kept in memory.
 
-Two sources give the same trials for the same seeds (``tests/offline/test_paper_sources.py``):
+Two sources give the same trials for the same seeds (``tests/paper/test_dataset_sources.py``):
 
 ``bags``
     ``s2l_drivers.sim.dataset.generate_bag`` (the code of ``s2l-sim generate``) writes a rosbag2
@@ -29,6 +29,9 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from s2l_drivers.sim.batch import BatchSimulator
+from s2l_drivers.sim.dataset import dataset_meta, dataset_specs, generate_bag, trial_id
+from s2l_drivers.sim.params import SimParams
 from s2l_inference.core import Trial
 from s2l_inference.core.errors import S2LConfigError, WindowError
 from s2l_inference.core.trials import WindowSpec
@@ -93,8 +96,6 @@ class Generator:
     # ------------------------------------------------------------------ make
     def params(self, ds: Dataset):
         """The dataset's simulator parameters: the default rig of its arm plus its timing overrides."""
-        from s2l_drivers.sim.params import SimParams
-
         p = SimParams.default(ds.arm)
         for k, v in ds.timing.items():
             setattr(p.timing, k, v)
@@ -102,8 +103,6 @@ class Generator:
 
     def make(self, ds: Dataset) -> Dataset:
         """Simulate ``ds`` from its source; its trials are then available to :meth:`load`."""
-        from s2l_drivers.sim.dataset import dataset_specs
-
         if ds.source not in SOURCES:
             raise S2LConfigError(f"dataset {ds.name}: unknown source {ds.source!r}; expected {SOURCES}")
         if any(d.name == ds.name for d in self.datasets):
@@ -131,8 +130,6 @@ class Generator:
         return ds
 
     def _make_bag(self, ds: Dataset, p, specs, bar) -> None:
-        from s2l_drivers.sim.dataset import generate_bag
-
         ds.path = self.workdir / ds.name
         generate_bag(ds.path, p, specs, seed=ds.seed, sensors=tuple(ds.sensors),
                      progress=bar.update if bar else None)
@@ -141,8 +138,6 @@ class Generator:
 
     def _make_memory(self, ds: Dataset, p, specs, bar) -> None:
         import yaml
-
-        from s2l_drivers.sim.batch import BatchSimulator
 
         rec = _Recording(p, [], list(specs), {}, {}, {})
         sensings = [s for s, sensor in (("bending", "gauges"), ("camera", "markers")) if sensor in ds.sensors]
@@ -168,9 +163,9 @@ class Generator:
                                               Path(ds.name))
             rec.channels["camera"] = tuple(marker_channel_names(p.marker_ids()))
         rec.streams = cuts
-        rec.trial_ids = [_trial_id(p, i) for i in range(len(specs))]
+        rec.trial_ids = [trial_id(p, i) for i in range(len(specs))]
         self._memory[ds.name] = rec
-        meta = sim_params_meta(p, specs, ds.seed, ds.container)
+        meta = dataset_meta(p, specs, ds.seed, ds.container)
         (self.outdir / "datasets" / f"{ds.name}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
     # ------------------------------------------------------------------ load
@@ -215,11 +210,6 @@ def _ringdown(tr, sensing: str) -> np.ndarray:
     return np.where(vis, xy, np.float32("nan"))
 
 
-def _trial_id(p, index: int) -> str:
-    from s2l_drivers.sim.dataset import trial_id
-    return trial_id(p, index)
-
-
 def memory_trials(recordings: Sequence[_Recording], names: Sequence[str], sensing: str,
                   window_s: Optional[float]) -> Extraction:
     """Trials of in-memory recordings, as :func:`load_trials` would cut their bags (same window
@@ -255,11 +245,4 @@ def memory_trials(recordings: Sequence[_Recording], names: Sequence[str], sensin
     return Extraction(trials, records, [], [], sensing, window, 0.0)
 
 
-def sim_params_meta(p, specs, seed: int, container: str) -> Dict[str, Any]:
-    """What ``generate_bag`` writes as the bag's ``sim_params.yaml`` (seed, trial table, params)."""
-    from s2l_drivers.sim.dataset import dataset_meta
-
-    return dataset_meta(p, specs, seed, container)
-
-
-__all__ = ["Dataset", "Generator", "memory_trials", "sim_params_meta", "SOURCES"]
+__all__ = ["Dataset", "Generator", "memory_trials", "SOURCES"]

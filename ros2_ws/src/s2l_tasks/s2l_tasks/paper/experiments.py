@@ -1,48 +1,34 @@
-"""``s2l-paper --out DIR [--quick] [--seed-sets S...]``: the paper's experiments on the simulated rig.
+"""The paper's experiments on the simulated rig: one function per experiment, run on one seed set.
 
-Every result is measured on several *seed sets* (default 1..5, :mod:`.paper_targets`): one seed
-set generates every dataset of the report once, with its own dataset seeds (1000 * s + k), none of
-them among the seeds the simulator was tuned on (>= 900000, ``s2l-sim calibrate``). Each row of
-the issue-10 target table is reported as mean +- std over the seed sets with the per-seed values,
-the paper's number, the target and met / not met.
-
-Datasets are simulated by the rig's own code. The first seed set (``--bag-sets``) goes the way
-recorded data goes: ``s2l_drivers.sim.dataset.generate_bag`` (``s2l-sim generate``) writes a
-rosbag2 MCAP bag, :mod:`.bag_trials` cuts it; the other seed sets are simulated with the same
-``BatchSimulator`` and cut in memory by the same rules (:mod:`.paper_data`; identical trials,
-tested), which is ~5x faster. The readout, protocols and analyses are the readout core's. The
-live demo (Task III) runs the step-wise simulator (``RigSim``); the tilt row uses the static
-equilibrium of the rig (``s2l_drivers.sim.physics.static_tilt_deg``). Nothing is tuned here.
-
-Writes ``DIR/README.md`` (summary table, then paper vs simulation per experiment, findings, the
-datasets, the run log), PNG figures, ``DIR/results.json`` (every number) and
-``DIR/datasets/<name>.yaml`` (seed, trial table and complete parameter set of every dataset).
+Each experiment makes its datasets through a :class:`~.datasets.Generator` (simulated by the
+rig's own code, cut as bags or in memory with identical trials), runs the readout core's
+protocols and analyses on them and returns plain numbers; nothing is tuned here. The live demo
+(Task III) runs the step-wise simulator (``RigSim``); the tilt row uses the static equilibrium of
+the rig (``s2l_drivers.sim.physics.static_tilt_deg``). :func:`run_seed_set` runs them all; its
+result is one entry of the report's ``sets`` (:mod:`.cli` writes them to ``results.json``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import os
-import platform
 import sys
-import tempfile
 import time
-from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from s2l_drivers.sim.batch import BatchSimulator
+from s2l_drivers.sim.model import RigModel
+from s2l_drivers.sim.params import SimParamError, SimParams, TrialSpec
+from s2l_drivers.sim.physics import static_tilt_deg
+from s2l_drivers.sim.stepper import RigSim
 from s2l_inference.core import (
-    Readout, Trial, balanced_loo, leave_one_out, pls_raw, pls_summary, spectral_fisher_ratio,
+    Readout, Trial, balanced_loo, bar_scheme, leave_one_out, pls_raw, pls_summary, spectral_fisher_ratio,
     train_test_by_label, window_sweep,
 )
-from s2l_inference.offline.bag_trials import _label_key
-from s2l_inference.offline.train import _jsonable
 
-from . import judging as T
 from .datasets import Dataset, Generator
-from .judging import PAPER, RowResult, dataset_seed, seed_table
+from .seed_sets import SEED_SET_STRIDE, dataset_seed, seed_table
+from .targets import PAPER, TASK3_HEAVY_Y
 
 TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 BAR_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
@@ -58,8 +44,12 @@ CONFIGS = {
                   f6a=(2, 3), f6b=(3, 0, [1.0, 2.0, 3.0], 3.0, False)),
 }
 
+# Labels come as the bag reader gives them ("-3" is the int -3, "+3" the string): the bar
+# scheme's canonical label is the key to compare them by.
+_bar_key = bar_scheme().resolve
 
-class _RunLog:
+
+class RunLog:
     """Stage lines on stderr (progress), kept with their time for the report's run log."""
 
     def __init__(self) -> None:
@@ -75,7 +65,8 @@ class _RunLog:
         print(f"s2l-paper: {line}", file=sys.stderr, flush=True)
 
 
-_log = _RunLog()
+#: the stage lines of the running report (stderr, and the report's run log)
+log = RunLog()
 
 
 def _dataset(ss: int, key: str, source: str, arm: str, container: str, masses: List[float],
@@ -84,9 +75,6 @@ def _dataset(ss: int, key: str, source: str, arm: str, container: str, masses: L
     """A dataset of seed set ``ss``, named ``s<ss>_<key>``, seeded by the seed-set mapping."""
     return Dataset(f"s{ss}_{key}", key, ss, arm, container, masses, positions, n, dataset_seed(ss, key),
                    sensors, dict(timing or {}), purpose, source)
-
-
-# ------------------------------------------------------------------------ experiments (one seed set)
 
 
 def task1(gen: Generator, ss: int, source: str, masses: Sequence[float],
@@ -114,9 +102,9 @@ def task1(gen: Generator, ss: int, source: str, masses: Sequence[float],
             out["rows"].append({"sensing": sensing, "mass_g": m, "paper": [pc, pt], "total": r_raw.total,
                                 "raw": r_raw.correct, "summary": r_sum.correct})
             gen.forget([ds])
-        _log(f"seed set {ss} Task I {sensing}: raw " + ", ".join(
+        log(f"seed set {ss} Task I {sensing}: raw " + ", ".join(
             f"{r['mass_g']:g} g {r['raw']}/{r['total']}" for r in out["rows"] if r["sensing"] == sensing)
-             + ", A_m " + " ".join(f"{f['A']:.2f}" for f in out["fisher"].values() if f["sensing"] == sensing))
+            + ", A_m " + " ".join(f"{f['A']:.2f}" for f in out["fisher"].values() if f["sensing"] == sensing))
     return out
 
 
@@ -174,7 +162,7 @@ def task2(gen: Generator, ss: int, source: str, n: int) -> Dict[str, Any]:
                   "separation_raw": _separation(pr.scores, y), "separation_summary": _separation(ps.scores, y),
                   "raw_dims": int(both.trials[0].data.size)}
     gen.forget([ds2, ds3])
-    _log(f"seed set {ss} Task II: " + ", ".join(f"{k} {v['counts']}" for k, v in out.items() if k != "pls"))
+    log(f"seed set {ss} Task II: " + ", ".join(f"{k} {v['counts']}" for k, v in out.items() if k != "pls"))
     return out
 
 
@@ -183,9 +171,6 @@ def bar_signal_diagnosis() -> Dict[str, float]:
     window-mean gauge shift for one cell (+2 -> +3) and for the side (-2 -> +2), against the
     per-trial gauge offset spread of the variability model. A physics diagnostic on the
     BatchSimulator directly (3 nominal trials), not a dataset."""
-    from s2l_drivers.sim.batch import BatchSimulator
-    from s2l_drivers.sim.params import SimParams, TrialSpec
-
     p = SimParams.default("bending")
     with BatchSimulator(p, "bar") as sim:
         tr = sim.simulate([TrialSpec.make("bar", BAR_MASS_G, l, params=p) for l in ("-2", "+2", "+3")],
@@ -211,18 +196,18 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
         d = _protocol_summary(res)
         d["decoded_as"] = {l: int(sum(p == l for p in res.predicted)) for l in BAR_ALL if l in res.predicted}
         d["cells"] = res.exact_cell_accuracy().counts
-        d["heavy"] = int((res.outputs[:, 0] > T.TASK3_HEAVY_Y).sum())
+        d["heavy"] = int((res.outputs[:, 0] > TASK3_HEAVY_Y).sum())
         out[rep] = d
     # labels come as the bag reader gives them ("-3" is the int -3, "+3" the string): compare keys
-    train_idx = [i for i, l in enumerate(ex.labels) if _label_key(l) in ("-3", "+3")]
+    train_idx = [i for i, l in enumerate(ex.labels) if _bar_key(l) in ("-3", "+3")]
     ro = Readout("summary").fit_labels([ex.trials[i] for i in train_idx], [ex.labels[i] for i in train_idx], "bar")
     gen.forget([tr, te])
     out["demo"] = live_demo(ro, dataset_seed(ss, "task3_demo"))
-    out["demo"]["train_labels"] = {k: sum(_label_key(ex.labels[i]) == k for i in train_idx) for k in ("-3", "+3")}
+    out["demo"]["train_labels"] = {k: sum(_bar_key(ex.labels[i]) == k for i in train_idx) for k in ("-3", "+3")}
     d = out["demo"]
-    _log(f"seed set {ss} Task III: summary {out['summary']['counts']} decoded +4, {out['summary']['heavy']} "
-         f"beyond +{T.TASK3_HEAVY_Y:g}; demo ybar {d['ybar']:+.2f}, static tilt {d['static_first']:.2f} -> "
-         f"{d['static_second']:.2f} deg, step-wise {d['tilt_first']:.2f} -> {d['tilt_second']:.2f} deg")
+    log(f"seed set {ss} Task III: summary {out['summary']['counts']} decoded +4, {out['summary']['heavy']} "
+        f"beyond +{TASK3_HEAVY_Y:g}; demo ybar {d['ybar']:+.2f}, static tilt {d['static_first']:.2f} -> "
+        f"{d['static_second']:.2f} deg, step-wise {d['tilt_first']:.2f} -> {d['tilt_second']:.2f} deg")
     return out
 
 
@@ -231,10 +216,6 @@ def static_tilts(regrasp_cells: float) -> Dict[str, Any]:
     the grasp at the bar's centre, and after moving the grasp ``regrasp_cells`` (signed, the
     demo's direction). A regrasp away from the payload leaves it at o = 4 - regrasp_cells; when
     that is off the bar's positions the tilt is NaN (the regrasp failed)."""
-    from s2l_drivers.sim.model import RigModel
-    from s2l_drivers.sim.params import SimParams, SimParamError, TrialSpec
-    from s2l_drivers.sim.physics import static_tilt_deg
-
     p = SimParams.default("bending")
     rig = RigModel(p, "bar")
     first = static_tilt_deg(rig, TrialSpec.make("bar", BAR_MASS_G, "+4", grasp_cell=0.0, params=p))
@@ -252,9 +233,6 @@ def live_demo(readout: Readout, seed: int) -> Dict[str, Any]:
     """The Task III demo on the step-wise simulator: 60 g at o=+4, grasp at the bar's centre,
     shake, infer o with the readout, release, regrasp ``regrasp_cells`` toward the inferred side;
     the settled tilt before and after, and the static tilt of that regrasp (batch)."""
-    from s2l_drivers.sim.params import SimParams
-    from s2l_drivers.sim.stepper import RigSim
-
     p = SimParams.default("bending")
     sim = RigSim(p, "bar", seed=seed)
 
@@ -308,8 +286,8 @@ def fig6a(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
                  sigma=max(d["regression"][l][1] for l in ("-2", "+2")))
         out[rep] = d
     gen.forget([tr, te])
-    _log(f"seed set {ss} Fig. 6A: summary exact-cell {out['summary']['exact_cell_counts']}, "
-         + ", ".join(f"{l}: {m:+.2f}+-{s:.2f}" for l, (m, s, _n) in out["summary"]["regression"].items()))
+    log(f"seed set {ss} Fig. 6A: summary exact-cell {out['summary']['exact_cell_counts']}, "
+        + ", ".join(f"{l}: {m:+.2f}+-{s:.2f}" for l, (m, s, _n) in out["summary"]["regression"].items()))
     return out
 
 
@@ -335,13 +313,13 @@ def fig6b(gen: Generator, ss: int, source: str, n_bar: int, n_cross: int, window
         out["curves"]["cross 40 g balanced LOO raw (Task I)"] = [[r.window_s, r.correct, r.total] for r in rows]
         gen.forget([cr])
     for k, v in out["curves"].items():
-        _log(f"seed set {ss} Fig. 6B {k}: " + " ".join(f"{w:g}s:{c}/{t}" for w, c, t in v))
+        log(f"seed set {ss} Fig. 6B {k}: " + " ".join(f"{w:g}s:{c}/{t}" for w, c, t in v))
     return out
 
 
 def run_seed_set(gen: Generator, ss: int, source: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
     """Every experiment of the report on the datasets of one seed set."""
-    _log(f"seed set {ss} ({source}): dataset seeds {T.SEED_SET_STRIDE * ss + 1}..{T.SEED_SET_STRIDE * ss + 999}")
+    log(f"seed set {ss} ({source}): dataset seeds {SEED_SET_STRIDE * ss + 1}..{SEED_SET_STRIDE * ss + 999}")
     res: Dict[str, Any] = {"seed_set": ss, "source": source, "seeds": seed_table(ss)}
     res["task1"] = task1(gen, ss, source, cfg["t1_masses"], cfg["per_class"])
     res["task2"] = task2(gen, ss, source, cfg["t2_n"])
@@ -352,213 +330,7 @@ def run_seed_set(gen: Generator, ss: int, source: str, cfg: Dict[str, Any]) -> D
     return res
 
 
-# ------------------------------------------------------------------------ the target table
-
-
-def summary_rows(sets: Sequence[Dict[str, Any]]) -> List[RowResult]:
-    """The target table's rows, judged on the per-seed-set results ``sets`` (in seed-set order)."""
-    rows: List[RowResult] = []
-    for sensing, lighter_harder in (("bending", True), ("camera", False)):
-        t1 = [[r for r in s["task1"]["rows"] if r["sensing"] == sensing] for s in sets]
-        per = {r["mass_g"]: [next(x["raw"] for x in rs if x["mass_g"] == r["mass_g"]) for rs in t1] for r in t1[0]}
-        rows.append(T.judge_task1(sensing, per, t1[0][0]["total"], lighter_harder))
-    am = {sensing: [{f["mass_g"]: f["A"] for f in s["task1"]["fisher"].values() if f["sensing"] == sensing}
-                    for s in sets] for sensing in ("bending", "camera")}
-    rows.append(T.judge_am_falls(am))
-    for key in ("pm2", "pm3", "interp"):
-        rows.append(T.judge_task2(key, [s["task2"][f"{key}_summary"]["correct"] for s in sets],
-                                  [s["task2"][f"{key}_raw"]["correct"] for s in sets],
-                                  sets[0]["task2"][f"{key}_summary"]["total"]))
-    t3 = [s["task3"]["summary"] for s in sets]
-    rows.append(T.judge_task3([d["heavy"] for d in t3], [d["correct"] for d in t3],
-                              [d["regression"]["+4"][0] for d in t3], t3[0]["total"]))
-    f6 = [s["fig6a"]["summary"] for s in sets]
-    rows.append(T.judge_fig6a([d["exact_cell"] for d in f6], [d["sigma"] for d in f6]))
-    curves = [s["fig6b"]["curves"][FIG6B_SUMMARY_CURVE] for s in sets]
-    rows.append(T.judge_fig6b([w for w, _c, _t in curves[0]], [[c / t for _w, c, t in cv] for cv in curves]))
-    demos = [s["task3"]["demo"] for s in sets]
-    rows.append(T.judge_tilt([d["static_first"] for d in demos], [d["static_second"] for d in demos]))
-    return rows
-
-
-def summary_table(rows: Sequence[RowResult]) -> List[str]:
-    """The summary table (Markdown lines): row | paper | target | simulated (per seed) | met?"""
-    out = ["| result | paper | target | simulated: mean ± std (per seed set) | met? |",
-           "|---|---|---|---|---|"]
-    for r in rows:
-        out.append(f"| {r.result} | {r.paper} | {r.target} | {r.simulated} ({'; '.join(r.per_seed)}) | "
-                   f"{'**met**' if r.met else '**not met**'}: {r.why} |")
-    return out
-
-
-# ------------------------------------------------------------------------ findings
-
-
-def findings(res: Dict[str, Any]) -> List[str]:
-    """Plain statements, each computed from the numbers of the report (no hand-written results)."""
-    f: List[str] = []
-    sets = [res["sets"][str(s)] for s in res["seed_sets"]]
-    rows = {r["key"]: r for r in res["rows"]}
-    n = len(sets)
-    met = [r for r in res["rows"] if r["met"]]
-    f.append(f"{len(met)} of {len(res['rows'])} target rows met over {n} seed set(s)"
-             + (" (fewer than five seed sets: indicative only)" if n < 5 else "")
-             + ("; not met: " + "; ".join(r["result"] for r in res["rows"] if not r["met"])
-                if len(met) < len(res["rows"]) else "") + ".")
-    t1 = [r for r in res["rows"] if r["key"] in ("task1_bending", "task1_camera")]
-    worst = max(((r, m, d) for r in t1 for m, d in r["values"]["diff_pp"].items()), key=lambda x: abs(x[2]))
-    stds = [v for r in t1 for v in r["values"]["std"].values() if np.isfinite(v)]
-    f.append(f"Task I: the largest deviation of a mean from the paper is "
-             f"{worst[0]['key'].split('_')[1]} {worst[1]} g, {worst[2]:+.1f} pp"
-             + (f"; the std over seed sets is up to {max(stds):.1f} trials" if stds else "") + ".")
-    am = rows["task1_am"]["values"]
-    f.append("A_m: " + "; ".join(f"{s} mean {'falls' if am['mean_falls'][s] else 'does NOT fall'} with the mass "
-                                 f"({sum(am['falls_per_seed'][s])}/{n} seed sets fall)" for s in am["mean"]) + ".")
-    for key, name in (("pm2", "+-2"), ("pm3", "+-3"), ("interp", "interpolation")):
-        sr = [s["task2"][f"{key}_raw"]["sign_correct"] for s in sets]
-        ss_ = [s["task2"][f"{key}_summary"]["sign_correct"] for s in sets]
-        v = rows[f"task2_{key}"]["values"]
-        f.append(f"Task II {name}: summary {v['summary_mean']:.1f}/{v['total']} vs raw {v['raw_mean']:.1f}/{v['total']} "
-                 f"correct (sign right: summary {np.mean(ss_):.1f}, raw {np.mean(sr):.1f}); summary better than raw "
-                 f"in {sum(a > b for a, b in zip(v['summary'], v['raw']))}/{n} seed sets.")
-    sep = [(s["task2"]["pls"]["separation_summary"], s["task2"]["pls"]["separation_raw"]) for s in sets]
-    pls0 = sets[0]["task2"]["pls"]
-    f.append(f"Task II PLS: summary clusters better separated than raw in {sum(a > b for a, b in sep)}/{n} seed sets "
-             f"(mean {np.mean([a for a, _ in sep]):.2f} vs {np.mean([b for _, b in sep]):.2f}); PLS is fitted "
-             f"in-sample, and with {pls0['raw_dims']} raw dimensions for {len(pls0['y'])} trials the raw scores can "
-             "separate classes that a held-out readout cannot.")
-    dec: Dict[str, int] = {}
-    for s in sets:
-        for k, v in s["task3"]["summary"]["decoded_as"].items():
-            dec[k] = dec.get(k, 0) + v
-    f.append(f"Task III: the summary readout's +4 tests were decoded as {dict(sorted(dec.items()))} over all seed "
-             f"sets; {rows['task3']['why']}.")
-    demos = [s["task3"]["demo"] for s in sets]
-    tilt = rows["tilt"]["values"]
-    f.append(f"Tilt: static equilibrium {tilt['first_mean']:.2f} -> {tilt['second_mean']:.2f} deg, "
-             f"the step-wise demo settles at {np.mean([d['tilt_first'] for d in demos]):.2f} -> "
-             f"{np.mean([d['tilt_second'] for d in demos]):.2f} deg (paper 43.15 -> 21.51); the demo's regrasp went "
-             f"toward the payload in {sum(d['regrasp_cells'] > 0 for d in demos)}/{n} seed sets.")
-    for d in demos:
-        if d.get("static_note"):
-            f.append(f"Demo seed {d['seed']}: {d['static_note']}.")
-    f.append(f"Fig. 6A: {rows['fig6a']['why']} (paper 55 %, sigma 0.16-0.22).")
-    for name in sets[0]["fig6b"]["curves"]:
-        acc = np.mean([[c / t for _w, c, t in s["fig6b"]["curves"][name]] for s in sets], axis=0)
-        v = T.window_curve_verdict(sets[0]["fig6b"]["windows"], acc)
-        bests = [T.window_curve_verdict(s["fig6b"]["windows"], [c / t for _w, c, t in s["fig6b"]["curves"][name]])
-                 ["best_window_s"] for s in sets]
-        f.append(f"Fig. 6B {name}: the mean curve is best at {v['best_window_s']:g} s (paper: 3 s); per seed set "
-                 f"best at {', '.join(f'{b:g}' for b in bests)} s.")
-    dg = res.get("bar_diagnosis")
-    if dg:
-        ratio = dg["cell_shift_v"] / dg["offset_std_v"] if dg["offset_std_v"] > 0 else float("inf")
-        line = (f"Bar signal (nominal rig, no variability): one cell (+2 -> +3) moves the window-mean gauge "
-                f"voltage by at most {dg['cell_shift_v']:.3f} V (strongest channel), the side (-2 -> +2) by "
-                f"{dg['side_shift_v']:.3f} V; the variability model gives every trial a gauge offset of "
-                f"{dg['offset_std_v']:.2f} V std per channel (plus {1000 * dg['drift_v_per_s']:.1f} mV/s drift), "
-                f"so one cell is {ratio:.2f} offset std.")
-        bar_rows = [r for r in res["rows"] if r["key"].startswith(("task2", "task3", "fig6"))]
-        failed = [r["result"] for r in bar_rows if not r["met"]]
-        if failed and ratio < 1.0:
-            line += (" The window mean, the largest COM cue, then tells the side but not the cell, so the "
-                     "bar's distances rest on the ringdown's shape; that is consistent with the bar rows not met "
-                     f"({len(failed)} of {len(bar_rows)}). s2l-paper tunes nothing.")
-        f.append(line)
-    return f
-
-
-# ------------------------------------------------------------------------ main
-
-
-def _sources(seed_sets: Sequence[int], bag_sets: int) -> Dict[int, str]:
-    """Seed set -> "bags" for the first ``bag_sets`` seed sets, "memory" for the others."""
-    if bag_sets < 0:
-        raise ValueError(f"--bag-sets must be >= 0, got {bag_sets}")
-    return {s: ("bags" if i < bag_sets else "memory") for i, s in enumerate(seed_sets)}
-
-
-def run(out: Path, quick: bool, seed_sets: Sequence[int] = T.DEFAULT_SEED_SETS, keep_data: Optional[Path] = None,
-        progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1) -> Dict[str, Any]:
-    """The whole report into ``out``; returns everything that results.json holds."""
-    from .figures import figures, write_readme
-
-    t0 = time.perf_counter()
-    seed_sets = T.check_seed_sets(seed_sets)
-    sources = _sources(seed_sets, bag_sets)
-    out.mkdir(parents=True, exist_ok=True)
-    for old in list(out.glob("*.png")) + list((out / "datasets").glob("*.yaml")):
-        old.unlink()
-    _log.reset()
-    work_ctx = None
-    if keep_data is not None:
-        if keep_data.exists():
-            raise SystemExit(f"s2l-paper: --keep-data {keep_data} already exists; choose a new folder")
-        workdir = keep_data
-        workdir.mkdir(parents=True)
-    else:
-        work_ctx = tempfile.TemporaryDirectory(prefix="s2l-paper-")
-        workdir = Path(work_ctx.name)
-    gen = Generator(workdir, out, progress, log=_log)
-    cfg = CONFIGS["quick" if quick else "full"]
-    try:
-        _log(f"start: {'quick' if quick else 'full'} run, evaluation seed sets {seed_sets} "
-             f"(bags: {[s for s in seed_sets if sources[s] == 'bags']}), tuning seeds {T.TUNING_SEEDS_TEXT}, "
-             f"bags in {workdir}")
-        res: Dict[str, Any] = {"quick": quick, "seed_sets": seed_sets, "tuning_seeds": T.TUNING_SEEDS_TEXT,
-                               "sources": {str(s): v for s, v in sources.items()}, "sets": {}}
-        for ss in seed_sets:
-            res["sets"][str(ss)] = run_seed_set(gen, ss, sources[ss], cfg)
-        sets = [res["sets"][str(s)] for s in seed_sets]
-        res["rows"] = [r.to_dict() for r in summary_rows(sets)]
-        res["bar_diagnosis"] = bar_signal_diagnosis()
-        res["findings"] = findings(res)
-        figs = figures(res, out)
-        _log(f"figures: {', '.join(figs.values())}")
-        wall = time.perf_counter() - t0
-        _log(f"done in {wall:.1f} s")
-        res["datasets"] = [ds.describe() for ds in gen.datasets]
-        res["meta"] = {"command": command, "wall_s": wall, "seed_sets": seed_sets, "quick": quick,
-                       "tuning_seeds": T.TUNING_SEEDS_TEXT,
-                       "machine": f"{os.cpu_count()} cores, {platform.machine()}, {platform.system()}"}
-        write_readme(res, figs, gen.datasets, out, res["meta"], _log.lines)
-        (out / "results.json").write_text(json.dumps(_jsonable(res), indent=1))
-    finally:
-        if work_ctx is not None:
-            work_ctx.cleanup()
-    return res
-
-
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    ap = argparse.ArgumentParser(prog="s2l-paper", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", required=True, help="report folder (README.md, PNGs, results.json, datasets/)")
-    ap.add_argument("--quick", action="store_true", help="few trials per dataset (a smoke test, seconds)")
-    g = ap.add_mutually_exclusive_group()
-    g.add_argument("--seed-sets", type=int, nargs="+", metavar="S",
-                   help=f"evaluation seed sets (default {' '.join(map(str, T.DEFAULT_SEED_SETS))}; "
-                        f"1..{T.MAX_SEED_SET}, dataset seed = {T.SEED_SET_STRIDE} * S + k)")
-    g.add_argument("--seed", type=int, help="shortcut for one seed set: --seed S = --seed-sets S")
-    ap.add_argument("--bag-sets", type=int, default=1, metavar="N",
-                    help="the first N seed sets go through rosbag2 bags and bag_trials, the others are "
-                         "simulated in memory with identical results (default 1; more costs ~1 min each)")
-    ap.add_argument("--keep-data", type=Path, help="keep the generated bags in this new folder")
-    ap.add_argument("--no-progress", action="store_true", help="no tqdm bars (stage lines stay)")
-    a = ap.parse_args(argv)
-    seed_sets = [a.seed] if a.seed is not None else (a.seed_sets or list(T.DEFAULT_SEED_SETS))
-    try:
-        T.check_seed_sets(seed_sets)
-        _sources(seed_sets, a.bag_sets)
-    except ValueError as exc:
-        ap.error(str(exc))
-    args = sys.argv[1:] if argv is None else list(argv)
-    command = "s2l-paper " + " ".join(args)
-    res = run(Path(a.out), a.quick, seed_sets, a.keep_data, not a.no_progress, command, a.bag_sets)
-    rows = [RowResult(**r) for r in res["rows"]]
-    print("\n".join(summary_table(rows)))
-    print(f"\n{sum(r.met for r in rows)}/{len(rows)} rows met; seed sets {seed_sets}; "
-          f"wall time {res['meta']['wall_s']:.0f} s; report in {a.out}/README.md")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def seed_set_results(res: Dict[str, Any]) -> List[Dict[str, Any]]:
+    """The per-seed-set results of a report (``res["sets"]``, one :func:`run_seed_set` result
+    each), in seed-set order."""
+    return [res["sets"][str(s)] for s in res["seed_sets"]]

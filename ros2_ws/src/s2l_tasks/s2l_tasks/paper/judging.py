@@ -1,20 +1,11 @@
-"""The target table of ``s2l-paper`` (issue 10) and the seed sets it is evaluated on.
+"""The rows of ``s2l-paper``'s target table, each judged met / not met over the seed sets.
 
-Seed sets
-    One *seed set* ``s`` produces every dataset of the report once (Task I per mass and sensing,
-    Task II, Task III, Fig. 6A, Fig. 6B, the live demo). Dataset seed = ``1000 * s + k`` with a
-    fixed slot ``k`` per dataset (:data:`DATASET_SLOTS`, 1..999), so no two datasets of any seed
-    sets share a seed. Seed sets are 1..899: every evaluation seed is then below
-    :data:`TUNING_SEED_MIN` (900000), where ``s2l-sim calibrate`` tunes the simulator, so no
-    number of the report is measured on data the simulator was tuned on.
-
-Rows
-    One pure function per row of the target table: it takes the per-seed-set values (plain
-    numbers, so the tests can hand-make them) and returns a :class:`RowResult` with the per-seed
-    values, mean +- std, the paper's number, the target and whether it is met. Counts are judged
-    as fractions of their total (the table's "of 12" etc.), so ``--quick`` runs with fewer trials
-    are judged against the same fractions. Every target is judged on the mean over the seed sets
-    ("a result on one seed is not a result"); the std over seed sets is the sample std (ddof 1).
+One pure function per row of the target table (:mod:`.targets`): it takes the per-seed-set
+values (plain numbers, so the tests can hand-make them) and returns a :class:`RowResult` with the
+per-seed values, mean +- std, the paper's number, the target and whether it is met. Counts are
+judged as fractions of their total (the table's "of 12" etc.), so ``--quick`` runs with fewer
+trials are judged against the same fractions. Every target is judged on the mean over the seed
+sets ("a result on one seed is not a result"); the std over seed sets is the sample std (ddof 1).
 """
 
 from __future__ import annotations
@@ -25,62 +16,12 @@ from typing import Any, Dict, List, Mapping, Sequence, Tuple
 
 import numpy as np
 
-# The paper's numbers and the targets have one definition, the simulated rig's own target table
-# (s2l-sim calibrate fits the simulator against the same numbers, on seeds >= TUNING_SEED_MIN).
+# The paper's numbers and the targets have one definition, the target table that
+# s2l-sim calibrate fits the simulator against (on seeds >= TUNING_SEED_MIN).
 from .targets import (
     FIG6A_EXACT_NEED, FIG6A_SIGMA_MAX, FIG6B_BEST_RANGE, FIG6B_SHORT_DROP, FIG6B_SHORT_S, PAPER,
     TASK1_TOL_PP, TASK2_NEED, TASK3_EXACT_NEED, TASK3_HEAVY_Y, TASK3_YBAR_NEED, TILT_TOL_DEG,
-    TUNING_SEED_MIN,
 )
-
-# ------------------------------------------------------------------------ seeds
-
-SEED_SET_STRIDE = 1000             #: dataset seed = SEED_SET_STRIDE * seed set + slot
-MAX_SEED_SET = TUNING_SEED_MIN // SEED_SET_STRIDE - 1   # 899: its seeds 899001..899999 stay below
-DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
-TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
-
-#: fixed slot k of every dataset (and of the live demo's RigSim seed) inside a seed set
-DATASET_SLOTS: Dict[str, int] = {
-    "task1_bending_100g": 1, "task1_bending_40g": 2, "task1_bending_20g": 3,
-    "task1_camera_100g": 4, "task1_camera_40g": 5, "task1_camera_20g": 6,
-    "task2_pm2": 11, "task2_pm3": 12,
-    "task3_train": 21, "task3_test": 22, "task3_demo": 23,
-    "fig6a_train": 31, "fig6a_test": 32,
-    "fig6b_bar": 41, "fig6b_cross40": 42,
-}
-
-
-def check_seed_sets(seed_sets: Sequence[int]) -> List[int]:
-    """The seed sets as a list, or ValueError saying what is wrong (range, duplicates)."""
-    sets = [int(s) for s in seed_sets]
-    if not sets:
-        raise ValueError("give at least one seed set, e.g. --seed-sets 1 2 3 4 5")
-    bad = [s for s in sets if not 1 <= s <= MAX_SEED_SET]
-    if bad:
-        raise ValueError(f"seed sets must be 1..{MAX_SEED_SET} (their dataset seeds "
-                         f"{SEED_SET_STRIDE} * s + k must stay below the tuning seeds "
-                         f"{TUNING_SEED_MIN}); got {bad}")
-    dup = sorted({s for s in sets if sets.count(s) > 1})
-    if dup:
-        raise ValueError(f"seed set(s) {dup} given twice; every seed set counts once in the mean")
-    return sets
-
-
-def dataset_seed(seed_set: int, dataset: str) -> int:
-    """Seed of ``dataset`` (a key of :data:`DATASET_SLOTS`) in ``seed_set``."""
-    if dataset not in DATASET_SLOTS:
-        raise KeyError(f"unknown dataset {dataset!r}; known: {sorted(DATASET_SLOTS)}")
-    check_seed_sets([seed_set])
-    return SEED_SET_STRIDE * int(seed_set) + DATASET_SLOTS[dataset]
-
-
-def seed_table(seed_set: int) -> Dict[str, int]:
-    """Every dataset seed of one seed set."""
-    return {name: dataset_seed(seed_set, name) for name in DATASET_SLOTS}
-
-
-# ------------------------------------------------------------------------ the paper's numbers
 
 EPS = 1e-9                     # float slack of the >= / <= comparisons
 
@@ -341,8 +282,6 @@ def judge_tilt(first: Sequence[float], second: Sequence[float]) -> RowResult:
 
 
 __all__ = [
-    "TUNING_SEED_MIN", "SEED_SET_STRIDE", "MAX_SEED_SET", "DEFAULT_SEED_SETS", "DATASET_SLOTS",
-    "TUNING_SEEDS_TEXT", "check_seed_sets", "dataset_seed", "seed_table", "PAPER", "RowResult",
-    "mean_std", "fmt_pm", "falls", "judge_task1", "judge_am_falls", "judge_task2", "judge_task3",
+    "RowResult", "mean_std", "fmt_pm", "falls", "judge_task1", "judge_am_falls", "judge_task2", "judge_task3",
     "judge_fig6a", "window_curve_verdict", "judge_fig6b", "judge_tilt",
 ]

@@ -1,0 +1,63 @@
+"""The seed sets ``s2l-paper`` is evaluated on, and the dataset seed of each dataset in them.
+
+One *seed set* ``s`` produces every dataset of the report once (Task I per mass and sensing,
+Task II, Task III, Fig. 6A, Fig. 6B, the live demo). Dataset seed = ``1000 * s + k`` with a
+fixed slot ``k`` per dataset (:data:`DATASET_SLOTS`, 1..999), so no two datasets of any seed
+sets share a seed. Seed sets are 1..899: every evaluation seed is then below
+:data:`~.targets.TUNING_SEED_MIN` (900000), where ``s2l-sim calibrate`` tunes the simulator, so
+no number of the report is measured on data the simulator was tuned on.
+"""
+
+from __future__ import annotations
+
+from typing import Dict, List, Sequence
+
+from .targets import TUNING_SEED_MIN
+
+SEED_SET_STRIDE = 1000             #: dataset seed = SEED_SET_STRIDE * seed set + slot
+MAX_SEED_SET = TUNING_SEED_MIN // SEED_SET_STRIDE - 1   # 899: its seeds 899001..899999 stay below
+DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
+TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
+
+#: fixed slot k of every dataset (and of the live demo's RigSim seed) inside a seed set
+DATASET_SLOTS: Dict[str, int] = {
+    "task1_bending_100g": 1, "task1_bending_40g": 2, "task1_bending_20g": 3,
+    "task1_camera_100g": 4, "task1_camera_40g": 5, "task1_camera_20g": 6,
+    "task2_pm2": 11, "task2_pm3": 12,
+    "task3_train": 21, "task3_test": 22, "task3_demo": 23,
+    "fig6a_train": 31, "fig6a_test": 32,
+    "fig6b_bar": 41, "fig6b_cross40": 42,
+}
+
+
+def check_seed_sets(seed_sets: Sequence[int]) -> List[int]:
+    """The seed sets as a list, or ValueError saying what is wrong (range, duplicates)."""
+    sets = [int(s) for s in seed_sets]
+    if not sets:
+        raise ValueError("give at least one seed set, e.g. --seed-sets 1 2 3 4 5")
+    bad = [s for s in sets if not 1 <= s <= MAX_SEED_SET]
+    if bad:
+        raise ValueError(f"seed sets must be 1..{MAX_SEED_SET} (their dataset seeds "
+                         f"{SEED_SET_STRIDE} * s + k must stay below the tuning seeds "
+                         f"{TUNING_SEED_MIN}); got {bad}")
+    dup = sorted({s for s in sets if sets.count(s) > 1})
+    if dup:
+        raise ValueError(f"seed set(s) {dup} given twice; every seed set counts once in the mean")
+    return sets
+
+
+def dataset_seed(seed_set: int, dataset: str) -> int:
+    """Seed of ``dataset`` (a key of :data:`DATASET_SLOTS`) in ``seed_set``."""
+    if dataset not in DATASET_SLOTS:
+        raise KeyError(f"unknown dataset {dataset!r}; known: {sorted(DATASET_SLOTS)}")
+    check_seed_sets([seed_set])
+    return SEED_SET_STRIDE * int(seed_set) + DATASET_SLOTS[dataset]
+
+
+def seed_table(seed_set: int) -> Dict[str, int]:
+    """Every dataset seed of one seed set."""
+    return {name: dataset_seed(seed_set, name) for name in DATASET_SLOTS}
+
+
+__all__ = ["SEED_SET_STRIDE", "MAX_SEED_SET", "DEFAULT_SEED_SETS", "TUNING_SEEDS_TEXT", "DATASET_SLOTS",
+           "check_seed_sets", "dataset_seed", "seed_table"]
