@@ -1,4 +1,4 @@
-"""Shared, ROS-light pieces of the s2l contract, installed with the interfaces (s2l_msgs).
+"""Shared, ROS-light pieces of the s2l contract: the layer above the interfaces (s2l_msgs).
 
 - `s2l_common.topics`: the /s2l topic names, types, QoS and rates (ROS-free to import).
 - `s2l_common.params`: typed, documented, validated node parameters in one schema.
@@ -6,4 +6,5 @@
 - `s2l_common.blocks`: SensorBlock data <-> numpy.
 - `s2l_common.diagnostics`: /diagnostics messages and rate meters.
 - `s2l_common.paths`: a package's installed data files, with the source tree as fallback.
+- `s2l_common.plain`: numpy results as plain YAML / strict JSON data.
 """

@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, Optional, Sequence
 
-from s2l_inference.offline.train import _jsonable
+from s2l_common.plain import jsonable
 
 from .datasets import Generator
 from .experiments import CONFIGS, bar_signal_diagnosis, log, run_seed_set, seed_set_results
@@ -91,7 +91,7 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, ke
                        "tuning_seeds": TUNING_SEEDS_TEXT,
                        "machine": f"{os.cpu_count()} cores, {platform.machine()}, {platform.system()}"}
         write_readme(res, figs, gen.datasets, out, res["meta"], log.lines)
-        (out / "results.json").write_text(json.dumps(_jsonable(res), indent=1))
+        (out / "results.json").write_text(json.dumps(jsonable(res), indent=1))
     finally:
         if work_ctx is not None:
             work_ctx.cleanup()
