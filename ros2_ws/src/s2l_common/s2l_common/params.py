@@ -140,9 +140,3 @@ class ParamSchema:
 
         node.add_on_set_parameters_callback(on_set)
         return result
-
-    def markdown(self) -> str:
-        rows = ["| parameter | default | allowed | description |", "|---|---|---|---|"]
-        for p in self.params.values():
-            rows.append(f"| `{p.name}` | `{p.default!r}` | {p.allowed()} | {p.description} |")
-        return "\n".join(rows)
