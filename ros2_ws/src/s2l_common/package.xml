@@ -7,11 +7,16 @@
   <maintainer email="s2l@example.com">shake2learn developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- exactly what the package imports (tests/foundation/test_package_xml.py) -->
   <exec_depend>s2l_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- the message packages whose types the topic table names -->
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

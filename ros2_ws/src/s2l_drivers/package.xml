@@ -7,21 +7,27 @@
   <maintainer email="s2l@example.com">shake2learn developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
+  <!-- exactly what the package imports (tests/foundation/test_package_xml.py) -->
   <exec_depend>s2l_msgs</exec_depend>
   <exec_depend>s2l_common</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
-  <!-- not in rosdep on every distro: installed from requirements.txt (mujoco, nidaqmx, rosbags) -->
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- from PyPI (pip keys; python3-nidaqmx-pip is defined in tools/rosdep.yaml) -->
+  <exec_depend>python3-mujoco-pip</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-nidaqmx-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -7,17 +7,20 @@
   <maintainer email="s2l@example.com">shake2learn developers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
+  <!-- exactly what the package imports (tests/foundation/test_package_xml.py) -->
   <exec_depend>s2l_msgs</exec_depend>
   <exec_depend>s2l_common</exec_depend>
-  <!-- offline training reads bags through s2l_drivers.bags -->
+  <!-- offline training reads bags through s2l_drivers.bags, against the layers: the bag layer moves to
+       s2l_common (issue 11 item 3), then this goes -->
   <exec_depend>s2l_drivers</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- from PyPI -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="shake2learn developers",
     maintainer_email="s2l@example.com",
-    description="Sequencer, motion primitives, recording/replay and the demo for shake2learn.",
+    description="Sequencer, motion primitives, recording/replay, the demo, the paper's experiments and the "
+                "simulated rig's calibration for shake2learn.",
     license="Apache-2.0",
     python_requires=">=3.10",
     entry_points={
