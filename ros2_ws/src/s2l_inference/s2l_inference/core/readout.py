@@ -79,7 +79,18 @@ def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> Tupl
     return np.where(active, std, 1.0), active
 
 
-def _check_ridge(ridge: float) -> float:
+def check_ridge(ridge: float) -> float:
+    """The ridge strength as a float, checked (the readout and the validation protocols share it).
+
+    Args:
+        ridge: lambda >= 0; 0 is the paper's plain pseudoinverse.
+
+    Returns:
+        ``float(ridge)``.
+
+    Raises:
+        S2LConfigError: not a finite number >= 0.
+    """
     r = float(ridge)
     if not (np.isfinite(r) and r >= 0):
         raise S2LConfigError(f"ridge must be a finite number >= 0 (0 = the paper's OLS), got {ridge!r}")
@@ -244,7 +255,7 @@ class Readout:
         if representation not in REPRESENTATIONS:
             raise S2LConfigError(f"representation must be one of {REPRESENTATIONS}, got {representation!r}")
         self.representation = representation
-        self.ridge = _check_ridge(ridge)
+        self.ridge = check_ridge(ridge)
         segment_lengths(1000, early, late)  # validates the fractions
         self.early = float(early)
         self.late = float(late)

@@ -26,7 +26,7 @@ import numpy as np
 from .errors import InsufficientDataError, LabelError, S2LConfigError, S2LDataError
 from .features import Prepared, prepare, raw_frames, segment_lengths, summary_features
 from .readout import (
-    REPRESENTATIONS, _check_ridge, fit_design, fit_raw_stats, normalisation, pinv_rcond, raw_stats,
+    REPRESENTATIONS, check_ridge, fit_design, fit_raw_stats, normalisation, pinv_rcond, raw_stats,
 )
 from .targets import TargetScheme, as_scheme
 
@@ -298,7 +298,7 @@ def cross_validate(trials: Sequence[Any], labels: Optional[Sequence[Any]], targe
         raise S2LConfigError(f"representation must be one of {REPRESENTATIONS}, got {representation!r}")
     if engine not in ("fast", "naive"):
         raise S2LConfigError(f"engine must be 'fast' or 'naive', got {engine!r}")
-    ridge = _check_ridge(ridge)
+    ridge = check_ridge(ridge)
     scheme = as_scheme(targets_by_label)
     prep, canon = _prepared if _prepared is not None else _prepare_labelled(trials, labels, scheme)
     segment_lengths(max(prep[0].n_frames), early, late)
