@@ -1,6 +1,6 @@
 """s2l-paper's two dataset sources give the same trials: bags written by generate_bag and cut by
-load_trials, and the same simulation cut in memory (offline/paper_data.py). Same windows to the
-bit, same labels, ids, channels and rates, so the same readout outputs."""
+load_trials, and the same simulation cut in memory (s2l_tasks/paper/datasets.py). Same windows to
+the bit, same labels, ids, channels and rates, so the same readout outputs."""
 from __future__ import annotations
 
 import numpy as np

@@ -46,7 +46,7 @@ class Dataset:
     """One simulated dataset of the report: what it holds, its seed, and how it was made."""
 
     name: str                   # unique in the report: s<seed set>_<dataset key>
-    key: str                    # dataset key (paper_targets.DATASET_SLOTS)
+    key: str                    # dataset key (seed_sets.DATASET_SLOTS)
     seed_set: int
     arm: str
     container: str

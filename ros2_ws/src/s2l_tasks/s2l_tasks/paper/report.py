@@ -72,7 +72,7 @@ def write_readme(res: Dict[str, Any], figs: Dict[str, str], datasets, out: Path,
     w(f"How the datasets were made: seed set(s) {_ranges(bag_sets) or 'none'} through rosbag2 MCAP bags written "
       "by the simulated rig's own tool (`generate_bag`, the code of `s2l-sim generate`) and read back through "
       "`s2l_inference.offline.bag_trials` (the path recorded data takes); the other seed sets with the same "
-      "simulator (`BatchSimulator`) cut in memory by the same window rules (`offline/paper_data.py`, identical "
+      "simulator (`BatchSimulator`) cut in memory by the same window rules (`s2l_tasks.paper.datasets`, identical "
       "trials - a test compares both paths). Readout, protocols and analyses are `s2l_inference.core`. The live "
       "demo is the step-wise simulator (`RigSim`) running grasp - shake - infer - regrasp; the tilt row is the "
       "static equilibrium (`s2l_drivers.sim.physics.static_tilt_deg`) of that regrasp. The simulator's "
