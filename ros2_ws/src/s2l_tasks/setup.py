@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="shake2learn developers",
     maintainer_email="s2l@example.com",
-    description="Sequencer, motion primitives, recording/replay and the demo for shake2learn.",
+    description="Sequencer, motion primitives, recording/replay, the demo, the paper's experiments and the "
+                "simulated rig's calibration for shake2learn.",
     license="Apache-2.0",
     python_requires=">=3.10",
     entry_points={
@@ -29,6 +30,10 @@ setup(
             "player = s2l_tasks.player_node:main",
             "s2l-bag = s2l_tasks.bagtool:main",
             "s2l-graph = s2l_tasks.graph:main",
+            # the rig's command line with its calibration, and the paper's report (both need the
+            # rig and the readout): the CLI names of the layers below, provided from here
+            "s2l-sim = s2l_tasks.sim_cli:main",
+            "s2l-paper = s2l_tasks.paper.cli:main",
         ],
     },
 )

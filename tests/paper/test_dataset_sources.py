@@ -1,13 +1,13 @@
 """s2l-paper's two dataset sources give the same trials: bags written by generate_bag and cut by
-load_trials, and the same simulation cut in memory (offline/paper_data.py). Same windows to the
-bit, same labels, ids, channels and rates, so the same readout outputs."""
+load_trials, and the same simulation cut in memory (s2l_tasks/paper/datasets.py). Same windows to
+the bit, same labels, ids, channels and rates, so the same readout outputs."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from s2l_inference.core import balanced_loo, leave_one_out, train_test_by_label, window_sweep
-from s2l_inference.offline.paper_data import Dataset, Generator
+from s2l_tasks.paper.datasets import Dataset, Generator
 
 
 def _datasets(source):

@@ -1,8 +1,4 @@
-"""Figures and ``README.md`` of ``s2l-paper`` (the numbers come from :mod:`.paper`).
-
-Figures show the first seed set where a figure is one dataset (confusion, per-trial outputs,
-PLS) and all seed sets where a figure is a curve or a statistic (A_m, Task III outputs,
-Fig. 6A/6B). The README starts with the summary table (every row of the target table, met or
+"""``README.md`` of ``s2l-paper``: the summary table first (every row of the target table, met or
 not), then one section per experiment with the per-seed-set values, the findings, the datasets
 and the run log.
 """
@@ -15,29 +11,22 @@ from typing import Any, Dict, List, Sequence
 
 import numpy as np
 
-from ..core._version import __version__
-from . import paper_targets as T
-from .paper import BAR_MASS_G, FISHER_BAND_HZ as FISHER_BAND, summary_table
-from .paper_targets import PAPER, RowResult, fmt_pm
+from s2l_inference.core import __version__
+
+from .experiments import BAR_MASS_G, FISHER_BAND_HZ as FISHER_BAND, seed_set_results
+from .judging import RowResult, fmt_pm, window_curve_verdict
+from .seed_sets import DATASET_SLOTS, SEED_SET_STRIDE, TUNING_SEEDS_TEXT
+from .targets import PAPER, TASK3_HEAVY_Y
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.size": 9, "axes.titlesize": 9, "figure.dpi": 100})
-    return plt
-
-
-def _save(fig, path: Path) -> str:
-    fig.savefig(path, dpi=100, bbox_inches="tight")
-    import matplotlib.pyplot as plt
-    plt.close(fig)
-    return path.name
-
-
-def _sets(res: Dict[str, Any]) -> List[Dict[str, Any]]:
-    return [res["sets"][str(s)] for s in res["seed_sets"]]
+def summary_table(rows: Sequence[RowResult]) -> List[str]:
+    """The summary table (Markdown lines): row | paper | target | simulated (per seed) | met?"""
+    out = ["| result | paper | target | simulated: mean ± std (per seed set) | met? |",
+           "|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r.result} | {r.paper} | {r.target} | {r.simulated} ({'; '.join(r.per_seed)}) | "
+                   f"{'**met**' if r.met else '**not met**'}: {r.why} |")
+    return out
 
 
 def pooled_regression(protocols: Sequence[Dict[str, Any]]) -> Dict[str, List[float]]:
@@ -57,203 +46,10 @@ def _pm(reg, l):
     return f"{m:+.2f} ± {s:.2f} (n={n})"
 
 
-# ------------------------------------------------------------------------ figures
-
-
-def figures(res: Dict[str, Any], out: Path) -> Dict[str, str]:
-    """The seven PNGs; returns {figure key: file name}."""
-    plt = _plt()
-    sets = _sets(res)
-    first = sets[0]
-    figs: Dict[str, str] = {}
-    figs["task1_confusion"] = _fig_confusion(plt, first, out)
-    figs["task1_fisher"] = _fig_fisher(plt, sets, out)
-    figs["task2_outputs"] = _fig_task2_outputs(plt, first, out)
-    figs["task2_pls"] = _fig_pls(plt, first, out)
-    figs["task3"] = _fig_task3(plt, sets, out)
-    figs["fig6a"] = _fig6a(plt, sets, out)
-    figs["fig6b"] = _fig6b(plt, sets, out)
-    return figs
-
-
-def _t1_masses(s: Dict[str, Any]) -> List[float]:
-    return sorted({float(k.split("_")[1]) for k in s["task1"]["confusion"]}, reverse=True)
-
-
-def _fig_confusion(plt, s: Dict[str, Any], out: Path) -> str:
-    t1 = s["task1"]
-    masses = _t1_masses(s)
-    fig, axes = plt.subplots(2, len(masses), figsize=(2.7 * len(masses), 6.4), squeeze=False)
-    for i, sensing in enumerate(("bending", "camera")):
-        for j, m in enumerate(masses):
-            ax = axes[i, j]
-            c = t1["confusion"].get(f"{sensing}_{m:g}")
-            if c is None:
-                ax.axis("off")
-                continue
-            M = np.array(c["matrix"])
-            ax.imshow(M, cmap="Blues", vmin=0, vmax=max(M.sum(axis=1).max(), 1))
-            for (a, b), v in np.ndenumerate(M):
-                ax.text(b, a, str(v), ha="center", va="center", color="white" if v > M.max() / 2 else "black")
-            ax.set_xticks(range(len(c["pred"])), [l.replace("coor", "c") for l in c["pred"]])
-            ax.set_yticks(range(len(c["true"])), [l.replace("coor", "c") for l in c["true"]])
-            pc, pt = PAPER["task1"][sensing].get(int(m), (None, None))
-            ax.set_title(f"{sensing} {m:g} g: {c['counts']}\n(paper {pc}/{pt})")
-            if j == 0:
-                ax.set_ylabel("true")
-            if i == 1:
-                ax.set_xlabel("decoded")
-    fig.suptitle(f"Task I confusion (raw readout, balanced LOO, seed set {s['seed_set']})")
-    fig.tight_layout()
-    return _save(fig, out / "task1_confusion.png")
-
-
-def _fig_fisher(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
-    first = sets[0]
-    masses = _t1_masses(first)
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
-    colors = {100.0: "C0", 40.0: "C1", 20.0: "C2"}
-    for ax, sensing in zip(axes[:2], ("bending", "camera")):
-        for m in masses:
-            f = first["task1"]["fisher"].get(f"{sensing}_{m:g}")
-            if f:
-                ax.plot(f["freqs"], f["J"], color=colors.get(m), label=f"{m:g} g (A={f['A']:.2f})", lw=1.2)
-        ax.set_xlabel("f [Hz]")
-        ax.set_ylabel("J_m(f)")
-        ax.set_yscale("log")
-        ax.set_title(f"spectral Fisher ratio, {sensing}, seed set {first['seed_set']}")
-        ax.legend(fontsize=8)
-    for sensing, mk in (("bending", "o-"), ("camera", "s-")):
-        A = np.array([[s["task1"]["fisher"][f"{sensing}_{m:g}"]["A"] for m in masses] for s in sets])
-        for row in A:
-            axes[2].plot(masses, row, mk[0], color="0.75", ms=3)
-        axes[2].errorbar(masses, A.mean(axis=0), yerr=A.std(axis=0, ddof=1) if len(A) > 1 else None,
-                         fmt=mk, capsize=3, label=f"{sensing} (mean ± std, {len(A)} seed sets)")
-    axes[2].set_xlabel("payload mass [g]")
-    axes[2].set_ylabel(f"A_m = area of J over {FISHER_BAND[0]:g}-{FISHER_BAND[1]:g} Hz")
-    axes[2].set_title("A_m vs payload mass")
-    axes[2].legend(fontsize=7)
-    fig.tight_layout()
-    return _save(fig, out / "task1_fisher.png")
-
-
-def _fig_task2_outputs(plt, s: Dict[str, Any], out: Path) -> str:
-    t2 = s["task2"]
-    fig, axes = plt.subplots(3, 2, figsize=(8, 7.5), sharey=True)
-    for i, (key, title) in enumerate((("pm2", "C: o = +-2, LOO"), ("pm3", "D: o = +-3, LOO"),
-                                      ("interp", "E: train +-3, test +-2 and +-3"))):
-        for j, rep in enumerate(("raw", "summary")):
-            ax = axes[i, j]
-            d = t2[f"{key}_{rep}"]
-            rows = d["rows"]
-            x = np.arange(len(rows))
-            truth = [int(r["label"]) for r in rows]
-            ok = [r["predicted"] == r["label"] for r in rows]
-            ax.scatter(x, [r["ybar"] for r in rows], c=["C2" if o else "C3" for o in ok], s=22, zorder=3)
-            ax.scatter(x, truth, marker="_", s=120, color="k", zorder=2, label="true o")
-            for c in (-3, -2, 2, 3):
-                ax.axhline(c, color="0.85", lw=0.8, zorder=1)
-            ax.set_title(f"{title} - {rep}: {d['counts']}")
-            ax.set_xticks([])
-            if j == 0:
-                ax.set_ylabel("ybar (COM offset o)")
-    axes[0, 0].legend(fontsize=7, loc="upper left")
-    fig.suptitle(f"Task II, seed set {s['seed_set']}: readout output per held-out trial "
-                 "(green = decoded right, red = wrong)")
-    fig.tight_layout()
-    return _save(fig, out / "task2_outputs.png")
-
-
-def _fig_pls(plt, s: Dict[str, Any], out: Path) -> str:
-    pls = s["task2"]["pls"]
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
-    y = np.asarray(pls["y"])
-    for ax, rep in zip(axes, ("raw", "summary")):
-        sc = np.asarray(pls[rep])
-        for v, col in zip((-3, -2, 2, 3), ("C0", "C9", "C1", "C3")):
-            sel = y == v
-            ax.scatter(sc[sel, 0], sc[sel, 1], s=22, color=col, label=f"o = {v:+d}")
-        ax.set_xlabel("PLS 1")
-        ax.set_ylabel("PLS 2")
-        ax.set_title(f"{rep}: separation {pls['separation_' + rep]:.2f} (seed set {s['seed_set']})")
-    axes[1].legend(fontsize=7)
-    return _save(fig, out / "task2_pls.png")
-
-
-def _fig_task3(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), gridspec_kw={"width_ratios": [2, 1]})
-    for k, s in enumerate(sets):
-        rows = s["task3"]["summary"]["rows"]
-        x = np.arange(1, len(rows) + 1) + 0.12 * (k - (len(sets) - 1) / 2)
-        axes[0].plot(x, [r["ybar"] for r in rows], "o", ms=4,
-                     label=f"seed set {s['seed_set']}: {s['task3']['summary']['counts']} +4, "
-                           f"{s['task3']['summary']['heavy']} > {T.TASK3_HEAVY_Y:g}")
-    axes[0].axhline(4, color="k", lw=1, label="true o = +4")
-    axes[0].axhline(T.TASK3_HEAVY_Y, color="C3", lw=0.8, ls=":", label=f"heavy side (> +{T.TASK3_HEAVY_Y:g})")
-    axes[0].axhline(3, color="0.7", lw=0.8, ls="--", label="training o = +3")
-    axes[0].set_xlabel("test trial (o = +4)")
-    axes[0].set_ylabel("ybar (summary readout)")
-    axes[0].set_title("Task III: train o = +-3, test unseen o = +4")
-    axes[0].legend(fontsize=6, ncol=2)
-    demos = [s["task3"]["demo"] for s in sets]
-    mean = {k: float(np.mean([d[k] for d in demos])) for k in ("static_first", "tilt_first", "static_second",
-                                                                 "tilt_second")}
-    vals = [PAPER["task3_tilt"][0], mean["static_first"], mean["tilt_first"],
-            PAPER["task3_tilt"][1], mean["static_second"], mean["tilt_second"]]
-    axes[1].bar(range(6), np.nan_to_num(vals), color=["0.6", "C0", "C1"] * 2)   # NaN: a failed regrasp
-    axes[1].set_xticks(range(6), ["paper\n1st", "static\n1st", "demo\n1st", "paper\nregr.", "static\nregr.",
-                                  "demo\nregr."], fontsize=7)
-    axes[1].set_ylabel("bar tilt [deg]")
-    axes[1].set_title(f"tilt (mean of {len(sets)} seed sets)")
-    fig.tight_layout()
-    return _save(fig, out / "task3.png")
-
-
-def _fig6a(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
-    fig, ax = plt.subplots(figsize=(5.2, 3.6))
-    n = len(sets)
-    for k, s in enumerate(sets):
-        reg = s["fig6a"]["summary"]["regression"]
-        labs = [l for l in ("-2", "+2") if l in reg]
-        ax.errorbar([int(l) + 0.08 * (k - (n - 1) / 2) for l in labs], [reg[l][0] for l in labs],
-                    yerr=[reg[l][1] for l in labs], fmt="o", capsize=3, ms=4,
-                    label=f"seed set {s['seed_set']} ({s['fig6a']['summary']['exact_cell_counts']} exact)")
-    ax.errorbar([-2.5, 2.5], [PAPER["fig6a"]["-2"][0], PAPER["fig6a"]["+2"][0]],
-                yerr=[PAPER["fig6a"]["-2"][1], PAPER["fig6a"]["+2"][1]], fmt="s", capsize=4, color="k",
-                label="paper (55 % exact cell)")
-    ax.plot([-3.5, 3.5], [-3.5, 3.5], color="0.8", lw=0.8)
-    ax.set_xlabel("true o")
-    ax.set_ylabel("predicted o (mean ± std)")
-    ax.set_title("Fig. 6A (summary): train o = -3, -1, +1, +3, test +-2")
-    ax.legend(fontsize=6)
-    return _save(fig, out / "fig6a.png")
-
-
-def _fig6b(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
-    fig, ax = plt.subplots(figsize=(5.8, 3.6))
-    for k, name in enumerate(sets[0]["fig6b"]["curves"]):
-        W = [r[0] for r in sets[0]["fig6b"]["curves"][name]]
-        A = 100 * np.array([[c / t for _w, c, t in s["fig6b"]["curves"][name]] for s in sets])
-        for row in A:
-            ax.plot(W, row, color=f"C{k}", lw=0.5, alpha=0.35)
-        ax.errorbar(W, A.mean(axis=0), yerr=A.std(axis=0, ddof=1) if len(A) > 1 else None, fmt="o-",
-                    color=f"C{k}", capsize=3, label=f"{name} (mean ± std)")
-    ax.axvline(PAPER["fig6b_best_window_s"], color="k", ls="--", lw=0.8, label="paper's best window (3 s)")
-    ax.axvspan(*T.FIG6B_BEST_RANGE, color="0.92", zorder=0)
-    ax.set_xlabel("ringdown window length [s]")
-    ax.set_ylabel("accuracy [%]")
-    ax.set_title(f"Fig. 6B: accuracy vs window length ({len(sets)} seed sets, thin: each)")
-    ax.legend(fontsize=6)
-    return _save(fig, out / "fig6b.png")
-
-
-# ------------------------------------------------------------------------ README
-
-
 def write_readme(res: Dict[str, Any], figs: Dict[str, str], datasets, out: Path, meta: Dict[str, Any],
                  log_lines: List[str]) -> None:
     """``out/README.md``: summary table, the experiments, findings, datasets and the run log."""
-    sets = _sets(res)
+    sets = seed_set_results(res)
     n = len(sets)
     L: List[str] = []
     w = L.append
@@ -261,9 +57,9 @@ def write_readme(res: Dict[str, Any], figs: Dict[str, str], datasets, out: Path,
     w("# Shake to Learn: the paper's experiments on the simulated rig\n")
     w(f"Generated by `{meta['command']}` in **{meta['wall_s']:.0f} s** wall time ({meta['machine']})"
       + (" (**--quick**: few trials, numbers are only a smoke test)" if meta["quick"] else "") + ".\n")
-    w(f"**Tuning seeds: {T.TUNING_SEEDS_TEXT}; evaluation seed sets: {_ranges(res['seed_sets'])}.** "
+    w(f"**Tuning seeds: {TUNING_SEEDS_TEXT}; evaluation seed sets: {_ranges(res['seed_sets'])}.** "
       f"A seed set s generates every dataset of this report once, with dataset seed "
-      f"{T.SEED_SET_STRIDE} * s + k (k fixed per dataset, listed under Datasets), so no two datasets share a "
+      f"{SEED_SET_STRIDE} * s + k (k fixed per dataset, listed under Datasets), so no two datasets share a "
       "seed and none was used to tune the simulator. Every row below is the mean ± std (sample std, ddof 1) "
       "over the seed sets, judged on the mean; the per-seed-set values are in brackets, in seed-set order."
       + (f" **Only {n} seed set(s): the marks are indicative, a result on fewer than five seed sets is not a "
@@ -276,7 +72,7 @@ def write_readme(res: Dict[str, Any], figs: Dict[str, str], datasets, out: Path,
     w(f"How the datasets were made: seed set(s) {_ranges(bag_sets) or 'none'} through rosbag2 MCAP bags written "
       "by the simulated rig's own tool (`generate_bag`, the code of `s2l-sim generate`) and read back through "
       "`s2l_inference.offline.bag_trials` (the path recorded data takes); the other seed sets with the same "
-      "simulator (`BatchSimulator`) cut in memory by the same window rules (`offline/paper_data.py`, identical "
+      "simulator (`BatchSimulator`) cut in memory by the same window rules (`s2l_tasks.paper.datasets`, identical "
       "trials - a test compares both paths). Readout, protocols and analyses are `s2l_inference.core`. The live "
       "demo is the step-wise simulator (`RigSim`) running grasp - shake - infer - regrasp; the tilt row is the "
       "static equilibrium (`s2l_drivers.sim.physics.static_tilt_deg`) of that regrasp. The simulator's "
@@ -377,7 +173,7 @@ def _section_task2(w, sets, figs) -> None:
 def _section_task3(w, sets, figs) -> None:
     w(f"## Task III: train on o = +-3, test the unseen o = +4 (bar, {BAR_MASS_G:g} g)\n")
     w(f"Decoding over all nine cells -4..+4 (the output must extrapolate beyond the training offsets). "
-      f"Heavy side = ybar > +{T.TASK3_HEAVY_Y:g}, the class the regrasp's 2-cell move serves.\n")
+      f"Heavy side = ybar > +{TASK3_HEAVY_Y:g}, the class the regrasp's 2-cell move serves.\n")
     w("| representation | decoded +4 (mean ± std) | per seed set | heavy side (mean) | per seed set | "
       "mean ybar(+4) over seed sets | ybar(+4) pooled | decoded as (all seed sets) |")
     w("|---|---|---|---|---|---|---|---|")
@@ -443,8 +239,8 @@ def _section_fig6b(w, sets, figs) -> None:
     w("|---|" + "---|" * (len(f6b["windows"]) + 2))
     for name in f6b["curves"]:
         A = np.array([[c / t for _w, c, t in s["fig6b"]["curves"][name]] for s in sets])
-        v = T.window_curve_verdict(f6b["windows"], A.mean(axis=0))
-        per = [T.window_curve_verdict(f6b["windows"], a)["best_window_s"] for a in A]
+        v = window_curve_verdict(f6b["windows"], A.mean(axis=0))
+        per = [window_curve_verdict(f6b["windows"], a)["best_window_s"] for a in A]
         w(f"| {name} | " + " | ".join(fmt_pm(100 * A[:, j], 0) for j in range(A.shape[1]))
           + f" | {v['best_window_s']:g} s | {' '.join(f'{b:g}' for b in per)} s |")
     w("")
@@ -457,8 +253,8 @@ def _section_datasets(w, datasets) -> None:
       "timing overrides listed. `datasets/<name>.yaml` is each dataset's `sim_params.yaml` (for the bag seed "
       "sets the bag's own, for the others the same content): the seed, the trial table and the complete "
       "parameter set. Trial order interleaved (repetition r of every position, then r + 1). Dataset seed = "
-      f"{T.SEED_SET_STRIDE} * seed set + k: "
-      + ", ".join(f"{k} k={v}" for k, v in T.DATASET_SLOTS.items()) + " (task3_demo: the live demo's RigSim seed).\n")
+      f"{SEED_SET_STRIDE} * seed set + k: "
+      + ", ".join(f"{k} k={v}" for k, v in DATASET_SLOTS.items()) + " (task3_demo: the live demo's RigSim seed).\n")
     w("| dataset | seed set | source | purpose | arm | container | payload | positions | trials/pos | trials | seed | sensors | overrides | generated in | bag size |")
     w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for ds in datasets:
@@ -471,4 +267,4 @@ def _section_datasets(w, datasets) -> None:
     w("")
 
 
-__all__ = ["figures", "write_readme", "pooled_regression"]
+__all__ = ["summary_table", "write_readme", "pooled_regression"]
