@@ -17,6 +17,7 @@ from builtin_interfaces.msg import Duration as DurationMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
+from s2l_common.contract import TRIAL_EVENT_KINDS
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import qos_profile
@@ -36,10 +37,6 @@ PARAMS = ParamSchema(
     Param("state_rate_hz", 1.0, "rate of /s2l/task/state while a state lasts", min=0.1, max=100.0,
           read_only=True),
 )
-
-EVENT_KINDS = {"SHAKE_START": TrialEvent.SHAKE_START, "SHAKE_END": TrialEvent.SHAKE_END,
-               "WINDOW_END": TrialEvent.WINDOW_END, "ABORTED": TrialEvent.ABORTED}
-
 
 def _to_time_msg(t: float):
     from builtin_interfaces.msg import Time
@@ -184,7 +181,7 @@ class SequencerNode(Node):
 
     def _publish_event(self, ev: PublishEvent) -> None:
         container, mass, label = self._goal_meta
-        msg = TrialEvent(trial_id=ev.trial_id, kind=EVENT_KINDS[ev.kind], container=container,
+        msg = TrialEvent(trial_id=ev.trial_id, kind=TRIAL_EVENT_KINDS[ev.kind], container=container,
                          payload_mass_g=float(mass), label=label, detail=ev.detail)
         msg.header.stamp = _to_time_msg(ev.stamp)
         self.event_pub.publish(msg)

@@ -32,15 +32,9 @@ from typing import Any, Iterable, List, Mapping, Optional, Sequence, Tuple, Unio
 import numpy as np
 import yaml
 
+from s2l_common.contract import CROSS_LABELS, bar_label  # the labels' one home (the message contract)
+
 from .errors import LabelError, S2LConfigError
-
-CROSS_LABELS = ("coor1", "coor2", "coor3", "coor4")
-
-
-def bar_label(offset: int) -> str:
-    """Label of bar offset ``o``: "-4".."-1", "0", "+1".."+4"."""
-    o = int(offset)
-    return f"{o:+d}" if o != 0 else "0"
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,158 @@
+"""Facts of the s2l message contract that code needs as values, each with one home.
+
+- TrialEvent kinds, taken from the generated message class (``s2l_msgs/msg/TrialEvent.msg``);
+- stamps: ``builtin_interfaces/Time`` <-> integer nanoseconds, and the tolerance within which two
+  stamps of one clock count as the same instant;
+- position labels (TrialEvent.label, SimTruth.label): "coor1".."coor4" on the cross, the signed
+  cell offset "-4".."+4" on the bar, and how label values are compared and parsed.
+
+Importing this module loads the generated ``s2l_msgs.msg`` Python code (no rclpy); a test checks
+every value here against the .msg files.
+"""
+from __future__ import annotations
+
+import re
+from typing import Any, Mapping
+
+import numpy as np
+from s2l_msgs.msg import TrialEvent as _TrialEvent
+
+# ------------------------------------------------------------------------------ trial events
+
+#: TrialEvent kind names in the order of their values.
+TRIAL_EVENT_NAMES = ("SHAKE_START", "SHAKE_END", "WINDOW_END", "ABORTED")
+#: kind name -> value, from the generated class (the .msg constants), never retyped.
+TRIAL_EVENT_KINDS: Mapping[str, int] = {n: int(getattr(_TrialEvent, n)) for n in TRIAL_EVENT_NAMES}
+SHAKE_START = TRIAL_EVENT_KINDS["SHAKE_START"]
+SHAKE_END = TRIAL_EVENT_KINDS["SHAKE_END"]
+WINDOW_END = TRIAL_EVENT_KINDS["WINDOW_END"]
+ABORTED = TRIAL_EVENT_KINDS["ABORTED"]
+
+
+def trial_event_name(kind: int) -> str:
+    """The name of a TrialEvent kind value, e.g. 1 -> "SHAKE_END".
+
+    Args:
+        kind: a ``TrialEvent.kind`` value.
+
+    Returns:
+        The constant's name, or ``"kind<N>"`` for a value the message does not define (a newer
+        publisher), so that such an event is kept apart instead of being mistaken for another.
+    """
+    for name, value in TRIAL_EVENT_KINDS.items():
+        if value == int(kind):
+            return name
+    return f"kind{int(kind)}"
+
+
+# ------------------------------------------------------------------------------ stamps
+
+NS_PER_S = 1_000_000_000
+#: Stamps on one clock can disagree by rounding (integer ns arithmetic, a driver's float
+#: stamps): a sample stamped this little before an instant still counts as "at" it.
+STAMP_TOLERANCE_NS = 1_000
+
+
+def stamp_to_ns(stamp: Any) -> int:
+    """A ``builtin_interfaces/Time`` (or a ``std_msgs/Header``) as integer nanoseconds.
+
+    Args:
+        stamp: anything with ``sec`` and ``nanosec`` (rclpy or rosbags messages alike), or a
+            header whose ``stamp`` has them.
+
+    Returns:
+        ``sec * 1e9 + nanosec`` as an exact integer.
+    """
+    t = getattr(stamp, "stamp", stamp)
+    return int(t.sec) * NS_PER_S + int(t.nanosec)
+
+
+def ns_to_sec_nanosec(ns: int) -> tuple[int, int]:
+    """Integer nanoseconds as the ``(sec, nanosec)`` pair of a ``builtin_interfaces/Time``.
+
+    Args:
+        ns: nanoseconds (negative values give a negative ``sec`` and ``0 <= nanosec < 1e9``,
+            as ROS defines it).
+
+    Returns:
+        ``(sec, nanosec)``.
+    """
+    sec, nanosec = divmod(int(ns), NS_PER_S)
+    return sec, nanosec
+
+
+def set_stamp(stamp: Any, ns: int) -> None:
+    """Write integer nanoseconds into a ``builtin_interfaces/Time`` in place.
+
+    Args:
+        stamp: a Time message (``sec``, ``nanosec`` attributes).
+        ns: the time in nanoseconds.
+    """
+    stamp.sec, stamp.nanosec = ns_to_sec_nanosec(ns)
+
+
+# ------------------------------------------------------------------------------ position labels
+
+#: Cross labels: the four payload coordinates (TrialEvent.msg, label).
+CROSS_LABELS = ("coor1", "coor2", "coor3", "coor4")
+#: The bar's signed cell offsets o of the payload from the grasp point.
+BAR_OFFSETS = tuple(range(-4, 5))
+
+_INT_LABEL = re.compile(r"^[+-]?\d+$")
+
+
+def bar_label(offset: Any) -> str:
+    """The label of bar offset ``o``: "-4".."-1", "0", "+1".."+4".
+
+    Args:
+        offset: an integer offset in cells (or anything ``int()`` accepts, e.g. ``3.0``).
+
+    Returns:
+        The signed label; 0 has no sign.
+    """
+    o = int(offset)
+    return f"{o:+d}" if o != 0 else "0"
+
+
+#: Bar labels, in offset order.
+BAR_LABELS = tuple(bar_label(o) for o in BAR_OFFSETS)
+
+
+def label_key(label: Any) -> str:
+    """The canonical text of a label, for comparing labels written differently.
+
+    Args:
+        label: a label as a string ("+3", "3", " -2", "coor1") or an integer offset.
+
+    Returns:
+        Integer offsets in bar form ("+3" for 3, "3" and "+3"; "0" for 0), other labels as
+        their stripped text.
+    """
+    if isinstance(label, (int, np.integer)) and not isinstance(label, bool):
+        return bar_label(int(label))
+    s = str(label).strip()
+    return bar_label(int(s)) if _INT_LABEL.match(s) else s
+
+
+def label_value(value: Any) -> Any:
+    """A label as the readout core's target schemes resolve it.
+
+    Args:
+        value: a label as it comes from a message, a label file or the command line.
+
+    Returns:
+        "+3" stays the string "+3"; an unsigned or negative integer text ("3", "-3") becomes
+        the int offset; everything else is returned unchanged (stripped if a string).
+    """
+    if isinstance(value, str):
+        s = value.strip()
+        return int(s) if _INT_LABEL.match(s) and not s.startswith("+") else s
+    return value
+
+
+__all__ = [
+    "TRIAL_EVENT_NAMES", "TRIAL_EVENT_KINDS", "SHAKE_START", "SHAKE_END", "WINDOW_END", "ABORTED",
+    "trial_event_name", "NS_PER_S", "STAMP_TOLERANCE_NS", "stamp_to_ns", "ns_to_sec_nanosec",
+    "set_stamp", "CROSS_LABELS", "BAR_OFFSETS", "BAR_LABELS", "bar_label", "label_key",
+    "label_value",
+]
