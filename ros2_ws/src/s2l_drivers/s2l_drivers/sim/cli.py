@@ -113,9 +113,9 @@ def rig_tilt(rig, d) -> float:
 def cmd_params(a) -> int:
     import yaml
 
-    from .dataset import _plain
+    from s2l_common.plain_data import plain
     p = load_params(a.arm, a.params)
-    sys.stdout.write(yaml.safe_dump(_plain(p.to_dict()), sort_keys=False))
+    sys.stdout.write(yaml.safe_dump(plain(p.to_dict()), sort_keys=False))
     return 0
 
 

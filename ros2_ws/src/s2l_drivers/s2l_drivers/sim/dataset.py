@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
+from s2l_common.plain_data import plain
 
 from .. import bags
 from .params import CROSS_LABELS, BAR_LABELS, SimParams, TrialSpec, _check, format_bar_label
@@ -223,15 +224,6 @@ def dataset_meta(params: SimParams, specs, seed: int, container: str) -> dict:
         "trials": [{"index": i, "trial_id": trial_id(params, i), "label": s.label,
                     "payload_mass_g": s.payload_mass_g, "grasp_cell": s.grasp_cell,
                     "radius": s.radius} for i, s in enumerate(specs)],
-        "params": _plain(params.to_dict()),
+        "params": plain(params.to_dict()),
     }
 
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return x

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
+from s2l_common.plain_data import jsonable
 
 from ..core import (
     Readout, Trial, balanced_loo, leave_one_out, pls_raw, pls_summary, spectral_fisher_ratio,
@@ -41,7 +42,6 @@ from . import paper_targets as T
 from .bag_trials import _label_key
 from .paper_data import Dataset, Generator
 from .paper_targets import PAPER, RowResult, dataset_seed, seed_table
-from .train import _jsonable
 
 TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 BAR_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
@@ -521,7 +521,7 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = T.DEFAULT_SEED_SETS, 
                        "tuning_seeds": T.TUNING_SEEDS_TEXT,
                        "machine": f"{os.cpu_count()} cores, {platform.machine()}, {platform.system()}"}
         write_readme(res, figs, gen.datasets, out, res["meta"], _log.lines)
-        (out / "results.json").write_text(json.dumps(_jsonable(res), indent=1))
+        (out / "results.json").write_text(json.dumps(jsonable(res), indent=1))
     finally:
         if work_ctx is not None:
             work_ctx.cleanup()

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
-import numpy as np
+from s2l_common.plain_data import jsonable
 
 from ..core import (
     Readout, S2LError, ValidationResult, as_scheme, balanced_loo, kfold, leave_one_out,
@@ -96,20 +96,6 @@ def _sha256_file(path: Path) -> str:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
 
 
 class _Progress:
@@ -260,7 +246,7 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
         "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,
                      "total": time.perf_counter() - t_start},
     }
-    report = _jsonable(report)
+    report = jsonable(report)
     tmp = report_path.with_name(report_path.name + ".tmp")
     tmp.write_text(json.dumps(report, indent=1))
     tmp.replace(report_path)
