@@ -48,10 +48,11 @@ def main() -> int:
     a = ap.parse_args()
     from rosbags.highlevel import AnyReader
 
-    from s2l_drivers import bags
+    from s2l_common import bags
+    from s2l_common.bags.digest import bag_digest
     from s2l_drivers.sim.dataset import dataset_specs, generate_bag
     from s2l_drivers.sim.params import SimParams
-    from s2l_inference.offline.bag_trials import EVENTS_TOPIC, SENSING_TOPICS, bag_digest, load_trials
+    from s2l_inference.offline.bag_trials import EVENTS_TOPIC, SENSING_TOPICS, load_trials
 
     rows = []
     ok_all = True

@@ -107,17 +107,13 @@ class LiveRig:
 
 
 def recorded_counts(bag: Path) -> dict[str, int]:
-    from rosbags.highlevel import AnyReader
+    from s2l_common.bags import bag_summary
 
-    with AnyReader([bag]) as reader:
-        counts: dict[str, int] = {}
-        for c in reader.connections:
-            counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-    return counts
+    return {name: t.count for name, t in bag_summary(bag).topics.items()}
 
 
 def recorder_peak_queue(bag: Path) -> int:
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     peak = 0
     for _, _, _, msg in read_messages(bag, ["/diagnostics"]):
@@ -143,7 +139,7 @@ def soak(node, seconds: float, images: bool, work: Path) -> bool:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=120)
     counts = recorded_counts(bag)
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     bench_diagnostics = sum(1 for _, _, _, m in read_messages(bag, ["/diagnostics"])
                             if any(st.name == "bench" for st in m.status))
@@ -169,7 +165,7 @@ def kill_window(node, kills: int, work: Path) -> bool:
     from s2l_common.topics import qos_profile
     from s2l_msgs.msg import SensorBlock
 
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     recover = [os.path.join(os.path.dirname(recorder_cmd(work, "x")[0]), "s2l-bag"), "recover"]
     pub = node.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))

@@ -1,5 +1,5 @@
 """Fixtures of the offline-training tests: real MCAP bags, written by the simulated rig
-(``generate_bag``, real MuJoCo) or, for the malformed cases, by ``s2l_drivers.bags.BagWriter``
+(``generate_bag``, real MuJoCo) or, for the malformed cases, by ``s2l_common.bags.BagWriter``
 with exactly the defect under test. Everything is read back with rosbags."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Bags with exactly the defect under test, written with s2l_drivers.bags.BagWriter (shared by
+"""Bags with exactly the defect under test, written with s2l_common.bags.BagWriter (shared by
 the offline tests; a module of its own so that it never collides with another folder's conftest)."""
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from s2l_drivers import bags
+from s2l_common import bags
+from s2l_common.contract import TRIAL_EVENT_KINDS
 
 SEED = 5
 CHANNELS = [f"g{i}" for i in range(3)]
@@ -48,7 +49,7 @@ def write_synthetic_bag(path: Path, trials, channels=CHANNELS, fs=FS, drop_block
             for kind, st in kinds:
                 events.append((st, bags.make_msg(
                     "s2l_msgs/msg/TrialEvent", header=bags.header(st), trial_id=tr["trial_id"],
-                    kind=bags.TRIAL_EVENT_KINDS[kind], container=tr.get("container", "cross"),
+                    kind=TRIAL_EVENT_KINDS[kind], container=tr.get("container", "cross"),
                     payload_mass_g=float(tr.get("mass", 100.0)), label=tr.get("label", "") or "",
                     detail="operator stop" if kind == "ABORTED" else "")))
         msgs = [(st, "/s2l/trial/events", m) for st, m in events]

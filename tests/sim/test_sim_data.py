@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from s2l_drivers import bags
+from s2l_common import bags
+from s2l_common.contract import stamp_to_ns
 from s2l_drivers.sim import cli
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_drivers.sim.dataset import dataset_specs, generate_bag
@@ -105,7 +106,7 @@ def test_bag_reads_back_with_anyreader(small_bag, bend):
     b0 = blocks[0]
     assert b0.num_samples == 20 and b0.unit == "V" and b0.sample_rate_hz == 1000.0
     assert list(b0.channel_names) == bend.gauge_channel_names() and len(b0.data) == 20 * 12
-    assert bags.stamp_ns(b0.header) == bend.epoch_ns
+    assert stamp_to_ns(b0.header) == bend.epoch_ns
     # events: 3 per trial, in order, with labels
     assert [e.kind for e in events] == [0, 1, 2] * len(specs)
     assert [e.label for e in events[::3]] == [s.label for s in specs]
@@ -114,8 +115,8 @@ def test_bag_reads_back_with_anyreader(small_bag, bend):
     data = np.concatenate([np.asarray(b.data).reshape(20, 12) for b in blocks])
     t_samp = bend.epoch_ns + np.arange(len(data)) * 1_000_000
     for k in range(len(specs)):
-        t0 = bags.stamp_ns(events[3 * k + 1].header)
-        t1 = bags.stamp_ns(events[3 * k + 2].header)
+        t0 = stamp_to_ns(events[3 * k + 1].header)
+        t1 = stamp_to_ns(events[3 * k + 2].header)
         win = data[(t_samp >= t0) & (t_samp < t1)]
         assert win.shape == (3000, 12)
     # markers at 30 Hz, servo state >= 50 Hz

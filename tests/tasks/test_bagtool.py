@@ -11,8 +11,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from s2l_drivers import bags
-from s2l_tasks.recording import Recording, TopicInfo, recover
+from s2l_common import bags
+from s2l_common.bags import TopicInfo
+from s2l_tasks.recording import Recording
+from s2l_tasks.recovery import recover
 
 
 def s2l_bag(*args: str) -> subprocess.CompletedProcess:

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from s2l_drivers import bags
+from s2l_common import bags
 
 pytestmark = pytest.mark.ros
 

@@ -46,7 +46,7 @@ def read_mcap(folder: Path) -> dict[str, list]:
 
 
 def read_rosbags(folder: Path) -> dict[str, list]:
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     out: dict[str, list] = {}
     for topic, _type, _t, msg in read_messages(folder):
@@ -72,7 +72,7 @@ def test_records_raw_messages_readable_by_rosbags_and_mcap(ros, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from s2l_drivers.bags import typestore
+    from s2l_common.bags import typestore
 
     bag = tmp_path / "bag"
     # A latched event published before the recorder exists must still be recorded.
@@ -125,7 +125,8 @@ def test_records_raw_messages_readable_by_rosbags_and_mcap(ros, tmp_path):
 def test_splits_by_duration_and_by_size(ros, tmp_path):
     from s2l_msgs.msg import SensorBlock
 
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
+    from s2l_common.bags.definitions import type_definition
 
     blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
     by_time = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "t"), max_bag_duration_s=0.5)
@@ -152,12 +153,15 @@ def test_splits_by_duration_and_by_size(ros, tmp_path):
         assert counts["/s2l/bending/raw"] == n
         assert [m.first_sample_index for _, _, _, m in read_messages(folder, ["/s2l/bending/raw"])] == \
             [20 * k for k in range(n)]
+        # the summary section repeats each schema, i.e. each type's full definition (comments too)
+        schemas = sum(len(type_definition(t["topic_metadata"]["type"])[0])
+                      for t in meta["topics_with_message_count"])
         for f in meta["files"]:
             if limit == "time":
                 assert f["duration"]["nanoseconds"] < 500_000_000
             else:  # split after the message that crossed 20 kB (~1 kB blocks); then the file's
                 # summary (schemas, channels, indexes: a few kB) is appended
-                assert (folder / f["path"]).stat().st_size < 20_000 + 1_500 + 8_000
+                assert (folder / f["path"]).stat().st_size < 20_000 + 1_500 + 8_000 + schemas
         assert sum(len(v) for v in read_mcap(folder).values()) == meta["message_count"]
 
 

@@ -48,31 +48,37 @@ DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "stre
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "sensor", "sim rate",
               "simulation / replay time for use_sim_time")
 
-QOS_DESCRIPTIONS = {
-    "stream": "reliable, volatile, keep last 200",
-    "sensor": "best effort, volatile, keep last 5",
-    "latched": "reliable, transient local, keep last 50",
-    "command": "reliable, volatile, keep last 10",
+#: The policies behind each QoS kind, ROS-free (reliability, durability, depth; history keep last):
+#: what qos_profile() builds and what a bag records as a topic's offered QoS.
+QOS_POLICIES = {
+    "stream": ("reliable", "volatile", 200),
+    "sensor": ("best_effort", "volatile", 5),
+    "latched": ("reliable", "transient_local", 50),
+    "command": ("reliable", "volatile", 10),
 }
+#: The same in words (the README's QoS line).
+QOS_DESCRIPTIONS = {kind: f"{r.replace('_', ' ')}, {d.replace('_', ' ')}, keep last {depth}"
+                    for kind, (r, d, depth) in QOS_POLICIES.items()}
+
+
+def qos_policies(kind_or_topic: str) -> tuple[str, str, int]:
+    """(reliability, durability, depth) of a QoS kind ("stream", ...) or of a topic of the table
+    (TOPICS, /diagnostics, /clock); ValueError for anything else."""
+    topic = TOPICS.get(kind_or_topic) or {DIAGNOSTICS.name: DIAGNOSTICS, CLOCK.name: CLOCK}.get(kind_or_topic)
+    kind = topic.qos if topic else kind_or_topic
+    if kind not in QOS_POLICIES:
+        raise ValueError(f"unknown QoS kind or topic {kind_or_topic!r}; kinds: {sorted(QOS_POLICIES)}, "
+                         f"topics: {sorted(TOPICS)}")
+    return QOS_POLICIES[kind]
 
 
 def qos_profile(kind_or_topic: str):
     """The rclpy QoSProfile for a QoS kind ("stream", ...) or a topic name from TOPICS."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    topic = TOPICS.get(kind_or_topic) or {DIAGNOSTICS.name: DIAGNOSTICS, CLOCK.name: CLOCK}.get(kind_or_topic)
-    kind = topic.qos if topic else kind_or_topic
-    reliable, best_effort = ReliabilityPolicy.RELIABLE, ReliabilityPolicy.BEST_EFFORT
-    volatile, latched = DurabilityPolicy.VOLATILE, DurabilityPolicy.TRANSIENT_LOCAL
-    table = {
-        "stream": (reliable, volatile, 200),
-        "sensor": (best_effort, volatile, 5),
-        "latched": (reliable, latched, 50),
-        "command": (reliable, volatile, 10),
-    }
-    if kind not in table:
-        raise ValueError(f"unknown QoS kind or topic {kind_or_topic!r}; kinds: {sorted(table)}, "
-                         f"topics: {sorted(TOPICS)}")
-    reliability, durability, depth = table[kind]
+    reliability, durability, depth = qos_policies(kind_or_topic)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=reliability, durability=durability)
+                      reliability=ReliabilityPolicy.RELIABLE if reliability == "reliable"
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durability == "transient_local"
+                      else DurabilityPolicy.VOLATILE)

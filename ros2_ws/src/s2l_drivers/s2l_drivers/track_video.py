@@ -15,7 +15,8 @@ import time
 import cv2
 import numpy as np
 
-from .bags import BagWriter, header, make_msg
+from s2l_common.bags import BagWriter, header, make_msg
+
 from .tracker import DetectorConfig, MarkerTracker, detect_markers, open_video
 
 

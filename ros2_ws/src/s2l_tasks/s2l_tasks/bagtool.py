@@ -14,39 +14,29 @@ import os
 import sys
 from pathlib import Path
 
+from s2l_common.bags.metadata import read_metadata
+from s2l_common.bags.reading import bag_summary
+
 
 def info_text(path: Path) -> str:
-    """Summary of a bag from its index (no message is read)."""
-    from rosbags.highlevel import AnyReader
+    """Summary of a bag from its index (no message is read).
 
-    if not (path / "metadata.yaml").is_file():
-        hint = "; it looks like a killed recording: run `s2l-bag recover PATH`" \
-            if path.is_dir() and any(path.glob("*.mcap")) else ""
-        raise ValueError(f"{path} is not a rosbag2 folder with metadata.yaml{hint}")
-    with AnyReader([path]) as reader:
-        duration_s = max(0, reader.end_time - reader.start_time - 1) * 1e-9 if reader.message_count else 0.0
-        lines = [f"bag:      {path}",
-                 f"files:    {', '.join(_metadata_files(path))}",
-                 f"duration: {duration_s:.3f} s",
-                 f"start:    {reader.start_time * 1e-9:.3f} s (log time)" if reader.message_count else "start:    -",
-                 f"messages: {reader.message_count}",
-                 f"{'topic':<28} {'type':<36} {'count':>8} {'rate [Hz]':>10}"]
-        counts: dict[str, tuple[str, int]] = {}
-        for c in reader.connections:
-            t, n = counts.get(c.topic, (c.msgtype, 0))
-            counts[c.topic] = (t, n + c.msgcount)
-        for topic in sorted(counts):
-            msgtype, n = counts[topic]
-            rate = f"{n / duration_s:10.2f}" if duration_s > 0 else f"{'-':>10}"
-            lines.append(f"{topic:<28} {msgtype:<36} {n:>8} {rate}")
+    Raises:
+        BagReadError: not a readable bag (a killed recording gets the `s2l-bag recover` hint).
+    """
+    summary = bag_summary(path)
+    duration_s = summary.duration_ns * 1e-9
+    lines = [f"bag:      {path}",
+             f"files:    {', '.join(read_metadata(path)['relative_file_paths'])}",
+             f"duration: {duration_s:.3f} s",
+             f"start:    {summary.start_ns * 1e-9:.3f} s (log time)" if summary.message_count else "start:    -",
+             f"messages: {summary.message_count}",
+             f"{'topic':<28} {'type':<36} {'count':>8} {'rate [Hz]':>10}"]
+    for name in sorted(summary.topics):
+        t = summary.topics[name]
+        rate = f"{t.count / duration_s:10.2f}" if duration_s > 0 else f"{'-':>10}"
+        lines.append(f"{name:<28} {t.type:<36} {t.count:>8} {rate}")
     return "\n".join(lines)
-
-
-def _metadata_files(path: Path) -> list[str]:
-    from ruamel.yaml import YAML
-
-    meta = YAML(typ="safe").load((path / "metadata.yaml").read_text())
-    return list(meta["rosbag2_bagfile_information"]["relative_file_paths"])
 
 
 def cmd_info(args) -> int:
@@ -55,7 +45,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_recover(args) -> int:
-    from .recording import recover
+    from .recovery import recover
 
     report = recover(args.path, args.out)
     print(report.text())
@@ -109,7 +99,7 @@ def main(argv=None) -> int:
         return 1
     try:
         return args.func(args)
-    except (ValueError, RuntimeError, OSError) as exc:  # RecordingError, PlaybackError, reader errors
+    except (ValueError, RuntimeError, OSError) as exc:  # BagReadError, RecordingError, PlaybackError
         print(f"s2l-bag {args.command}: {exc}", file=sys.stderr)
         return 1
 

@@ -224,7 +224,7 @@ def _bag_in(folder: pathlib.Path):
 
 def rig_truth(bag) -> tuple:
     """(first, last) /s2l/sim/truth message of a recording (None, None without any)."""
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     first = last = None
     for _, _, _, msg in read_messages(bag, ["/s2l/sim/truth"]):

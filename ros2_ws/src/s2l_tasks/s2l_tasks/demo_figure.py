@@ -16,7 +16,7 @@ def ringdown_figure(bag: pathlib.Path, trial_id: str, png: pathlib.Path, truth_l
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from s2l_drivers.bags import read_messages
+    from s2l_common.bags import read_messages
 
     blocks, events, estimate = [], {}, None
     for topic, _, _, msg in read_messages(bag, ["/s2l/bending/raw", "/s2l/trial/events", "/s2l/com/estimate"]):

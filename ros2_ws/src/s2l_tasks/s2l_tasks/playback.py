@@ -4,9 +4,10 @@
     play(replay, publish=lambda topic, t_ns, raw: ..., publish_clock=lambda t_ns: ...,
          rate=1.0, loop=False)
 
-Messages come in log-time order (rosbags AnyReader over every file of the rosbag2 folder) as the
-raw CDR bytes that were recorded, so they keep their original header stamps. The n-th message
-is due at wall time  start + (t_n - t_first) / rate;  rate 0 publishes as fast as possible.
+Messages come in log-time order (the bag layer, s2l_common.bags, over every file of the rosbag2
+folder) as the raw CDR bytes that were recorded, so they keep their original header stamps. The
+n-th message is due at wall time  start + (t_n - t_first) / rate;  rate 0 publishes as fast as
+possible.
 /clock follows the bag's log time: each message is preceded by a clock tick at its log time,
 and while waiting between messages the clock advances every clock_period_s (interpolated), so
 use_sim_time timers downstream run as they did live.
@@ -16,9 +17,10 @@ from __future__ import annotations
 import importlib
 import os
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Optional
+
+from s2l_common.bags.reading import BagReadError, BagTopic, bag_summary, raw_messages
 
 
 class PlaybackError(ValueError):
@@ -34,56 +36,44 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
-@dataclass
-class BagTopic:
-    name: str
-    type: str
-    count: int
-    #: offered QoS profiles recorded in the bag (rosbags Qos tuples; may be empty)
-    qos: list = field(default_factory=list)
-
-
 class BagReplay:
-    """A bag folder opened for replay; `messages()` can be iterated again for each loop."""
+    """A bag folder opened for replay; `messages()` can be iterated again for each loop.
+
+    Args:
+        path: the rosbag2 folder.
+        topics: play only these (None or empty: all).
+        start_offset_s: skip this much of the bag's start (counted from its first message on
+            any topic).
+
+    Raises:
+        PlaybackError: not a readable bag, unknown topics, or the offset is past its end.
+    """
 
     def __init__(self, path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
                  start_offset_s: float = 0.0):
-        from rosbags.highlevel import AnyReader
-
         self.path = Path(path)
-        if not (self.path / "metadata.yaml").is_file():
-            hint = " (a killed recording? run `s2l-bag recover PATH` first)" \
-                if self.path.is_dir() and any(self.path.glob("*.mcap")) else ""
-            raise PlaybackError(f"{self.path} is not a rosbag2 folder with metadata.yaml{hint}")
         if start_offset_s < 0:
             raise PlaybackError(f"start_offset_s must be >= 0, got {start_offset_s}")
-        self._reader_class = AnyReader
         try:
-            with AnyReader([self.path]) as reader:
-                self.start_ns, self.end_ns = reader.start_time, reader.end_time
-                all_topics: dict[str, BagTopic] = {}
-                for c in reader.connections:
-                    t = all_topics.setdefault(c.topic, BagTopic(c.topic, c.msgtype, 0,
-                                                                list(getattr(c.ext, "offered_qos_profiles", []))))
-                    t.count += c.msgcount
-        except Exception as exc:  # noqa: BLE001 - rosbags raises several reader errors
-            raise PlaybackError(f"cannot read bag {self.path}: {exc}") from None
+            summary = bag_summary(self.path)
+        except BagReadError as exc:
+            raise PlaybackError(str(exc)) from None
+        self.start_ns, self.end_ns = summary.start_ns, summary.end_ns
         wanted = [t for t in (topics or []) if t]
-        unknown = sorted(set(wanted) - set(all_topics))
+        unknown = sorted(set(wanted) - set(summary.topics))
         if unknown:
-            raise PlaybackError(f"topics {unknown} are not in {self.path}; it has {sorted(all_topics)}")
-        self.topics = {n: t for n, t in all_topics.items() if not wanted or n in wanted}
+            raise PlaybackError(f"topics {unknown} are not in {self.path}; it has {sorted(summary.topics)}")
+        #: name -> BagTopic (type, count, recorded offered QoS) of the topics played
+        self.topics: dict[str, BagTopic] = {n: t for n, t in summary.topics.items()
+                                            if not wanted or n in wanted}
         self.first_ns = self.start_ns + int(round(start_offset_s * 1e9))
-        if self.first_ns >= self.end_ns:
+        if summary.message_count == 0 or self.first_ns > self.end_ns:
             raise PlaybackError(f"start_offset_s={start_offset_s} is past the end of {self.path} "
-                                f"({(self.end_ns - self.start_ns) * 1e-9:.3f} s long)")
+                                f"({summary.duration_ns * 1e-9:.3f} s long)")
 
     def messages(self) -> Iterator[tuple[str, int, bytes]]:
         """(topic, log_time_ns, raw CDR) in log-time order, from start + start_offset_s."""
-        with self._reader_class([self.path]) as reader:
-            conns = [c for c in reader.connections if c.topic in self.topics]
-            for conn, t, raw in reader.messages(connections=conns, start=self.first_ns):
-                yield conn.topic, t, bytes(raw)
+        return raw_messages(self.path, self.topics, start_ns=self.first_ns)
 
 
 def play(replay: BagReplay, publish: Callable[[str, int, bytes], None],

@@ -19,8 +19,10 @@ import time
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from s2l_common.bags.qos import profile_from_offered
+from s2l_common.contract import set_stamp
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParamSchema
 from s2l_common.topics import CLOCK, DIAGNOSTICS, TOPICS, qos_profile
@@ -46,19 +48,6 @@ PARAMS = ParamSchema(
 )
 
 
-def _qos_from_bag(recorded: list) -> QoSProfile:
-    """The first recorded offered QoS (rosbags Qos), else the table's 'stream' profile."""
-    if not recorded:
-        return qos_profile("stream")
-    q = recorded[0]
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=max(1, int(q.depth) or 10),
-        reliability=ReliabilityPolicy.BEST_EFFORT if q.reliability.name.lower() == "best_effort"
-        else ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if q.durability.name.lower() == "transient_local"
-        else DurabilityPolicy.VOLATILE)
-
-
 class Player(Node):
     def __init__(self):
         super().__init__("player")
@@ -72,7 +61,9 @@ class Player(Node):
             if name == CLOCK.name and self.p.publish_clock:
                 continue  # a recorded /clock would fight the one we generate
             known = TOPICS.get(name) or (DIAGNOSTICS if name == DIAGNOSTICS.name else None)
-            qos = qos_profile(name) if known else _qos_from_bag(topic.qos)
+            # the table's QoS, else the first profile the bag recorded, else the table's 'stream'
+            qos = qos_profile(name) if known else (profile_from_offered(topic.qos[0]) if topic.qos
+                                                   else qos_profile("stream"))
             try:
                 msg_class = message_class(topic.type)
             except (ImportError, AttributeError, ValueError) as exc:
@@ -103,8 +94,7 @@ class Player(Node):
         self.publishers_by_topic[topic].publish(raw)
 
     def publish_clock(self, t_ns: int) -> None:
-        sec, nsec = divmod(t_ns, 1_000_000_000)
-        self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nsec
+        set_stamp(self._clock_msg.clock, t_ns)
         self.clock_pub.publish(self._clock_msg)
 
     def run(self) -> None:

@@ -8,9 +8,10 @@ Subscribes (raw=True: nothing is deserialised) to every topic of s2l_common.topi
 recorder matched are still recorded), plus `topics`, plus any /s2l topic that appears later (the
 graph is polled every `graph_poll_s`). /clock is not recorded unless listed in `topics` (the
 player regenerates it from the log times). Log time = receive time on the node clock (sim time
-under use_sim_time). The bag files are written by a background thread (s2l_tasks.recording), so a
-callback never waits for the disk; chunks are closed every `flush_period_s`, so a SIGKILL loses
-well under 1 s (`s2l-bag recover PATH` makes the killed bag valid).
+under use_sim_time). The bag files are written by a background thread (s2l_tasks.recording, on
+the bag layer s2l_common.bags), so a callback never waits for the disk; chunks are closed every
+`flush_period_s`, so a SIGKILL loses well under 1 s (`s2l-bag recover PATH` makes the killed bag
+valid).
 
 Services (std_srvs/srv/Trigger): /s2l/recorder/start, /s2l/recorder/stop, /s2l/recorder/split.
 The bag's path is logged at start, returned by start, and published on /diagnostics (status
@@ -27,6 +28,8 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from s2l_common.bags.metadata import TopicInfo
+from s2l_common.bags.qos import offered_from_profile
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParamSchema
@@ -34,7 +37,7 @@ from s2l_common.topics import CLOCK, DIAGNOSTICS, NAMESPACE, TOPICS, qos_profile
 from std_srvs.srv import Trigger
 
 from .playback import message_class
-from .recording import BackgroundWriter, Recording, RecordingError, TopicInfo, qos_dict, type_definition
+from .recording import BackgroundWriter, Recording, RecordingError
 
 SERVICE_START = "/s2l/recorder/start"
 SERVICE_STOP = "/s2l/recorder/stop"
@@ -60,13 +63,6 @@ PARAMS = ParamSchema(
     Param("graph_poll_s", 1.0, "how often to look for new /s2l topics [s]", min=0.1, max=10.0,
           read_only=True),
 )
-
-
-def _offered_qos(profile: QoSProfile) -> dict:
-    return qos_dict(
-        "reliable" if profile.reliability == ReliabilityPolicy.RELIABLE else "best_effort",
-        "transient_local" if profile.durability == DurabilityPolicy.TRANSIENT_LOCAL else "volatile",
-        profile.depth)
 
 
 class Recorder(Node):
@@ -106,7 +102,7 @@ class Recorder(Node):
 
     def _subscribe(self, name: str, type_name: str, qos: QoSProfile) -> None:
         try:
-            info = TopicInfo(name, type_name, [_offered_qos(qos)])
+            info = TopicInfo(name, type_name, [offered_from_profile(qos)])
             msg_class = message_class(type_name)
         except (KeyError, ImportError, AttributeError, ValueError) as exc:
             if name not in self.skipped:

@@ -1,6 +1,6 @@
 """Simulated trials -> a rosbag2 MCAP bag that looks exactly like a recording of the rig.
 
-Topics (types in s2l_drivers.bags.S2L_TOPICS), all stamped on one sim clock that starts at
+Topics (types in s2l_common.bags.S2L_TOPICS), all stamped on one sim clock that starts at
 ``params.epoch_ns`` (sample 0) and never stops; trials follow each other back to back:
 
     /s2l/bending/raw     SensorBlock, 20 samples (20 ms at 1 kHz) per message, sample-major
@@ -23,9 +23,11 @@ from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
+
+from s2l_common import bags
+from s2l_common.contract import TRIAL_EVENT_KINDS
 from s2l_common.plain_data import plain
 
-from .. import bags
 from .params import CROSS_LABELS, BAR_LABELS, SimParams, TrialSpec, _check, format_bar_label
 
 BLOCK_SAMPLES = 20
@@ -166,7 +168,7 @@ class BagStreamWriter:
                            ("WINDOW_END", tr.window_end_step)):
             st = S(tr.start_sample + step)
             add(st, "/s2l/trial/events", TE(
-                header=H(st, ""), trial_id=tid, kind=bags.TRIAL_EVENT_KINDS[kind],
+                header=H(st, ""), trial_id=tid, kind=TRIAL_EVENT_KINDS[kind],
                 container=container, payload_mass_g=float(tr.spec.payload_mass_g),
                 label=tr.spec.label, detail=""))
         out.sort(key=lambda x: (x[0], x[1]))

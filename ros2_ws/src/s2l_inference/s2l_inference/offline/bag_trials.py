@@ -26,7 +26,6 @@ Python loop runs over messages, never over samples.
 from __future__ import annotations
 
 import csv
-import hashlib
 import math
 import re
 from dataclasses import dataclass, field
@@ -35,6 +34,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import yaml
+from s2l_common.bags.digest import bag_digest
 
 from ..core.errors import LabelError, S2LConfigError, S2LDataError, WindowError
 from ..core.features import describe_channel_mismatch
@@ -297,21 +297,6 @@ class BagInfo:
     n_trials: int = 0
 
 
-def bag_digest(path: Union[str, Path]) -> Tuple[str, int]:
-    """SHA-256 over the bag folder's files (name and content, sorted), and their total size."""
-    p = Path(path)
-    files = sorted(f for f in (p.rglob("*") if p.is_dir() else [p]) if f.is_file())
-    h = hashlib.sha256()
-    size = 0
-    for f in files:
-        h.update(str(f.relative_to(p) if p.is_dir() else f.name).encode() + b"\0")
-        with f.open("rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-                size += len(chunk)
-    return h.hexdigest(), size
-
-
 @dataclass
 class _EventTrial:
     trial_id: str
@@ -332,18 +317,15 @@ class _BagContent:
 
 def _read_bag(path: Path, sensings: Sequence[str], camera_rate: Optional[float],
               progress: Optional[Callable[[int], None]]) -> _BagContent:
-    from rosbags.highlevel import AnyReader
-    from s2l_drivers import bags
+    from s2l_common.bags.reading import BagReadError, open_bag
 
     if not path.exists():
         raise BagContentError(f"bag {path} does not exist; give a rosbag2 folder (metadata.yaml + .mcap)")
+    opened = open_bag(path)
     try:
-        reader = AnyReader([path], default_typestore=bags.typestore())
-        reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises several unrelated types
-        raise BagContentError(f"bag {path} cannot be read ({type(exc).__name__}: {exc}); give a "
-                              "complete rosbag2 folder (a bag from a killed recorder needs "
-                              "recovering first)") from None
+        reader = opened.__enter__()
+    except BagReadError as exc:
+        raise BagContentError(str(exc)) from None
     try:
         topics = {}
         for c in reader.connections:
@@ -376,7 +358,7 @@ def _read_bag(path: Path, sensings: Sequence[str], camera_rate: Optional[float],
         if progress is not None:
             progress(done % 2000)
     finally:
-        reader.close()
+        opened.__exit__(None, None, None)
     streams = {s: c.finish(path, camera_rate) for s, c in collectors.items()}
     sha, size = bag_digest(path)
     info = BagInfo(str(path), path.name, sha, size, topics)
@@ -402,16 +384,14 @@ def _add_event(trials: Dict[str, _EventTrial], msg) -> None:
 
 
 def _count_messages(paths: Sequence[Path], sensings: Sequence[str]) -> int:
-    from rosbags.highlevel import AnyReader
-    from s2l_drivers import bags
+    from s2l_common.bags.reading import BagReadError, bag_summary
 
     want = {EVENTS_TOPIC, *(SENSING_TOPICS[s] for s in sensings)}
     total = 0
     for p in paths:
         try:
-            with AnyReader([p], default_typestore=bags.typestore()) as r:
-                total += sum(c.msgcount for c in r.connections if c.topic in want)
-        except Exception:  # noqa: BLE001 - reported with its reason by _read_bag
+            total += sum(t.count for n, t in bag_summary(p).topics.items() if n in want)
+        except BagReadError:  # reported with its reason by _read_bag
             pass
     return total
 
@@ -653,7 +633,7 @@ def _check_same_channels(contents: Sequence[_BagContent], sensings: Sequence[str
 
 
 __all__ = [
-    "load_trials", "read_label_file", "bag_digest", "Extraction", "BagInfo", "Stream",
+    "load_trials", "read_label_file", "Extraction", "BagInfo", "Stream",
     "BagContentError", "UnlabelledTrialError", "ChannelMismatchError", "TrialGapError",
     "LabelFileError", "SENSINGS", "SENSING_TOPICS", "EVENTS_TOPIC", "STAMP_TOLERANCE_NS",
 ]

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import hashlib
 import json
 import math
 import sys
@@ -23,6 +22,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
+from s2l_common.bags.digest import sha256_file
 from s2l_common.plain_data import jsonable
 
 from ..core import (
@@ -88,14 +88,6 @@ def result_report(res: ValidationResult, extraction: Optional[Extraction] = None
             rec = extraction.records[row["index"]]
             row.update(bag=rec["bag"], payload_mass_g=rec["payload_mass_g"])
     return d
-
-
-def _sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 class _Progress:
@@ -220,7 +212,7 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
     prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
     label_file = None
     if a.labels:
-        label_file = {"path": str(a.labels), "sha256": _sha256_file(Path(a.labels))}
+        label_file = {"path": str(a.labels), "sha256": sha256_file(Path(a.labels))}
     report = {
         "tool": "s2l-train",
         "library_version": __version__,
@@ -240,7 +232,7 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
         "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
                    "skipped": ex.skipped, "records": ex.records},
         "validation": result_report(res, ex),
-        "model": {"path": str(model_path), "sha256": _sha256_file(model_path),
+        "model": {"path": str(model_path), "sha256": sha256_file(model_path),
                   "n_training_trials": len(idx), "n_features": ro.n_features,
                   "train_data_sha256": ro.train_data_sha256},
         "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,

@@ -1,0 +1,180 @@
+"""Opening and reading rosbag2 bags: the only place that opens rosbags' ``AnyReader``.
+
+Every bag is opened with the project's typestore as the default (``typestore.typestore()``): a
+bag with embedded definitions (every bag written here, rosbag2's) is decoded from those, a bag
+without them with ROS 2 Jazzy + s2l_msgs. A folder without metadata.yaml is refused with a hint
+when it looks like a killed recording (``s2l-bag recover``).
+
+    summary = bag_summary("bags/run1")                   # topics, counts, QoS, time range (index only)
+    for topic, msgtype, t_ns, msg in read_messages("bags/run1", ["/s2l/trial/events"]): ...
+    for topic, t_ns, raw in raw_messages("bags/run1", start_ns=t0): ...     # CDR bytes, unchanged
+"""
+from __future__ import annotations
+
+import os
+import re
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator, Optional
+
+from .metadata import METADATA_FILE
+from .qos import qos_dict
+from .typestore import typestore
+
+
+class BagReadError(ValueError):
+    """A path is not a readable bag; the message names it, the reason and what to do."""
+
+
+def check_bag_folder(path: str | os.PathLike) -> Path:
+    """The path of a rosbag2 folder.
+
+    Args:
+        path: a bag folder.
+
+    Returns:
+        It, as a Path.
+
+    Raises:
+        BagReadError: it holds no metadata.yaml (with the recover hint when it has .mcap files).
+    """
+    p = Path(path)
+    if not (p / METADATA_FILE).is_file():
+        hint = "; it looks like a killed recording: run `s2l-bag recover PATH` first" \
+            if p.is_dir() and any(p.glob("*.mcap")) else ""
+        raise BagReadError(f"{p} is not a rosbag2 folder with metadata.yaml{hint}")
+    return p
+
+
+@contextmanager
+def open_bag(path: str | os.PathLike):
+    """A bag opened for reading (context manager yielding the rosbags ``AnyReader``).
+
+    Args:
+        path: a rosbag2 folder.
+
+    Raises:
+        BagReadError: not a bag folder, or rosbags cannot open it (the reason is in the message).
+    """
+    from rosbags.highlevel import AnyReader
+
+    p = check_bag_folder(path)
+    reader = AnyReader([p], default_typestore=typestore())
+    try:
+        reader.open()
+    except Exception as exc:  # noqa: BLE001 - rosbags raises several unrelated error types
+        raise BagReadError(f"cannot read bag {p} ({type(exc).__name__}: {exc}); give a complete "
+                           "rosbag2 folder (a killed recording needs `s2l-bag recover` first)") from None
+    try:
+        yield reader
+    finally:
+        reader.close()
+
+
+@dataclass
+class BagTopic:
+    """One topic of a bag, from its index."""
+
+    name: str
+    type: str
+    count: int
+    #: offered QoS profiles recorded for it (``qos.qos_dict`` form; may be empty)
+    qos: list = field(default_factory=list)
+
+
+@dataclass
+class BagSummary:
+    """A bag's index: its topics and time range (nothing deserialised)."""
+
+    path: Path
+    topics: dict[str, BagTopic]
+    message_count: int
+    start_ns: int           # log time of the first message (0 for an empty bag)
+    end_ns: int             # log time of the last message (0 for an empty bag)
+
+    @property
+    def duration_ns(self) -> int:
+        return self.end_ns - self.start_ns
+
+
+def _offered(q) -> dict:
+    """A rosbags ``Qos`` as a qos_dict mapping."""
+    return qos_dict(q.reliability.name.lower(), q.durability.name.lower(), q.depth, q.history.name.lower())
+
+
+def bag_summary(path: str | os.PathLike) -> BagSummary:
+    """The index of a bag: per-topic type, count and offered QoS, message count, time range.
+
+    Raises:
+        BagReadError: as :func:`open_bag`.
+    """
+    with open_bag(path) as reader:
+        topics: dict[str, BagTopic] = {}
+        for c in reader.connections:
+            t = topics.get(c.topic)
+            if t is None:
+                qos = [_offered(q) for q in getattr(c.ext, "offered_qos_profiles", []) or []]
+                t = topics[c.topic] = BagTopic(c.topic, c.msgtype, 0, qos)
+            t.count += c.msgcount
+        n = reader.message_count
+        # rosbags' end_time is one past the last message
+        start, end = (reader.start_time, reader.end_time - 1) if n else (0, 0)
+        return BagSummary(Path(path), topics, n, start, end)
+
+
+def read_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None
+                  ) -> Iterator[tuple[str, str, int, object]]:
+    """The messages of a bag, deserialised, in log-time order.
+
+    Args:
+        path: a rosbag2 folder.
+        topics: only these topics (None: all).
+
+    Yields:
+        ``(topic, msgtype, log_time_ns, message)`` (rosbags message objects).
+
+    Raises:
+        BagReadError: as :func:`open_bag`.
+    """
+    wanted = None if topics is None else set(topics)
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        for conn, t, raw in reader.messages(connections=conns):
+            yield conn.topic, conn.msgtype, t, reader.deserialize(raw, conn.msgtype)
+
+
+def raw_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
+                 start_ns: Optional[int] = None) -> Iterator[tuple[str, int, bytes]]:
+    """The messages of a bag as the CDR bytes that were recorded, in log-time order.
+
+    Args:
+        path: a rosbag2 folder.
+        topics: only these topics (None: all).
+        start_ns: only messages logged at or after this time.
+
+    Yields:
+        ``(topic, log_time_ns, raw CDR bytes)``.
+
+    Raises:
+        BagReadError: as :func:`open_bag`.
+    """
+    wanted = None if topics is None else set(topics)
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        for conn, t, raw in reader.messages(connections=conns, start=start_ns):
+            yield conn.topic, t, bytes(raw)
+
+
+def _split_index(path: Path) -> tuple:
+    m = re.search(r"_(\d+)\.mcap$", path.name)
+    return (int(m.group(1)) if m else -1, path.name)
+
+
+def mcap_files(folder: str | os.PathLike) -> list[Path]:
+    """The .mcap files of a bag folder in split order (<name>_0, <name>_1, ...)."""
+    return sorted(Path(folder).glob("*.mcap"), key=_split_index)
+
+
+__all__ = ["BagReadError", "check_bag_folder", "open_bag", "BagTopic", "BagSummary", "bag_summary",
+           "read_messages", "raw_messages", "mcap_files"]

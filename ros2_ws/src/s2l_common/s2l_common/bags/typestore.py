@@ -1,0 +1,115 @@
+"""The one typestore every bag of the project is written and read with: ROS 2 Jazzy (rosbags'
+built-in store) plus the s2l_msgs messages parsed from their .msg files.
+
+The .msg files are found in the installed share directory (ament index
+``get_package_share_directory('s2l_msgs')/msg``) when that works, else in the source tree
+(``ros2_ws/src/s2l_msgs/msg`` above this package); ``S2L_MSGS_DIR`` overrides both.
+"""
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from ..contract import ns_to_sec_nanosec
+
+
+def msg_dir() -> Path:
+    """The folder holding the s2l_msgs .msg files.
+
+    Returns:
+        ``$S2L_MSGS_DIR`` if set, else the installed share directory, else the source tree's.
+
+    Raises:
+        FileNotFoundError: none of them exists (the message names what was tried).
+    """
+    env = os.environ.get("S2L_MSGS_DIR")
+    if env:
+        p = Path(env)
+        if not p.is_dir():
+            raise FileNotFoundError(f"S2L_MSGS_DIR={env} is not a directory")
+        return p
+    try:  # lazily: ament_index_python may be missing outside a ROS environment
+        from ament_index_python.packages import get_package_share_directory
+
+        p = Path(get_package_share_directory("s2l_msgs")) / "msg"
+        if p.is_dir():
+            return p
+    except Exception:  # noqa: BLE001 - ImportError, PackageNotFoundError, ...: the source tree
+        pass
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        for cand in (parent / "s2l_msgs" / "msg", parent / "src" / "s2l_msgs" / "msg",
+                     parent / "ros2_ws" / "src" / "s2l_msgs" / "msg"):
+            if cand.is_dir():
+                return cand
+    raise FileNotFoundError(
+        "cannot find the s2l_msgs .msg files: neither an installed s2l_msgs (ament index) nor "
+        "ros2_ws/src/s2l_msgs/msg above " + str(here) + "; set S2L_MSGS_DIR")
+
+
+@lru_cache(maxsize=None)
+def _typestore_for(folder: str):
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    types: dict = {}
+    for f in sorted(Path(folder).glob("*.msg")):
+        types.update(get_types_from_msg(f.read_text(), f"s2l_msgs/msg/{f.stem}"))
+    ts.register(types)
+    return ts
+
+
+def typestore():
+    """The ROS 2 Jazzy typestore with the s2l_msgs messages registered.
+
+    Returns:
+        A rosbags ``Typestore`` (cached: one per .msg folder; treat it as read-only).
+    """
+    return _typestore_for(str(msg_dir()))
+
+
+def make_msg(msgtype: str, **fields: Any):
+    """An instance of a typestore message class.
+
+    Args:
+        msgtype: the ROS type name, e.g. ``"s2l_msgs/msg/TrialEvent"``.
+        **fields: every field of the message.
+
+    Returns:
+        The rosbags message object (serialisable with :func:`serialize`).
+    """
+    return typestore().types[msgtype](**fields)
+
+
+def time_msg(stamp_ns: int):
+    """A ``builtin_interfaces/Time`` of the typestore for a time in ns."""
+    sec, nanosec = ns_to_sec_nanosec(stamp_ns)
+    return make_msg("builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec)
+
+
+def header(stamp_ns: int, frame_id: str = ""):
+    """A ``std_msgs/Header`` of the typestore.
+
+    Args:
+        stamp_ns: the stamp in ns since the epoch.
+        frame_id: the frame.
+
+    Returns:
+        The header message.
+    """
+    return make_msg("std_msgs/msg/Header", stamp=time_msg(stamp_ns), frame_id=frame_id)
+
+
+def serialize(msg, msgtype: str) -> bytes:
+    """CDR bytes of a typestore message (what rclpy publishes and a bag stores)."""
+    return bytes(typestore().serialize_cdr(msg, msgtype))
+
+
+def deserialize(data: bytes, msgtype: str):
+    """A typestore message from CDR bytes."""
+    return typestore().deserialize_cdr(data, msgtype)
+
+
+__all__ = ["msg_dir", "typestore", "make_msg", "time_msg", "header", "serialize", "deserialize"]
