@@ -6,7 +6,7 @@ refit) against the naive reference (recompute features and refit with np.linalg.
 stacked design for every fold) on seeded synthetic ringdowns, checks they agree to 1e-9, and
 times single-trial prediction (the live-node path). Exit status 1 if any target is missed.
 
-    PYTHONPATH=ros2_ws/src/s2l_inference python bench/bench_readout.py
+    PYTHONPATH=ros2_ws/src/s2l_inference:ros2_ws/src/s2l_common python bench/bench_readout.py
 """
 
 from __future__ import annotations

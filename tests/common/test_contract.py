@@ -1,13 +1,17 @@
-"""s2l_common.contract against the interface files it stands for, and the rule that each contract
-fact has that one home (no other module of the workspace defines it again)."""
+"""s2l_common.contract and s2l_common.labels against the interface files they stand for, and the
+rule that each contract fact has that one home (no other module of the workspace defines it
+again)."""
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from s2l_common import contract
+from s2l_common import contract, labels
 
 SRC = Path(__file__).resolve().parents[2] / "ros2_ws" / "src"
 TRIAL_EVENT_MSG = SRC / "s2l_msgs" / "msg" / "TrialEvent.msg"
@@ -39,23 +43,35 @@ def test_label_sets_are_the_ones_the_msg_documents():
     cross = re.search(r'"(coor\d)"\.\."(coor\d)" for the\s+cross', text)
     bar = re.search(r'"([+-]\d)"\.\."([+-]\d)" for the bar', text)
     assert cross and bar, "TrialEvent.msg no longer documents the label sets"
-    assert (contract.CROSS_LABELS[0], contract.CROSS_LABELS[-1]) == cross.groups()
-    assert (contract.BAR_LABELS[0], contract.BAR_LABELS[-1]) == bar.groups()
-    assert len(contract.CROSS_LABELS) == 4 and contract.BAR_LABELS[4] == "0"  # "0" has no sign
+    assert (labels.CROSS_LABELS[0], labels.CROSS_LABELS[-1]) == cross.groups()
+    assert (labels.BAR_LABELS[0], labels.BAR_LABELS[-1]) == bar.groups()
+    assert len(labels.CROSS_LABELS) == 4 and labels.BAR_LABELS[4] == "0"  # "0" has no sign
     assert '"0"' in text and '"+3"' in text
 
 
 @pytest.mark.parametrize("given, key", [(3, "+3"), ("3", "+3"), ("+3", "+3"), (" -2 ", "-2"),
                                         (0, "0"), ("0", "0"), ("coor1", "coor1")])
 def test_label_key_and_value(given, key):
-    assert contract.label_key(given) == key
-    assert contract.label_key(contract.label_value(given)) == key
+    assert labels.label_key(given) == key
+    assert labels.label_key(labels.label_value(given)) == key
+
+
+def test_labels_are_plain_python_so_the_core_needs_no_interfaces():
+    """The readout core builds its schemes on s2l_common.labels and imports with numpy, scipy
+    and PyYAML alone (docs/readout.md): no interfaces, no rclpy."""
+    code = ("import sys, s2l_inference.core; "
+            "print(sorted(m for m in ('s2l_msgs', 'rclpy', 'rosbags') if m in sys.modules))")
+    env = {"PATH": os.environ.get("PATH", ""), "HOME": os.environ.get("HOME", "/tmp"),
+           "PYTHONPATH": os.pathsep.join(str(SRC / p) for p in ("s2l_inference", "s2l_common"))}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
 def test_label_value_keeps_what_the_schemes_resolve():
-    assert contract.label_value("+3") == "+3" and contract.label_value("-3") == -3
-    assert contract.label_value("3") == 3 and contract.label_value(" coor2 ") == "coor2"
-    assert contract.bar_label(-4) == "-4" and contract.bar_label(4.0) == "+4"
+    assert labels.label_value("+3") == "+3" and labels.label_value("-3") == -3
+    assert labels.label_value("3") == 3 and labels.label_value(" coor2 ") == "coor2"
+    assert labels.bar_label(-4) == "-4" and labels.bar_label(4.0) == "+4"
 
 
 def test_stamps_round_trip_in_integer_nanoseconds():

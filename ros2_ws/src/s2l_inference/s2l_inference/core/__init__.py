@@ -4,7 +4,8 @@ One implementation shared by the ROS nodes, the offline tools and external scrip
 
     from s2l_inference.core import dynamic_summary, Readout, balanced_loo
 
-Plain Python + numpy/scipy/pyyaml; nothing here imports rclpy. See docs/readout.md.
+Plain Python + numpy/scipy/pyyaml and the label table of ``s2l_common.labels`` (plain Python);
+nothing here imports rclpy or the interfaces. See docs/readout.md.
 """
 
 from ._version import MODEL_FORMAT_NAME, MODEL_FORMAT_VERSION, __version__

@@ -32,7 +32,7 @@ from typing import Any, Iterable, List, Mapping, Optional, Sequence, Tuple, Unio
 import numpy as np
 import yaml
 
-from s2l_common.contract import CROSS_LABELS, bar_label  # the labels' one home (the message contract)
+from s2l_common.labels import CROSS_LABELS, bar_label  # the labels' one home (plain Python)
 
 from .errors import LabelError, S2LConfigError
 
