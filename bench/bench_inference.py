@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of inference_node: readout compute time and last-sample -> ComEstimate latency.
 
-1. compute (in-process, s2l_inference.window_buffer.InferenceEngine): features + readout +
+1. compute (in-process, s2l_inference.engine.InferenceEngine): features + readout +
    decode of a summary readout on a 12 ch x 3000 sample window, as reported in
    ComEstimate.compute_ms; target p99 < 1 ms.
 2. end to end (two processes over DDS): the benchmark publishes a trial's SensorBlocks to the
@@ -97,7 +97,7 @@ class TrialStream:
 
 
 def bench_compute(stream: TrialStream, model: Path, n: int):
-    from s2l_inference.window_buffer import InferenceEngine
+    from s2l_inference.engine import InferenceEngine
 
     eng = InferenceEngine(candidates=("-3", "+3"))
     eng.load(str(model))

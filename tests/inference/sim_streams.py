@@ -10,12 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from s2l_common.blocks import pack
+from s2l_common.contract import set_stamp
 
 BLOCK = 20  # samples per SensorBlock, as daq_driver and the sim bags
-
-
-def set_stamp(header, ns: int) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(int(ns), 1_000_000_000)
 
 
 @dataclass
@@ -41,7 +38,7 @@ class SimStreams:
             first = trial.start_sample + b
             msg = SensorBlock(channel_names=self.channels, sample_rate_hz=1000.0,
                               first_sample_index=first, num_samples=samples.shape[0], unit="V")
-            set_stamp(msg.header, self.sample_ns(first))
+            set_stamp(msg.header.stamp, self.sample_ns(first))
             msg.header.frame_id = "rig_sim"
             msg.data = pack(samples)
             yield msg
@@ -60,7 +57,7 @@ class SimStreams:
                 xy[2 * m:2 * m + 2] = np.nan
             msg = MarkerFrame(frame_index=int(trial.frame_index[j]), marker_ids=ids,
                               xy=xy.astype(np.float32).tolist(), visible=vis.tolist())
-            set_stamp(msg.header, self.sample_ns(trial.start_sample + int(trial.frame_step[j])))
+            set_stamp(msg.header.stamp, self.sample_ns(trial.start_sample + int(trial.frame_step[j])))
             yield msg
 
     def event(self, trial, kind: int, trial_id: str, detail: str = ""):
@@ -70,7 +67,7 @@ class SimStreams:
                 3: trial.window_start_step + 500}[kind]
         msg = TrialEvent(trial_id=trial_id, kind=kind, container="bar",
                          payload_mass_g=float(trial.spec.payload_mass_g), label="", detail=detail)
-        set_stamp(msg.header, self.sample_ns(trial.start_sample + step))
+        set_stamp(msg.header.stamp, self.sample_ns(trial.start_sample + step))
         return msg
 
     def shake_end_ns(self, trial) -> int:
@@ -98,7 +95,7 @@ def bending_trial(streams: SimStreams, tr, *, start: int | None = None, n: int =
 
 def camera_trial(streams: SimStreams, tr):
     from s2l_inference.core import Trial
-    from s2l_inference.window_buffer import marker_channel_names
+    from s2l_inference.windows import marker_channel_names
 
     return Trial(tr.window_markers(), 30.0, marker_channel_names(streams.params.marker_ids()),
                  sensing="camera", label=tr.spec.label, trial_id=f"train-{tr.index}")

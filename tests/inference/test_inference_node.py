@@ -8,7 +8,7 @@ import math
 import pytest
 
 from s2l_inference.core import ModelFileError, Readout
-from s2l_inference.window_buffer import ABORTED, SHAKE_END
+from s2l_common.contract import ABORTED, SHAKE_END
 from sim_streams import BLOCK, bending_trial
 
 pytestmark = pytest.mark.ros

@@ -4,8 +4,9 @@ Subscribes /s2l/bending/raw (SensorBlock), /s2l/camera/markers (MarkerFrame) and
 /s2l/trial/events (TrialEvent). At SHAKE_END it opens the trial's window and publishes one
 ComEstimate per trial when the window's last sample has arrived (by sample index and stamps,
 never by wall-clock waits, so replayed bags and use_sim_time work), or with `status` saying why
-there is no estimate. The window logic and checks are in s2l_inference.window_buffer; this node
-only converts messages. Behaviour, parameters and status strings: docs/inference_node.md.
+there is no estimate. The window logic and checks are in s2l_inference.engine (windows cut by
+s2l_inference.windows, as offline training cuts them); this node only converts messages.
+Behaviour, parameters and status strings: docs/inference_node.md.
 
     ros2 run s2l_inference inference_node --ros-args -p readout:=bar60.npz -p candidates:="-3,+3"
     ros2 service call /s2l/inference/load_readout s2l_msgs/srv/LoadReadout "{path: other.npz}"
@@ -18,6 +19,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from s2l_common.contract import set_stamp
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParamSchema
@@ -26,7 +28,8 @@ from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock, TrialEvent
 from s2l_msgs.srv import LoadReadout
 
 from .core import S2LError
-from .window_buffer import InferenceEngine, WindowResult
+from .windows import SATURATION_V
+from .engine import InferenceEngine, WindowResult
 
 LOAD_SERVICE = "/s2l/inference/load_readout"
 
@@ -46,7 +49,7 @@ PARAMS = ParamSchema(
           "empty = all of the model's targets", read_only=True),
     Param("buffer_s", 10.0, "length of each sensor ring buffer [s]; must exceed delay + window",
           min=1.0, max=600.0, read_only=True),
-    Param("saturation_v", 9.99, "a gauge sample whose magnitude is at or above this [V] marks "
+    Param("saturation_v", SATURATION_V, "a gauge sample whose magnitude is at or above this [V] marks "
           "the window saturated", min=0.0, max=1000.0, read_only=True),
     Param("camera_rate_hz", 30.0, "nominal frame rate of /s2l/camera/markers [Hz] (MarkerFrame "
           "carries no rate); a camera readout must have been trained at it",
@@ -122,7 +125,7 @@ class InferenceNode(Node):
         for r in results:
             msg = ComEstimate(trial_id=r.trial_id, model_id=r.model_id, sensing=r.sensing,
                               representation=r.representation, label=r.label, status=r.status)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(r.stamp_ns, 1_000_000_000)
+            set_stamp(msg.header.stamp, r.stamp_ns)
             msg.output = [float(v) for v in r.output]
             msg.offset = float(r.offset)
             msg.target_labels = list(r.target_labels)

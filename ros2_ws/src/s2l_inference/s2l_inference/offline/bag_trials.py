@@ -39,7 +39,7 @@ from s2l_common.bags.digest import bag_digest
 from ..core.errors import LabelError, S2LConfigError, S2LDataError, WindowError
 from ..core.features import describe_channel_mismatch
 from ..core.trials import Trial, WindowSpec
-from ..window_buffer import marker_channel_names
+from ..windows import marker_channel_names
 
 EVENTS_TOPIC = "/s2l/trial/events"
 SENSING_TOPICS = {"bending": "/s2l/bending/raw", "camera": "/s2l/camera/markers"}

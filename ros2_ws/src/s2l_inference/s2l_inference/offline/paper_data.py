@@ -32,7 +32,7 @@ import numpy as np
 from ..core import Trial
 from ..core.errors import S2LConfigError, WindowError
 from ..core.trials import WindowSpec
-from ..window_buffer import marker_channel_names
+from ..windows import marker_channel_names
 from .bag_trials import Extraction, _frame_rate, _label_value, load_trials
 
 SOURCES = ("bags", "memory")

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from s2l_common.contract import ABORTED, SHAKE_END
 from s2l_inference.core import ModelFileError, Readout, S2LError
-from s2l_inference.window_buffer import (
-    ABORTED, NO_READOUT, SHAKE_END, InferenceEngine, SampleRing, marker_channel_names,
-)
+from s2l_inference.sample_ring import SampleRing
+from s2l_inference.windows import marker_channel_names
+from s2l_inference.engine import NO_READOUT, InferenceEngine
 from sim_streams import BLOCK, bending_trial, camera_trial
 
 
@@ -317,7 +318,7 @@ def test_ring_index_lookup_and_wraparound():
 
 
 def test_windows_of_a_dead_stream_are_answered_not_kept_forever(bar, models, held_out):
-    from s2l_inference.window_buffer import MAX_OPEN_WINDOWS
+    from s2l_inference.engine import MAX_OPEN_WINDOWS
 
     paths, _ = models
     eng = engine(paths)

@@ -1,0 +1,139 @@
+"""A readout loaded for live use: the model file checked against what the inference node reads
+(its streams, their rates, the observation window, the candidate targets), fixed at load time.
+
+Used by the inference engine (``engine.py``); a window keeps the readout that was active when it
+opened, so reloading mid-trial never mixes models.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence, Tuple
+
+from .core import Readout, S2LConfigError, TargetScheme
+from .windows import BENDING, CAMERA, SENSINGS, window_samples
+
+
+@dataclass(frozen=True, eq=False)
+class ActiveReadout:
+    """A loaded readout plus everything a window needs from it, fixed at load time."""
+
+    readout: Readout
+    path: str
+    model_id: str
+    sensings: Tuple[str, ...]       # node stream of each model stream, in model order
+    window_s: float
+    delay_s: float
+    n_frames: Tuple[int, ...]       # window length per model stream
+    candidates: TargetScheme        # the model's scheme restricted to the candidate set
+
+    @property
+    def target_labels(self) -> Tuple[str, ...]:
+        return self.candidates.labels
+
+    @property
+    def sensing(self) -> str:
+        return "+".join(self.sensings)
+
+    @property
+    def representation(self) -> str:
+        return self.readout.representation
+
+    @property
+    def is_bar(self) -> bool:
+        return self.readout.scheme is not None and self.readout.scheme.name == "bar"
+
+    def describe(self) -> str:
+        return (f"loaded {self.model_id} from {self.path}: {self.sensing} {self.representation}, "
+                f"window {self.window_s:g} s after a {self.delay_s:g} s delay, "
+                f"candidates {', '.join(self.target_labels)}")
+
+
+def model_id_of(readout: Readout, path: str) -> str:
+    """The model file's id.
+
+    Args:
+        readout: the loaded readout.
+        path: the file it was loaded from.
+
+    Returns:
+        Its ``model_id`` metadata field if present, else file name + the first 12 hex digits of
+        the training-data hash (identifies what it was trained on).
+    """
+    explicit = readout.metadata.get("model_id") if readout.metadata else None
+    if explicit:
+        return str(explicit)
+    return f"{Path(path).stem}-{readout.train_data_sha256[:12]}"
+
+
+def load_active_readout(path: str, *, window_s: float = -1.0, delay_s: float = -1.0,
+                        candidates: Sequence[str] = (), buffer_s: float = 10.0,
+                        camera_rate_hz: float = 30.0) -> ActiveReadout:
+    """Load and check a model file for live use.
+
+    Args:
+        path: the model file (``Readout.save``).
+        window_s: observation window [s]; < 0 takes the model's training window.
+        delay_s: window start after SHAKE_END [s]; < 0 takes the model's.
+        candidates: labels to decode among (empty: all of the model's targets).
+        buffer_s: the engine's ring length; delay + window must fit in it.
+        camera_rate_hz: the camera stream's rate, which a camera readout must be trained at.
+
+    Returns:
+        The readout with its streams, window and candidate scheme.
+
+    Raises:
+        S2LError: the file cannot be read or does not fit (the message says why and what to do).
+    """
+    if window_s == 0:
+        raise S2LConfigError("window_s must be > 0 (or < 0 for the model file's window)")
+    ro = Readout.load(path)
+    sensings = []
+    for i, s in enumerate(ro.layout):
+        name = s.sensing or BENDING  # an unnamed single stream is the bending gauges
+        if name not in SENSINGS:
+            raise S2LConfigError(
+                f"{path}: model stream {i} has sensing {s.sensing!r}; inference_node reads "
+                f"{BENDING!r} (/s2l/bending/raw) and {CAMERA!r} (/s2l/camera/markers); train "
+                "with Trial(sensing=...) set to one of them")
+        if s.sample_rate is None:
+            raise S2LConfigError(f"{path}: model stream {i} ({name}) has no sample rate; train "
+                                 "it on Trial objects (which carry the rate)")
+        if name == CAMERA and not math.isclose(s.sample_rate, camera_rate_hz, rel_tol=1e-9):
+            raise S2LConfigError(
+                f"{path}: camera readout trained at {s.sample_rate:g} Hz but camera_rate_hz is "
+                f"{camera_rate_hz:g}; set camera_rate_hz to the tracker's frame rate")
+        sensings.append(name)
+    if len(set(sensings)) != len(sensings):
+        raise S2LConfigError(f"{path}: model streams {sensings} repeat a sensing stream")
+    if ro.scheme is None:
+        raise S2LConfigError(f"{path}: the readout has no target scheme, so it cannot be decoded "
+                             "to a label; fit it with fit_labels() or scheme=...")
+    model_window = ro.window
+    if model_window is None and ro.n_frames is not None:
+        model_window_s, model_delay_s = ro.n_frames[0] / ro.layout[0].sample_rate, 0.0
+    elif model_window is not None:
+        model_window_s, model_delay_s = model_window.window_s, model_window.delay_s
+    else:
+        model_window_s = model_delay_s = None
+    w = float(window_s) if window_s >= 0 else model_window_s
+    d = float(delay_s) if delay_s >= 0 else model_delay_s
+    if w is None or d is None or w <= 0:
+        raise S2LConfigError(f"{path}: the model file records no observation window; set "
+                             "window_s (> 0) and delay_s (>= 0)")
+    n_frames = tuple(window_samples(w, s.sample_rate) for s in ro.layout)
+    if ro.n_frames is not None and n_frames != tuple(ro.n_frames):
+        raise S2LConfigError(
+            f"{path}: window_s={w:g} s gives {list(n_frames)} samples per stream, the readout was "
+            f"trained on {list(ro.n_frames)}; use the model's window (window_s:=-1)")
+    if d + w >= buffer_s:
+        raise S2LConfigError(f"{path}: delay {d:g} s + window {w:g} s does not fit in buffer_s="
+                             f"{buffer_s:g} s; raise buffer_s")
+    # Restricted once here (LabelError names an unknown candidate), not per trial.
+    sub = ro.scheme.subset(tuple(c for c in candidates if c) or None)
+    return ActiveReadout(ro, str(path), model_id_of(ro, str(path)), tuple(sensings), w, d,
+                         n_frames, sub)
+
+
+__all__ = ["ActiveReadout", "load_active_readout", "model_id_of"]
