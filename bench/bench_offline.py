@@ -52,7 +52,8 @@ def main() -> int:
     from s2l_common.bags.digest import bag_digest
     from s2l_drivers.sim.dataset import dataset_specs, generate_bag
     from s2l_drivers.sim.params import SimParams
-    from s2l_inference.offline.bag_trials import EVENTS_TOPIC, SENSING_TOPICS, load_trials
+    from s2l_inference.offline.bag_reading import EVENTS_TOPIC, SENSING_TOPICS
+    from s2l_inference.offline.bag_trials import load_trials
 
     rows = []
     ok_all = True

@@ -85,3 +85,18 @@ def test_stamps_round_trip_in_integer_nanoseconds():
     assert contract.stamp_to_ns(t) == ns and contract.stamp_to_ns(Header(stamp=t)) == ns
     assert contract.ns_to_sec_nanosec(-1) == (-1, 999_999_999)   # nanosec is never negative
 
+
+def test_no_module_defines_a_contract_fact_again():
+    """The kinds and the tolerance are assigned in contract.py only, the label tables in labels.py."""
+    names = r"(SHAKE_START|SHAKE_END|WINDOW_END|ABORTED|STAMP_TOLERANCE_NS|TRIAL_EVENT_KINDS|" \
+            r"EVENT_KINDS|CROSS_LABELS|BAR_LABELS)"
+    pattern = re.compile(rf"^\s*(?:[A-Z_]+\s*,\s*)*{names}\s*(?:,\s*[A-Z_]+\s*)*=(?!=)", re.M)
+    # The simulator's parameter module (its own label tables) is changed elsewhere; everything
+    # else imports the contract.
+    common = SRC / "s2l_common" / "s2l_common"
+    allowed = {common / "contract.py", common / "labels.py",
+               SRC / "s2l_drivers" / "s2l_drivers" / "sim" / "params.py"}
+    offenders = [f"{p.relative_to(SRC)}:{m.group(0).strip()}" for p in SRC.rglob("*.py")
+                 if p not in allowed and "build" not in p.parts
+                 for m in pattern.finditer(p.read_text())]
+    assert offenders == []

@@ -8,10 +8,11 @@ import yaml
 from synthetic_bags import CHANNELS, SEED, synthetic_trials, write_synthetic_bag
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_inference.core import WindowError, window_trials
-from s2l_inference.offline.bag_trials import (
+from s2l_inference.offline.bag_trials import load_trials
+from s2l_inference.offline.errors import (
     BagContentError, ChannelMismatchError, LabelFileError, TrialGapError, UnlabelledTrialError,
-    load_trials, read_label_file,
 )
+from s2l_inference.offline.label_files import read_label_file
 
 
 def test_sim_bag_trials_equal_the_simulators_own_windows(cross_bag, bend_params):
@@ -128,7 +129,8 @@ def test_gap_inside_a_window_names_the_trial(tmp_path):
     p = tmp_path / "gap"
     # trial 1: SHAKE_END at 4.3 s -> window samples 4300..7299; block 250 = samples 5000..5019
     write_synthetic_bag(p, synthetic_trials(2), drop_blocks=(250,))
-    with pytest.raises(TrialGapError, match=r"trial T-001 .*20 lost.*0\.700 s into it"):
+    with pytest.raises(TrialGapError, match=r"trial T-001 .*gap: 20 samples lost at index 5000; the first "
+                                            r"0\.700 s into it"):
         load_trials([p], "bending", 3.0)
     ex = load_trials([p], "bending", 3.0, skip_bad=True)
     assert [s["trial_id"] for s in ex.skipped] == ["T-001"] and len(ex.trials) == 7

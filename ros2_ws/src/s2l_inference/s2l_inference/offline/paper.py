@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
+from s2l_common.labels import label_key
 from s2l_common.plain_data import jsonable
 
 from ..core import (
@@ -39,7 +40,6 @@ from ..core import (
     train_test_by_label, window_sweep,
 )
 from . import paper_targets as T
-from .bag_trials import _label_key
 from .paper_data import Dataset, Generator
 from .paper_targets import PAPER, RowResult, dataset_seed, seed_table
 
@@ -213,11 +213,11 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
         d["heavy"] = int((res.outputs[:, 0] > T.TASK3_HEAVY_Y).sum())
         out[rep] = d
     # labels come as the bag reader gives them ("-3" is the int -3, "+3" the string): compare keys
-    train_idx = [i for i, l in enumerate(ex.labels) if _label_key(l) in ("-3", "+3")]
+    train_idx = [i for i, l in enumerate(ex.labels) if label_key(l) in ("-3", "+3")]
     ro = Readout("summary").fit_labels([ex.trials[i] for i in train_idx], [ex.labels[i] for i in train_idx], "bar")
     gen.forget([tr, te])
     out["demo"] = live_demo(ro, dataset_seed(ss, "task3_demo"))
-    out["demo"]["train_labels"] = {k: sum(_label_key(ex.labels[i]) == k for i in train_idx) for k in ("-3", "+3")}
+    out["demo"]["train_labels"] = {k: sum(label_key(ex.labels[i]) == k for i in train_idx) for k in ("-3", "+3")}
     d = out["demo"]
     _log(f"seed set {ss} Task III: summary {out['summary']['counts']} decoded +4, {out['summary']['heavy']} "
          f"beyond +{T.TASK3_HEAVY_Y:g}; demo ybar {d['ybar']:+.2f}, static tilt {d['static_first']:.2f} -> "

@@ -28,12 +28,14 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
+from s2l_common.labels import label_value
 
 from ..core import Trial
 from ..core.errors import S2LConfigError, WindowError
 from ..core.trials import WindowSpec
 from ..windows import marker_channel_names
-from .bag_trials import Extraction, _frame_rate, _label_value, load_trials
+from .bag_streams import frame_rate
+from .bag_trials import Extraction, load_trials
 
 SOURCES = ("bags", "memory")
 
@@ -164,7 +166,7 @@ class Generator:
         if "camera" in sensings:
             dt_ns = int(round(p.timing.timestep * 1e9))
             stamps = np.concatenate(frame_steps).astype(np.int64) * dt_ns + int(p.epoch_ns)
-            rec.rates["camera"] = _frame_rate(stamps, np.concatenate(frame_index).astype(np.int64),
+            rec.rates["camera"] = frame_rate(stamps, np.concatenate(frame_index).astype(np.int64),
                                               Path(ds.name))
             rec.channels["camera"] = tuple(marker_channel_names(p.marker_ids()))
         rec.streams = cuts
@@ -244,7 +246,7 @@ def memory_trials(recordings: Sequence[_Recording], names: Sequence[str], sensin
             if n > x.shape[0]:
                 raise WindowError(f"trial {tid} of dataset {name}: the {window_s:g} s window needs {n} "
                                   f"samples at {fs:g} Hz, only {x.shape[0]} were recorded")
-            label = _label_value(spec.label)
+            label = label_value(spec.label)
             mass = float(spec.payload_mass_g)
             trials.append(Trial(x[:n], fs, chans, trial_id=tid, sensing=sensing, container=spec.container,
                                 payload_mass_g=mass, label=label, shake_end_s=0.0, window=window,

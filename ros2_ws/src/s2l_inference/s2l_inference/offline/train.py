@@ -5,10 +5,11 @@
         --test-labels +4 --model task3.npz
     s2l-train recorded/ --labels labels.csv --sensing both --window 2.5 --delay 0.1
 
-The trials are cut by :mod:`.bag_trials`; validation and fitting are the readout core's
-(``s2l_inference.core``). The chosen protocol measures the readout on held-out trials; the saved
-model is then fitted on all selected trials (for ``train-test``: on the training-label trials),
-which is the model a live run would use. See docs/offline.md.
+The trials are cut by :mod:`.bag_trials` (windows by the live engine's cutter, ``windows.py``);
+validation and fitting are the readout core's (``s2l_inference.core``). The chosen protocol
+measures the readout on held-out trials; the saved model is then fitted on all selected trials
+(for ``train-test``: on the training-label trials), which is the model a live run would use. See
+docs/offline.md.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from s2l_common.bags.digest import sha256_file
+from s2l_common.labels import label_value
 from s2l_common.plain_data import jsonable
 
 from ..core import (
@@ -156,8 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _labels_arg(vals: Optional[Sequence[str]]) -> Optional[List[Any]]:
-    from .bag_trials import _label_value
-    return None if vals is None else [_label_value(v) for v in vals]
+    return None if vals is None else [label_value(v) for v in vals]
 
 
 def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:

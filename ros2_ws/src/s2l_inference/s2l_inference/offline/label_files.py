@@ -1,0 +1,101 @@
+"""Label override files: labels, containers and payload masses keyed by trial id (CSV or YAML).
+
+An override file replaces what a trial's events say; fields given win, others stay.
+"""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any, Dict, Mapping, Union
+
+import yaml
+from s2l_common.labels import label_value
+
+from .errors import LabelFileError
+
+
+def read_label_file(path: Union[str, Path]) -> Dict[str, Dict[str, Any]]:
+    """Read a label override file: ``{trial_id: {"label": ..., ["container"], ["payload_mass_g"]}}``.
+
+    CSV (``.csv``): a header row with ``trial_id`` and ``label`` and optionally ``container``
+    and ``payload_mass_g``. YAML/JSON (``.yaml``, ``.yml``, ``.json``): either a mapping
+    ``trial_id: label`` / ``trial_id: {label: ..., container: ..., payload_mass_g: ...}``, or
+    a list of such mappings with a ``trial_id`` key (optionally under a top-level ``trials:``).
+    Keys may be bare trial ids or ``<bag folder name>:<trial_id>``.
+
+    Args:
+        path: the file (.csv, .yaml, .yml or .json).
+
+    Returns:
+        trial id -> the fields the file gives for it (bar labels as ``label_value`` parses them).
+
+    Raises:
+        LabelFileError: missing file, unknown type, bad columns or fields, an id listed twice, a
+            mass that is not a number.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise LabelFileError(f"label file {p} does not exist; give the path of a CSV or YAML file")
+    allowed = {"label", "container", "payload_mass_g"}
+    out: Dict[str, Dict[str, Any]] = {}
+
+    def add(tid: Any, row: Mapping[str, Any], where: str) -> None:
+        tid = str(tid).strip()
+        if not tid:
+            raise LabelFileError(f"{p}{where}: empty trial_id")
+        if tid in out:
+            raise LabelFileError(f"{p}{where}: trial_id {tid!r} appears twice; keep one entry per trial")
+        unknown = sorted(set(row) - allowed)
+        if unknown:
+            raise LabelFileError(f"{p}{where}: unknown field(s) {unknown}; allowed: trial_id, "
+                                 f"{', '.join(sorted(allowed))}")
+        entry: Dict[str, Any] = {}
+        if row.get("label") not in (None, ""):
+            entry["label"] = label_value(row["label"])
+        if row.get("container") not in (None, ""):
+            entry["container"] = str(row["container"]).strip()
+        if row.get("payload_mass_g") not in (None, ""):
+            try:
+                entry["payload_mass_g"] = float(row["payload_mass_g"])
+            except (TypeError, ValueError):
+                raise LabelFileError(f"{p}{where}: payload_mass_g {row['payload_mass_g']!r} is not "
+                                     "a number (grams)") from None
+        if not entry:
+            raise LabelFileError(f"{p}{where}: trial {tid!r} has neither label, container nor mass")
+        out[tid] = entry
+
+    if p.suffix.lower() == ".csv":
+        with p.open(newline="") as f:
+            reader = csv.DictReader(f)
+            cols = [c.strip() for c in (reader.fieldnames or [])]
+            if "trial_id" not in cols or "label" not in cols:
+                raise LabelFileError(f"{p}: a label CSV needs a header row with columns trial_id,label "
+                                     f"(optional: container,payload_mass_g); got {cols}")
+            for n, row in enumerate(reader, start=2):
+                row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in row.items() if k}
+                add(row.pop("trial_id"), row, f" line {n}")
+        return out
+    if p.suffix.lower() not in (".yaml", ".yml", ".json"):
+        raise LabelFileError(f"{p}: unknown label file type {p.suffix!r}; use .csv, .yaml, .yml or .json")
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise LabelFileError(f"{p}: not valid YAML/JSON ({exc})") from None
+    if isinstance(doc, dict) and set(doc) == {"trials"}:
+        doc = doc["trials"]
+    if isinstance(doc, dict):
+        for tid, v in doc.items():
+            add(tid, v if isinstance(v, dict) else {"label": v}, f" entry {tid!r}")
+    elif isinstance(doc, list):
+        for n, v in enumerate(doc):
+            if not isinstance(v, dict) or "trial_id" not in v:
+                raise LabelFileError(f"{p} item {n}: expected a mapping with trial_id and label")
+            v = dict(v)
+            add(v.pop("trial_id"), v, f" item {n}")
+    else:
+        raise LabelFileError(f"{p}: expected a mapping trial_id -> label or a list of "
+                             "{trial_id, label} entries")
+    return out
+
+
+__all__ = ["read_label_file"]
