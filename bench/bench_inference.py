@@ -77,7 +77,9 @@ class TrialStream:
         self.payload = [[pack(t.gauges[b:b + BLOCK]) for b in range(0, t.nstep, BLOCK)] for t in trials]
 
     def _stamp(self, header, sample):
-        header.stamp.sec, header.stamp.nanosec = divmod(self.p.epoch_ns + sample * 1_000_000, 10**9)
+        from s2l_common.contract import set_stamp
+
+        set_stamp(header.stamp, self.p.epoch_ns + sample * 1_000_000)
 
     def messages(self, n: int):
         """(shake_end event, blocks, index of the block holding the window's last sample, label)."""
