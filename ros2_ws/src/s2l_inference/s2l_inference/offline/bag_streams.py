@@ -96,11 +96,11 @@ class StreamCollector:
             ChannelMismatchError: its channels (marker ids) or rate differ from the stream's.
         """
         if self.sensing == BENDING:
-            rate = float(msg.sample_rate_hz)
-            layout = (tuple(msg.channel_names), rate if math.isfinite(rate) and rate > 0 else None)
-            if self.layout is None:
-                self.layout, self.unit = layout, msg.unit
-            elif layout[0] != self.layout[0] or None not in (layout[1], self.layout[1]) and layout[1] != self.layout[1]:
+            names, rate = tuple(msg.channel_names), float(msg.sample_rate_hz)
+            rate = rate if math.isfinite(rate) and rate > 0 else None  # a bad rate: the cutter drops it
+            if self.layout is None or self.layout[1] is None:
+                self.layout, self.unit = (names, rate), msg.unit
+            elif names != self.layout[0] or rate is not None and rate != self.layout[1]:
                 raise ChannelMismatchError(
                     f"bag {self.bag}: {self.topic} changes its channels or rate mid-stream (block at "
                     f"sample {msg.first_sample_index}); split the recording where the acquisition was "
