@@ -123,6 +123,15 @@ def bag_summary(path: str | os.PathLike) -> BagSummary:
         return BagSummary(Path(path), topics, n, start, end)
 
 
+def _messages(path, topics: Optional[Iterable[str]], start_ns: Optional[int]):
+    """(reader, connection, log time, raw) of the selected topics, in log-time order."""
+    wanted = None if topics is None else set(topics)
+    with open_bag(path) as reader:
+        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+        for conn, t, raw in reader.messages(connections=conns, start=start_ns):
+            yield reader, conn, t, raw
+
+
 def read_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None
                   ) -> Iterator[tuple[str, str, int, object]]:
     """The messages of a bag, deserialised, in log-time order.
@@ -137,11 +146,8 @@ def read_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = Non
     Raises:
         BagReadError: as :func:`open_bag`.
     """
-    wanted = None if topics is None else set(topics)
-    with open_bag(path) as reader:
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        for conn, t, raw in reader.messages(connections=conns):
-            yield conn.topic, conn.msgtype, t, reader.deserialize(raw, conn.msgtype)
+    for reader, conn, t, raw in _messages(path, topics, None):
+        yield conn.topic, conn.msgtype, t, reader.deserialize(raw, conn.msgtype)
 
 
 def raw_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
@@ -159,11 +165,8 @@ def raw_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None
     Raises:
         BagReadError: as :func:`open_bag`.
     """
-    wanted = None if topics is None else set(topics)
-    with open_bag(path) as reader:
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        for conn, t, raw in reader.messages(connections=conns, start=start_ns):
-            yield conn.topic, t, bytes(raw)
+    for _reader, conn, t, raw in _messages(path, topics, start_ns):
+        yield conn.topic, t, bytes(raw)
 
 
 def _split_index(path: Path) -> tuple:
