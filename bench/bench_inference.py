@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of inference_node: readout compute time and last-sample -> ComEstimate latency.
 
-1. compute (in-process, s2l_inference.window_buffer.InferenceEngine): features + readout +
+1. compute (in-process, s2l_inference.engine.InferenceEngine): features + readout +
    decode of a summary readout on a 12 ch x 3000 sample window, as reported in
    ComEstimate.compute_ms; target p99 < 1 ms.
 2. end to end (two processes over DDS): the benchmark publishes a trial's SensorBlocks to the
@@ -77,7 +77,9 @@ class TrialStream:
         self.payload = [[pack(t.gauges[b:b + BLOCK]) for b in range(0, t.nstep, BLOCK)] for t in trials]
 
     def _stamp(self, header, sample):
-        header.stamp.sec, header.stamp.nanosec = divmod(self.p.epoch_ns + sample * 1_000_000, 10**9)
+        from s2l_common.contract import set_stamp
+
+        set_stamp(header.stamp, self.p.epoch_ns + sample * 1_000_000)
 
     def messages(self, n: int):
         """(shake_end event, blocks, index of the block holding the window's last sample, label)."""
@@ -97,7 +99,7 @@ class TrialStream:
 
 
 def bench_compute(stream: TrialStream, model: Path, n: int):
-    from s2l_inference.window_buffer import InferenceEngine
+    from s2l_inference.engine import InferenceEngine
 
     eng = InferenceEngine(candidates=("-3", "+3"))
     eng.load(str(model))

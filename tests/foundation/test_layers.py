@@ -28,13 +28,7 @@ ALLOWED = {
 
 #: Violations that another change removes, each with that change. An entry that no longer occurs
 #: fails the test too, so it is deleted as soon as the violation is gone.
-KNOWN_VIOLATIONS = {
-    ("ros2_ws/src/s2l_inference/s2l_inference/offline/bag_trials.py", "s2l_drivers.bags"):
-        "offline training reads bags through s2l_drivers.bags; the bag layer moves to s2l_common "
-        "(issue 11 item 3)",
-    ("ros2_ws/src/s2l_inference/package.xml", "s2l_drivers"):
-        "declared for that bag import (issue 11 item 3)",
-}
+KNOWN_VIOLATIONS: dict = {}
 
 
 def _allowed_text(package: str) -> str:

@@ -17,7 +17,6 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -26,7 +25,6 @@
   <exec_depend>python3-tqdm</exec_depend>
   <!-- from PyPI (pip keys; python3-nidaqmx-pip is defined in tools/rosdep.yaml) -->
   <exec_depend>python3-mujoco-pip</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-nidaqmx-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -5,17 +5,17 @@
         --test-labels +4 --model task3.npz
     s2l-train recorded/ --labels labels.csv --sensing both --window 2.5 --delay 0.1
 
-The trials are cut by :mod:`.bag_trials`; validation and fitting are the readout core's
-(``s2l_inference.core``). The chosen protocol measures the readout on held-out trials; the saved
-model is then fitted on all selected trials (for ``train-test``: on the training-label trials),
-which is the model a live run would use. See docs/offline.md.
+The trials are cut by :mod:`.bag_trials` (windows by the live engine's cutter, ``windows.py``);
+validation and fitting are the readout core's (``s2l_inference.core``). The chosen protocol
+measures the readout on held-out trials; the saved model is then fitted on all selected trials
+(for ``train-test``: on the training-label trials), which is the model a live run would use. See
+docs/offline.md.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import hashlib
 import json
 import math
 import sys
@@ -23,7 +23,9 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
-import numpy as np
+from s2l_common.bags.digest import sha256_file
+from s2l_common.labels import label_value
+from s2l_common.plain import jsonable
 
 from ..core import (
     Readout, S2LError, ValidationResult, as_scheme, balanced_loo, kfold, leave_one_out,
@@ -88,28 +90,6 @@ def result_report(res: ValidationResult, extraction: Optional[Extraction] = None
             rec = extraction.records[row["index"]]
             row.update(bag=rec["bag"], payload_mass_g=rec["payload_mass_g"])
     return d
-
-
-def _sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
 
 
 class _Progress:
@@ -178,8 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _labels_arg(vals: Optional[Sequence[str]]) -> Optional[List[Any]]:
-    from .bag_trials import _label_value
-    return None if vals is None else [_label_value(v) for v in vals]
+    return None if vals is None else [label_value(v) for v in vals]
 
 
 def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
@@ -234,7 +213,7 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
     prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
     label_file = None
     if a.labels:
-        label_file = {"path": str(a.labels), "sha256": _sha256_file(Path(a.labels))}
+        label_file = {"path": str(a.labels), "sha256": sha256_file(Path(a.labels))}
     report = {
         "tool": "s2l-train",
         "library_version": __version__,
@@ -254,13 +233,13 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
         "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
                    "skipped": ex.skipped, "records": ex.records},
         "validation": result_report(res, ex),
-        "model": {"path": str(model_path), "sha256": _sha256_file(model_path),
+        "model": {"path": str(model_path), "sha256": sha256_file(model_path),
                   "n_training_trials": len(idx), "n_features": ro.n_features,
                   "train_data_sha256": ro.train_data_sha256},
         "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,
                      "total": time.perf_counter() - t_start},
     }
-    report = _jsonable(report)
+    report = jsonable(report)
     tmp = report_path.with_name(report_path.name + ".tmp")
     tmp.write_text(json.dumps(report, indent=1))
     tmp.replace(report_path)
