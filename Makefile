@@ -2,8 +2,8 @@
 #     make demo    run the main job on the simulated rig (set-up and build included)
 #     make test    run the whole test suite              (set-up and build included)
 # plus `make demo-check` (the demo's claim over ten rig draws), `make bench` (speed/memory
-# targets), `make paper` (the paper's experiments in simulation), `make build`, `make shell`,
-# `make clean`.
+# targets), `make paper` (the paper's experiments in simulation), `make lint` (ruff), `make build`,
+# `make shell`, `make clean`.
 # Everything is set up on first use: .venv from requirements/, then a colcon build of ros2_ws.
 
 SHELL := /bin/bash
@@ -19,12 +19,13 @@ SCENARIO ?=
 SEED ?=
 REPEAT ?= 10
 PYTEST_ARGS ?=
+LINT_ARGS ?=
 DEMO_ARGS = $(strip $(if $(SCENARIO),--scenario $(SCENARIO),) $(if $(SEED),--seed $(SEED),))
 
 # Rebuild when any package file changes (colcon itself is incremental).
 WS_SOURCES := $(shell find $(WS)/src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: demo demo-check test bench paper build env shell lock clean distclean
+.PHONY: demo demo-check test bench paper lint build env shell lock clean distclean
 
 demo: build
 	$(RUN) s2l-demo $(DEMO_ARGS)
@@ -43,6 +44,10 @@ bench: build
 # The paper's experiments on the simulated rig, beside the paper's numbers: docs/paper_report/.
 paper: build
 	$(RUN) s2l-paper --out docs/paper_report
+
+# ruff over ros2_ws/src, tests, bench and tools (ruff.toml); `make lint LINT_ARGS=--statistics`.
+lint: $(STAMP_ENV)
+	tools/lint.sh $(LINT_ARGS)
 
 env: $(STAMP_ENV)
 build: $(STAMP_BUILD)
