@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    S2LConfigError, S2LDataError, WindowError, dynamic_summary, fisher_area, pls_projection,
-    spectral_fisher_ratio, window_sweep,
+    S2LConfigError,
+    S2LDataError,
+    WindowError,
+    dynamic_summary,
+    fisher_area,
+    pls_projection,
+    spectral_fisher_ratio,
+    window_sweep,
 )
 from s2l_inference.core.analysis import pls_raw, pls_summary
 

@@ -4,8 +4,14 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    S2LConfigError, S2LDataError, SUMMARY_STATS, Trial, dynamic_summary, segment_lengths,
-    summary_feature_names, summary_matrix,
+    SUMMARY_STATS,
+    S2LConfigError,
+    S2LDataError,
+    Trial,
+    dynamic_summary,
+    segment_lengths,
+    summary_feature_names,
+    summary_matrix,
 )
 
 

@@ -11,8 +11,16 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    MODEL_FORMAT_VERSION, ModelCompatibilityError, ModelFileError, ModelVersionError,
-    NotFittedError, Readout, S2LDataError, __version__, read_model_file, window_trials,
+    MODEL_FORMAT_VERSION,
+    ModelCompatibilityError,
+    ModelFileError,
+    ModelVersionError,
+    NotFittedError,
+    Readout,
+    S2LDataError,
+    __version__,
+    read_model_file,
+    window_trials,
 )
 
 

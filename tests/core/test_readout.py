@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    InsufficientDataError, ModelCompatibilityError, NotFittedError, Readout, S2LConfigError,
-    S2LDataError, Trial, cross_scheme, dynamic_summary, training_data_hash, window_trials,
+    InsufficientDataError,
+    ModelCompatibilityError,
+    NotFittedError,
+    Readout,
+    S2LConfigError,
+    S2LDataError,
+    Trial,
+    cross_scheme,
+    dynamic_summary,
+    training_data_hash,
+    window_trials,
 )
 from s2l_inference.core.readout import fit_design
 
@@ -15,10 +24,10 @@ def oracle(train, Y, test, representation):
     frame average for raw)."""
     Y = np.asarray(Y, float).reshape(len(train), -1)
     if representation == "summary":
-        X = np.array([dynamic_summary(t) for t in train]); Yr = Y
+        X, Yr = np.array([dynamic_summary(t) for t in train]), Y
         tests = [dynamic_summary(t)[None] for t in test]
     else:
-        X = np.vstack(train); Yr = np.repeat(Y, [len(t) for t in train], axis=0)
+        X, Yr = np.vstack(train), np.repeat(Y, [len(t) for t in train], axis=0)
         tests = [np.asarray(t, float) for t in test]
     mu, sd = X.mean(0), X.std(0)
     A = np.column_stack([np.ones(len(X)), (X - mu) / sd])

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    LabelError, S2LConfigError, as_scheme, bar_label, bar_scheme, cross_scheme, decode_nearest,
+    LabelError,
+    S2LConfigError,
+    as_scheme,
+    bar_label,
+    bar_scheme,
+    cross_scheme,
+    decode_nearest,
     load_targets,
 )
 

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    Readout, S2LDataError, Trial, WindowError, WindowSpec, dynamic_summary, fuse_raw, window_trial,
+    Readout,
+    S2LDataError,
+    Trial,
+    WindowError,
+    WindowSpec,
+    dynamic_summary,
+    fuse_raw,
+    window_trial,
 )
 
 

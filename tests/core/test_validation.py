@@ -4,8 +4,19 @@ import numpy as np
 import pytest
 
 from s2l_inference.core import (
-    InsufficientDataError, LabelError, Readout, S2LConfigError, S2LDataError, balanced_folds,
-    balanced_loo, bar_scheme, cross_scheme, cross_validate, dynamic_summary, kfold, leave_one_out,
+    InsufficientDataError,
+    LabelError,
+    Readout,
+    S2LConfigError,
+    S2LDataError,
+    balanced_folds,
+    balanced_loo,
+    bar_scheme,
+    cross_scheme,
+    cross_validate,
+    dynamic_summary,
+    kfold,
+    leave_one_out,
     train_test_by_label,
 )
 from s2l_inference.core.validation import ValidationResult

@@ -11,8 +11,8 @@ from __future__ import annotations
 import ast
 import pathlib
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Dict, Iterator, List, Optional, Sequence, Set, Tuple
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SRC = ROOT / "ros2_ws" / "src"
@@ -40,13 +40,13 @@ class Import:
         return f"{self.path.relative_to(ROOT)}:{self.line}"
 
 
-def source_files(package: str) -> List[pathlib.Path]:
+def source_files(package: str) -> list[pathlib.Path]:
     """The package's Python files: its module tree and its launch files (not setup.py)."""
     root = SRC / package
     return sorted((root / package).rglob("*.py")) + sorted((root / "launch").glob("*.py"))
 
 
-def module_name(package: str, path: pathlib.Path) -> Tuple[str, bool]:
+def module_name(package: str, path: pathlib.Path) -> tuple[str, bool]:
     """(dotted module name, is a package ``__init__``) of a file of ``package``'s module tree;
     a launch file is named after its file (it is never imported)."""
     rel = path.relative_to(SRC / package)
@@ -58,7 +58,7 @@ def module_name(package: str, path: pathlib.Path) -> Tuple[str, bool]:
     return ".".join(parts), False
 
 
-def imports_in_source(source: str, module: str, is_package: bool) -> Iterator[Tuple[int, str]]:
+def imports_in_source(source: str, module: str, is_package: bool) -> Iterator[tuple[int, str]]:
     """(line, absolute module) of every import in ``source``, the text of module ``module``.
 
     ``from x import a, b`` gives ``x.a`` and ``x.b`` (``a`` may be a submodule or a name in ``x``;
@@ -94,9 +94,9 @@ def _is_import_module(func: ast.expr) -> bool:
     return isinstance(func, ast.Name) and func.id in ("import_module", "__import__")
 
 
-def package_imports(package: str) -> List[Import]:
+def package_imports(package: str) -> list[Import]:
     """Every import of every source file of ``package``."""
-    out: List[Import] = []
+    out: list[Import] = []
     for path in source_files(package):
         module, is_package = module_name(package, path)
         for line, imported in imports_in_source(path.read_text(), module, is_package):
@@ -104,7 +104,7 @@ def package_imports(package: str) -> List[Import]:
     return out
 
 
-def module_files() -> Dict[str, pathlib.Path]:
+def module_files() -> dict[str, pathlib.Path]:
     """Dotted module name -> file, over the module trees of every Python package."""
     out = {}
     for package in PYTHON_PACKAGES:
@@ -114,7 +114,7 @@ def module_files() -> Dict[str, pathlib.Path]:
     return out
 
 
-def resolve(name: str, modules: Dict[str, pathlib.Path]) -> Optional[str]:
+def resolve(name: str, modules: dict[str, pathlib.Path]) -> str | None:
     """The module of ``modules`` that ``name`` (a module or a name inside one) lives in."""
     parts = name.split(".")
     while parts:
@@ -125,14 +125,14 @@ def resolve(name: str, modules: Dict[str, pathlib.Path]) -> Optional[str]:
     return None
 
 
-def cycles(edges: Dict[str, Set[str]]) -> List[List[str]]:
+def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
     """The import cycles of a module graph: its strongly connected components of two or more
     modules (Tarjan's algorithm, iterative so deep graphs do not hit the recursion limit)."""
-    index: Dict[str, int] = {}
-    low: Dict[str, int] = {}
-    stack: List[str] = []
-    on_stack: Set[str] = set()
-    found: List[List[str]] = []
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
     counter = 0
     for root in sorted(edges):
         if root in index:
@@ -171,7 +171,7 @@ def cycles(edges: Dict[str, Set[str]]) -> List[List[str]]:
     return found
 
 
-def declared_dependencies(package: str, kinds: Sequence[str] = ("depend", "exec_depend")) -> Dict[str, str]:
+def declared_dependencies(package: str, kinds: Sequence[str] = ("depend", "exec_depend")) -> dict[str, str]:
     """``{key: element}`` of the run-time dependencies in ``package``'s package.xml."""
     root = ET.parse(SRC / package / "package.xml").getroot()
     return {el.text.strip(): el.tag for kind in kinds for el in root.iter(kind)}

@@ -8,6 +8,7 @@ import time
 
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+
 from s2l_msgs.msg import SensorBlock
 
 

@@ -12,6 +12,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="run with `make test`")
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+
 from s2l_msgs.msg import SensorBlock  # noqa: E402
 
 pytestmark = pytest.mark.ros

@@ -61,6 +61,7 @@ def test_trial_event_constants_distinct():
 def test_sensor_block_layout_is_sample_major():
     """The documented layout: data[s * C + c]. A reader reshapes to (num_samples, C)."""
     import numpy as np
+
     from s2l_msgs.msg import SensorBlock
 
     x = np.arange(20 * 3, dtype=np.float32).reshape(20, 3)

@@ -14,8 +14,16 @@ import warnings
 import pytest
 
 from import_graph import (
-    PYTHON_PACKAGES, ROOT, SRC, WORKSPACE_PACKAGES, cycles, declared_dependencies, imports_in_source,
-    module_files, package_imports, resolve,
+    PYTHON_PACKAGES,
+    ROOT,
+    SRC,
+    WORKSPACE_PACKAGES,
+    cycles,
+    declared_dependencies,
+    imports_in_source,
+    module_files,
+    package_imports,
+    resolve,
 )
 
 #: the workspace packages each package may use (the layer diagram above)
@@ -60,7 +68,7 @@ def test_layers_go_one_way():
     gone = [f"{path} -> {what} ({why})" for (path, what), why in sorted(KNOWN_VIOLATIONS.items())
             if (path, what) not in found]
     for key in sorted(set(found) & set(KNOWN_VIOLATIONS)):
-        warnings.warn(f"known layer violation, to be removed: {found[key]} - {KNOWN_VIOLATIONS[key]}")
+        warnings.warn(f"known layer violation, to be removed: {found[key]} - {KNOWN_VIOLATIONS[key]}", stacklevel=1)
     assert not unexpected, ("imports or dependencies against the layers (s2l_msgs <- s2l_common <- "
                             "s2l_drivers | s2l_inference <- s2l_tasks):\n  " + "\n  ".join(unexpected))
     assert not gone, ("these known violations are gone; delete them from KNOWN_VIOLATIONS:\n  "

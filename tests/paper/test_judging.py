@@ -8,7 +8,6 @@ import pytest
 
 from s2l_tasks.paper import judging as T
 
-
 # ------------------------------------------------------------------------ statistics
 
 

@@ -13,6 +13,7 @@ def diagnostic_status(name: str, hardware_id: str, level: str, message: str, val
 
 
 def diagnostic_array(node, *statuses):
+    """A diagnostic_msgs/DiagnosticArray of ``statuses``, stamped with ``node``'s clock."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     msg = DiagnosticArray(status=list(statuses))
@@ -29,9 +30,11 @@ class RateMeter:
         self._since = clock()
 
     def tick(self, n: int = 1) -> None:
+        """Count ``n`` more messages."""
         self._count += n
 
     def rate(self) -> float:
+        """Messages per second since the last call (0 when no time passed); starts a new period."""
         now = self._clock()
         dt = now - self._since
         r = self._count / dt if dt > 0 else 0.0

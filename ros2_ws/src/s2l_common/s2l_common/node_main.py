@@ -16,18 +16,27 @@ the executor; the context stays valid until close() and destroy_node() are done.
 from __future__ import annotations
 
 import sys
-from typing import Callable, Optional
+from collections.abc import Callable
 
 from .params import ParameterError
 
 
 class StartupError(RuntimeError):
-    """The node cannot start (device missing, driver not installed, ...): the message says why
-    and what to do instead."""
+    """The node cannot start (device missing, driver not installed, ...).
+
+    The message says why and what to do instead.
+    """
 
 
-def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
-             executor_factory: Optional[Callable[[], object]] = None) -> int:
+def run_node(factory: Callable[[], object], args: list[str] | None = None,
+             executor_factory: Callable[[], object] | None = None) -> int:
+    """Run the node that ``factory`` builds until Ctrl-C, SIGTERM or shutdown; the exit status.
+
+    ``args`` are rclpy's arguments (default: the process's); ``executor_factory`` defaults to a
+    SingleThreadedExecutor. Returns 0, or 2 when the node refuses to start (ParameterError,
+    StartupError: the reason is printed). The node's ``close()``, when it has one, runs before
+    ``destroy_node()``.
+    """
     import signal
 
     import rclpy

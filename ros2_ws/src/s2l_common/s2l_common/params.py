@@ -11,9 +11,10 @@ The validation itself is ROS-free (`ParamSchema.check`), so it is unit-testable 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from types import SimpleNamespace
-from typing import Any, Callable, Optional, Sequence
+from typing import Any
 
 
 class ParameterError(ValueError):
@@ -22,23 +23,27 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
+    """One node parameter: name, default (its type is the parameter's type), description, limits."""
+
     name: str
     default: Any
     description: str
-    choices: Optional[Sequence[Any]] = None
-    min: Optional[float] = None
-    max: Optional[float] = None
+    choices: Sequence[Any] | None = None
+    min: float | None = None
+    max: float | None = None
     read_only: bool = False
     # Extra check: returns an error text, or None when the value is fine.
-    check: Optional[Callable[[Any], Optional[str]]] = field(default=None, compare=False)
+    check: Callable[[Any], str | None] | None = field(default=None, compare=False)
 
     @property
     def kind(self) -> type:
+        """The parameter's type: the default's (``list`` for a list or tuple default)."""
         if isinstance(self.default, (list, tuple)):
             return list
         return type(self.default)
 
     def allowed(self) -> str:
+        """The allowed values in words ("one of ...", "in [lo, hi]", or "a <type>")."""
         parts = []
         if self.choices is not None:
             parts.append("one of " + ", ".join(repr(c) for c in self.choices))
@@ -48,7 +53,7 @@ class Param:
             parts.append(f"in [{lo}, {hi}]")
         return " and ".join(parts) or f"a {self.kind.__name__}"
 
-    def error(self, value: Any) -> Optional[str]:
+    def error(self, value: Any) -> str | None:
         """None if `value` is valid, else a message naming this parameter and the allowed values."""
         kind = self.kind
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
@@ -73,6 +78,8 @@ class Param:
 
 
 class ParamSchema:
+    """A node's parameters (unique names): validated ROS-free (check) or declared on a node."""
+
     def __init__(self, *params: Param):
         names = [p.name for p in params]
         if len(set(names)) != len(names):
@@ -92,8 +99,7 @@ class ParamSchema:
 
         Raises ParameterError (the node should not start) when a start-up value is invalid.
         """
-        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-        from rcl_interfaces.msg import SetParametersResult
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
         from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
         for p in self.params.values():

@@ -14,12 +14,13 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from sensor_msgs.msg import Image
+
 from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
 from s2l_msgs.msg import MarkerFrame
-from sensor_msgs.msg import Image
 
 from .tracker import DetectorConfig, MarkerTracker, detect_markers, open_video
 
@@ -87,7 +88,7 @@ class CameraTracker(Node):
         else:
             try:
                 self.cap = open_video(self.p.source)
-            except IOError as exc:
+            except OSError as exc:
                 raise StartupError(str(exc)) from None
             self._thread = threading.Thread(target=self._read_video, daemon=True)
             self._thread.start()

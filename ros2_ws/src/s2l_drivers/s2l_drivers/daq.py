@@ -8,8 +8,8 @@ to the simulated rig. Tests replace `nidaqmx.Task` (only that) with a fake task 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import numpy as np
 
@@ -68,7 +68,7 @@ class DaqAcquisition:
         self._nidaqmx = nidaqmx_module
         self._task = None
         self._index = 0             # next sample index
-        self._t_anchor: Optional[tuple[int, float]] = None  # (index, time) of a known sample
+        self._t_anchor: tuple[int, float] | None = None  # (index, time) of a known sample
         self.restarts = 0
         self.samples_lost = 0
 

@@ -12,11 +12,12 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+
+from s2l_common.blocks import pack
 from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
-from s2l_common.blocks import pack
 from s2l_msgs.msg import SensorBlock
 
 from .daq import TERMINAL_CONFIGS, DaqAcquisition, DaqConfig, DaqUnavailable
@@ -73,7 +74,7 @@ class DaqDriver(Node):
         while not self._stop.is_set():
             try:
                 block = self.daq.next_block()
-            except Exception as exc:  # noqa: BLE001 - keep the node alive, report, retry
+            except Exception as exc:  # keep the node alive, report, retry
                 self.error = f"{type(exc).__name__}: {exc}"
                 self.get_logger().error(f"DAQ read failed: {self.error}", throttle_duration_sec=5.0)
                 self.daq.close()

@@ -24,8 +24,8 @@ import select
 import threading
 import time
 import tty
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
@@ -138,8 +138,8 @@ class MaestroEmulator:
     `positions()` gives the ramped pulse widths for the simulation to follow.
     """
 
-    def __init__(self, path: str, channels: int = 6, on_target: Optional[Callable[[int, int], None]] = None,
-                 initial_us: Optional[dict[int, float]] = None):
+    def __init__(self, path: str, channels: int = 6, on_target: Callable[[int, int], None] | None = None,
+                 initial_us: dict[int, float] | None = None):
         self.path = path
         self.channels = [_Channel() for _ in range(channels)]
         for ch, us in (initial_us or {}).items():
@@ -150,9 +150,9 @@ class MaestroEmulator:
         self.received: list[bytes] = []   # every complete command, for tests and benchmarks
         self.received_at: list[float] = []
         self._lock = threading.Lock()
-        self._master: Optional[int] = None
-        self._slave: Optional[int] = None
-        self._thread: Optional[threading.Thread] = None
+        self._master: int | None = None
+        self._slave: int | None = None
+        self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._last_ramp = time.monotonic()
         self.replug()
@@ -191,7 +191,7 @@ class MaestroEmulator:
     close = unplug
 
     # --- board model --------------------------------------------------------------------
-    def ramp(self, now: Optional[float] = None) -> None:
+    def ramp(self, now: float | None = None) -> None:
         """Advance the ramped positions to `now` (monotonic seconds)."""
         now = time.monotonic() if now is None else now
         with self._lock:

@@ -38,13 +38,14 @@ from geometry_msgs.msg import Point
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Image
+
 from s2l_common.blocks import pack
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile
 from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
-from sensor_msgs.msg import Image
 
 from .maestro import MaestroEmulator, decode_errors
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
@@ -233,7 +234,7 @@ class RigSimNode(Node):
                         # bursting to catch up; sample indices stay continuous
                         anchor_wall, anchor_sample = time.monotonic(), sim.sample
                         self.lag_resets += 1
-        except Exception as exc:  # noqa: BLE001 - report in diagnostics, keep the node up
+        except Exception as exc:  # report in diagnostics, keep the node up
             if self._stop.is_set() or not self.context.ok():
                 return  # shutting down (Ctrl-C / SIGTERM): publishers are gone, nothing is wrong
             self.error = f"simulation stopped: {type(exc).__name__}: {exc}"

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import bisect
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, Optional
 
 from .maestro import MaestroClient, MaestroTimeout, decode_errors
 from .servo_map import Servo
@@ -39,7 +39,7 @@ class ServoBus:
 
     def __init__(self, servos: dict[str, Servo], port_path: str, timeout_s: float = 0.05,
                  min_backoff_s: float = 0.2, max_backoff_s: float = 5.0,
-                 open_port: Optional[Callable] = None, log: Callable[[str], None] = print,
+                 open_port: Callable | None = None, log: Callable[[str], None] = print,
                  clock: Callable[[], float] = time.monotonic):
         self.servos = servos
         self.port_path = port_path
@@ -50,7 +50,7 @@ class ServoBus:
         self.clock = clock
         self.stats = BusStats()
         self._port = None
-        self._client: Optional[MaestroClient] = None
+        self._client: MaestroClient | None = None
         self._backoff = min_backoff_s
         self._next_attempt = 0.0
         self._last_sent_q: dict[str, int] = {}
@@ -79,7 +79,7 @@ class ServoBus:
             for servo in self.servos.values():
                 client.set_speed(servo.channel, servo.speed)
                 client.set_acceleration(servo.channel, servo.accel)
-        except Exception as exc:  # noqa: BLE001 - any open/IO failure means "not connected yet"
+        except Exception as exc:  # any open/IO failure means "not connected yet"
             self._fail(f"cannot open Maestro at {self.port_path}: {exc}", now)
             return False
         self._client = client
@@ -90,7 +90,7 @@ class ServoBus:
         self.log(f"Maestro connected at {self.port_path}" + (" (reconnected)" if self.stats.connects > 1 else ""))
         return True
 
-    def _fail(self, reason: str, now: Optional[float] = None) -> None:
+    def _fail(self, reason: str, now: float | None = None) -> None:
         now = self.clock() if now is None else now
         if self._client is not None or reason != self.stats.last_error:
             self.log(reason + f"; retrying in {self._backoff:.1f} s")
@@ -100,7 +100,7 @@ class ServoBus:
         if self._port is not None:
             try:
                 self._port.close()
-            except Exception:  # noqa: BLE001 - the port is already broken
+            except Exception:  # the port is already broken
                 pass
             self._port = None
         self._next_attempt = now + self._backoff
@@ -110,7 +110,7 @@ class ServoBus:
         if self._port is not None:
             try:
                 self._port.close()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
         self._port = self._client = None
         self.stats.connected = False
@@ -144,13 +144,13 @@ class ServoBus:
                     self._client.set_target(servo.channel, q)
                     self._last_sent_q[name] = q
                     self.stats.targets_sent += 1
-        except Exception as exc:  # noqa: BLE001 - serial write failed: unplugged
+        except Exception as exc:  # serial write failed: unplugged
             self.stats.serial_errors += 1
             self._fail(f"Maestro write failed: {exc}")
             return False
         return True
 
-    def read(self) -> Optional[dict[str, float]]:
+    def read(self) -> dict[str, float] | None:
         """Read-back angles (the board's ramped pulse), or None when not connected."""
         if not self.ensure_connected():
             return None
@@ -160,7 +160,7 @@ class ServoBus:
         except MaestroTimeout as exc:
             self.stats.timeouts += 1
             self._fail(str(exc))
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             self.stats.serial_errors += 1
             self._fail(f"Maestro read failed: {exc}")
         return None
@@ -171,7 +171,7 @@ class ServoBus:
             return []
         try:
             errors = decode_errors(self._client.get_errors())
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             self.stats.serial_errors += 1
             self._fail(f"Maestro error query failed: {exc}")
             return []
@@ -191,7 +191,7 @@ class TrajectoryPlayer:
         self.times: list[float] = []
         self.points: list[list[float]] = []
         self.initial: list[float] = []
-        self.start: Optional[float] = None
+        self.start: float | None = None
 
     def load(self, joint_names: list[str], times: list[float], points: list[list[float]],
              start: float, initial: dict[str, float]) -> None:
@@ -211,7 +211,7 @@ class TrajectoryPlayer:
     def cancel(self) -> None:
         self.start = None
 
-    def sample(self, now: float) -> Optional[dict[str, float]]:
+    def sample(self, now: float) -> dict[str, float] | None:
         """Positions at `now`; after the last point's time it is returned and playback ends."""
         if self.start is None or now < self.start:
             return None    # not started yet (trajectories are stamped ahead): hold

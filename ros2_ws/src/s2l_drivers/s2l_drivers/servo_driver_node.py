@@ -13,12 +13,13 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
 from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
 
 from .servo_bus import ServoBus, TrajectoryPlayer
 from .servo_map import ServoMapError, load_servo_map

@@ -6,6 +6,7 @@ import pathlib
 from dataclasses import dataclass
 
 import yaml
+
 from s2l_common.paths import package_file
 
 SERVO_NAMES = ("shake", "bend_left", "bend_right", "gripper")

@@ -11,7 +11,6 @@ guess — and keeps its last position for matching.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import cv2
 import numpy as np
@@ -55,7 +54,7 @@ class MarkerTracker:
         self.n = n_markers
         self.max_jump = max_jump_px
         self.ids = [f"m{i:02d}" for i in range(n_markers)]
-        self.last: Optional[np.ndarray] = None   # (n, 2) last known position per id
+        self.last: np.ndarray | None = None      # (n, 2) last known position per id
         self.missing = np.zeros(n_markers, int)  # frames since each id was last seen
 
     @property
@@ -118,5 +117,5 @@ def open_video(source):
         cap = cv2.VideoCapture(str(source))
         what = f"video file {source}"
     if not cap.isOpened():
-        raise IOError(f"cannot open {what}: check that it exists and that OpenCV can read it")
+        raise OSError(f"cannot open {what}: check that it exists and that OpenCV can read it")
     return cap

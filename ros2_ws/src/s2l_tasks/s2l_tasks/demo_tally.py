@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 
-def bar_offset(label: str) -> Optional[int]:
+def bar_offset(label: str) -> int | None:
     """The integer bar offset of a label ("+4" -> 4, "0" -> 0); None for any other label."""
     text = str(label).strip()
     return int(text) if text.lstrip("+-").isdigit() else None
@@ -49,13 +48,13 @@ def reposition_cells(reposition: dict, table: dict) -> dict:
 class Check:
     """What a scenario's runs are judged against (scenarios.yaml `paper` + `check`)."""
     regrasp: bool                          # bar: judge the regrasp; cross: judge the decoded label
-    tilt_after_deg: Optional[float] = None  # the paper's tilt after the regrasp (None: no reference)
+    tilt_after_deg: float | None = None    # the paper's tilt after the regrasp (None: no reference)
     tilt_band_deg: float = 3.0
     right_min: float = 0.9                 # the claim: fraction of runs judged right (exit status)
-    exact_min: Optional[float] = None      # a target: fraction decoded exactly the truth (reported)
+    exact_min: float | None = None         # a target: fraction decoded exactly the truth (reported)
 
     @classmethod
-    def from_scenario(cls, scenario: dict) -> "Check":
+    def from_scenario(cls, scenario: dict) -> Check:
         paper, check = scenario.get("paper") or {}, scenario.get("check") or {}
         tilts = paper.get("tilt_deg")
         exact = check.get("exact_min")
@@ -73,9 +72,9 @@ class RunRow:
     truth: str                            # the hidden payload's label at the first grasp
     decoded: str = ""                     # the inferred label ("" when the run gave none)
     offset: float = math.nan              # readout output ybar[0] [cells] (NaN for the cross)
-    cells_called: Optional[int] = None    # cells the TRUE offset's reposition moves (bar)
-    cells_moved: Optional[float] = None   # grasp-cell change the rig measured (bar)
-    offset_after: Optional[float] = None  # payload offset from the new grasp (rig truth, bar)
+    cells_called: int | None = None       # cells the TRUE offset's reposition moves (bar)
+    cells_moved: float | None = None      # grasp-cell change the rig measured (bar)
+    offset_after: float | None = None     # payload offset from the new grasp (rig truth, bar)
     tilt_before: float = math.nan         # settled tilt after the first lift [deg]
     tilt_after: float = math.nan          # settled tilt after the regrasp's lift [deg]
     error: str = ""                       # why the run did not finish (then it is not right)
@@ -86,7 +85,7 @@ class RunRow:
 class Verdict:
     right: bool                            # the regrasp (cross: the decoded label) was right
     exact: bool                            # decoded exactly the truth
-    side: Optional[bool]                   # decoded the right side (bar), None for the cross
+    side: bool | None                      # decoded the right side (bar), None for the cross
     why: list = field(default_factory=list)  # what was wrong, one short phrase each
 
 

@@ -25,9 +25,10 @@ import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 import yaml
+
 from s2l_common.paths import package_file
 
 _ARG = re.compile(r"\$\(arg ([A-Za-z_][A-Za-z0-9_]*)\)")
@@ -86,7 +87,7 @@ def _substitute(value: Any, args: dict, where: str) -> Any:
     return value
 
 
-def load_graph(path, overrides: Optional[dict] = None) -> tuple[dict, list[NodeSpec]]:
+def load_graph(path, overrides: dict | None = None) -> tuple[dict, list[NodeSpec]]:
     """Resolved (arguments, nodes) of a graph file; nodes whose condition is false are left out."""
     path = pathlib.Path(path)
     try:
@@ -138,19 +139,20 @@ class GraphRunner:
     """Runs a resolved graph as child processes. `output`: "screen" (prefixed lines on stdout)
     or a directory (one <node>.log per node)."""
 
-    def __init__(self, nodes: list[NodeSpec], output: str = "screen", env: Optional[dict] = None):
+    def __init__(self, nodes: list[NodeSpec], output: str = "screen", env: dict | None = None):
         self.nodes = nodes
         self.output = output
         self.env = dict(os.environ if env is None else env)
         self.procs: dict[str, subprocess.Popen] = {}
-        self.failed: Optional[str] = None
+        self.failed: str | None = None
         self._tmp = tempfile.TemporaryDirectory(prefix="s2l-graph-")
         self._threads: list[threading.Thread] = []
         self._logs: dict[str, Any] = {}
         self._lock = threading.Lock()
 
     def command(self, spec: NodeSpec) -> list[str]:
-        cmd = [executable_path(spec.package, spec.executable), *spec.arguments, "--ros-args", "-r", f"__node:={spec.name}"]
+        cmd = [executable_path(spec.package, spec.executable), *spec.arguments,
+               "--ros-args", "-r", f"__node:={spec.name}"]
         # An empty list has no ROS parameter type: leave such a parameter at the node's default.
         parameters = {k: v for k, v in spec.parameters.items() if v != []}
         if parameters:
@@ -185,7 +187,7 @@ class GraphRunner:
                 sys.stdout.write(f"[{name}] {line}")
                 sys.stdout.flush()
 
-    def poll(self) -> Optional[str]:
+    def poll(self) -> str | None:
         """The name of a required node that has exited (the graph must stop), else None."""
         for spec in self.nodes:
             proc = self.procs.get(spec.name)
@@ -228,9 +230,11 @@ def main(argv=None) -> int:
     import argparse
 
     ap = argparse.ArgumentParser(prog="s2l-graph", description="Start an s2l node graph from its YAML description.")
-    ap.add_argument("graph", help="graph file, e.g. $(s2l share)/config/sim_graph.yaml or a package-relative name 'sim_graph'")
+    ap.add_argument("graph", help="graph file, e.g. $(s2l share)/config/sim_graph.yaml or a package-relative "
+                                  "name 'sim_graph'")
     ap.add_argument("overrides", nargs="*", help="argument overrides name:=value")
-    ap.add_argument("--log-dir", default="screen", help="write each node's output to DIR/<node>.log instead of the screen")
+    ap.add_argument("--log-dir", default="screen",
+                    help="write each node's output to DIR/<node>.log instead of the screen")
     ap.add_argument("--print", action="store_true", help="print the resolved commands and exit")
     args = ap.parse_intermixed_args(argv)
     try:

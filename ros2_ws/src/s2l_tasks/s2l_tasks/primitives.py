@@ -12,6 +12,7 @@ import pathlib
 from dataclasses import dataclass
 
 import yaml
+
 from s2l_common.paths import package_file
 
 SERVOS = ("shake", "bend_left", "bend_right", "gripper")

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 from .primitives import Primitive, Primitives
 
@@ -89,9 +88,9 @@ class Sequencer:
         self._plan: list[str] = []
         self._step = 0
         self._entered = 0.0
-        self._done_at: Optional[float] = None
-        self._shake_end: Optional[float] = None
-        self._estimate: Optional[Estimate] = None
+        self._done_at: float | None = None
+        self._shake_end: float | None = None
+        self._estimate: Estimate | None = None
         self._tilt = math.nan
         self._trial_queue: list[str] = []
         self.busy = False
@@ -114,7 +113,8 @@ class Sequencer:
             need = (self.p.motion(state).duration if state != "REPOSITION" else
                     max(p.duration for p in self.p.reposition.values())) + self.p.settle_s + MOTION_LEAD_S
             if self.p.timeouts[state] <= need:
-                raise ValueError(f"timeout of {state} ({self.p.timeouts[state]} s) is shorter than its motion ({need:.2f} s)")
+                raise ValueError(f"timeout of {state} ({self.p.timeouts[state]} s) is shorter than its motion "
+                                 f"({need:.2f} s)")
         self.busy = True
         self.outcome = Outcome(trial_ids=list(trial_ids))
         self._trial_queue = list(trial_ids)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pathlib
 import time
-from typing import Callable, Optional
+from collections.abc import Callable
 
 from .graph import GraphRunner, NodeSpec, load_graph, resolve_graph_path
 
@@ -21,7 +21,7 @@ class SessionError(RuntimeError):
 
 
 class LiveSession:
-    def __init__(self, graph: str, overrides: dict, log_dir, extra_nodes: Optional[list[NodeSpec]] = None):
+    def __init__(self, graph: str, overrides: dict, log_dir, extra_nodes: list[NodeSpec] | None = None):
         _, nodes = load_graph(resolve_graph_path(graph), overrides)
         self.nodes = nodes + list(extra_nodes or [])
         self.log_dir = pathlib.Path(log_dir)
@@ -31,8 +31,9 @@ class LiveSession:
         self._node = None
 
     # --- lifecycle ----------------------------------------------------------------------
-    def __enter__(self) -> "LiveSession":
+    def __enter__(self) -> LiveSession:
         import rclpy
+
         from s2l_common.topics import qos_profile
         from s2l_msgs.msg import ComEstimate
 
@@ -86,7 +87,8 @@ class LiveSession:
         client = ActionClient(self._node, action_type, name)
         if not self.spin_until(client.server_is_ready, 60.0):
             raise SessionError(f"the action server {name} did not appear within 60 s")
-        fut = client.send_goal_async(goal, feedback_callback=(lambda m: on_feedback(m.feedback)) if on_feedback else None)
+        feedback = (lambda m: on_feedback(m.feedback)) if on_feedback else None
+        fut = client.send_goal_async(goal, feedback_callback=feedback)
         if not self.spin_until(fut.done, 30.0) or not fut.result().accepted:
             raise SessionError(f"the {name} goal was not accepted (sequencer busy?)")
         res = fut.result().get_result_async()

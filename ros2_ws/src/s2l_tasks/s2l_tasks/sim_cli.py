@@ -10,7 +10,7 @@ stay what they always were.
 from __future__ import annotations
 
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 from s2l_drivers.sim import cli as rig_cli
 from s2l_drivers.sim.params import SimParamError
@@ -18,7 +18,7 @@ from s2l_drivers.sim.params import SimParamError
 CALIBRATE_HELP = "calibration against the paper: Task I table, --table, --fit (s2l-sim calibrate --help)"
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Run ``s2l-sim``: ``calibrate ...`` here, any other subcommand in the rig's command line.
 
     Args:
@@ -29,7 +29,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["calibrate"]:
-        from .paper import calibrate   # scipy, the readout core: only for this subcommand
+        from .paper import calibrate  # scipy, the readout core: only for this subcommand
 
         try:
             return calibrate.main(argv[1:])

@@ -1,5 +1,7 @@
-"""Analyses of the paper: spectral Fisher ratio J_m(f) and A_m (Task I, Fig. 3I/J), PLS
-projections (eq. ``pls_projection``, Fig. 4F) and the window-length sweep (Fig. 6B).
+"""Analyses of the paper: spectral Fisher ratio, PLS projections and the window-length sweep.
+
+The spectral Fisher ratio J_m(f) and A_m (Task I, Fig. 3I/J), PLS projections
+(eq. ``pls_projection``, Fig. 4F) and the window-length sweep (Fig. 6B).
 
 Choices the paper leaves open (documented in docs/readout.md):
 
@@ -15,8 +17,9 @@ Choices the paper leaves open (documented in docs/readout.md):
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, List, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -28,13 +31,15 @@ from .trials import window_trials
 
 @dataclass(frozen=True, eq=False)
 class FisherSpectrum:
+    """J_m(f) on the rFFT frequency grid, with its numerator and denominator."""
+
     freqs: np.ndarray     # (F,) Hz
     J: np.ndarray         # (F,)
     between: np.ndarray   # (F,) numerator
     within: np.ndarray    # (F,) denominator without eps
     eps: float
 
-    def area(self, f1: Optional[float] = None, f2: Optional[float] = None) -> float:
+    def area(self, f1: float | None = None, f2: float | None = None) -> float:
         """A_m = integral of J over [f1, f2] (default: the whole spectrum)."""
         return fisher_area(self.freqs, self.J, f1, f2)
 
@@ -74,7 +79,8 @@ def spectral_fisher_ratio(trials: Sequence[Any], labels: Sequence[Any], sample_r
     return FisherSpectrum(np.fft.rfftfreq(T, 1.0 / sample_rate), between / (within + eps), between, within, float(eps))
 
 
-def fisher_area(freqs: np.ndarray, J: np.ndarray, f1: Optional[float] = None, f2: Optional[float] = None) -> float:
+def fisher_area(freqs: np.ndarray, J: np.ndarray, f1: float | None = None, f2: float | None = None) -> float:
+    """A_m: the trapezoidal integral of J over [f1, f2] (default: the whole grid), J interpolated at the edges."""
     f = np.asarray(freqs, dtype=float)
     j = np.asarray(J, dtype=float)
     lo = f[0] if f1 is None else float(f1)
@@ -89,6 +95,8 @@ def fisher_area(freqs: np.ndarray, J: np.ndarray, f1: Optional[float] = None, f2
 
 @dataclass(frozen=True, eq=False)
 class PLSResult:
+    """A fitted PLS projection: scores of the training rows and the maps for new rows."""
+
     scores: np.ndarray     # (N, n_components)  t = X_c r
     weights: np.ndarray    # (D, n_components)  w_a (unit), directions in deflated space
     loadings: np.ndarray   # (D, n_components)  p_a
@@ -97,6 +105,7 @@ class PLSResult:
     x_scale: np.ndarray
 
     def transform(self, X: Any) -> np.ndarray:
+        """Scores of new rows ``X`` (N, D) or (D,): centred and scaled as in the fit, then rotated."""
         Xc = (np.atleast_2d(np.asarray(X, dtype=float)) - self.x_mean) / self.x_scale
         return Xc @ self.rotations
 
@@ -156,6 +165,8 @@ def pls_summary(trials: Sequence[Any], y: Any, n_components: int = 2, scale: boo
 
 @dataclass(frozen=True, eq=False)
 class WindowSweepRow:
+    """One window length of :func:`window_sweep`: its correct count and the protocol's result."""
+
     window_s: float
     correct: int
     total: int
@@ -163,18 +174,23 @@ class WindowSweepRow:
 
     @property
     def accuracy(self) -> float:
+        """The fraction correct, correct / total."""
         return self.correct / self.total
 
     @property
     def counts(self) -> str:
+        """The count as text, e.g. "7/12"."""
         return f"{self.correct}/{self.total}"
 
 
-def window_sweep(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
+def window_sweep(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
                  window_lengths: Sequence[float], delay_s: float = 0.0,
-                 protocol: Optional[Callable[..., Any]] = None, **protocol_kw: Any) -> List[WindowSweepRow]:
-    """Accuracy versus window length (Fig. 6B): window the (full) trials with each length and run
-    ``protocol`` (default :func:`balanced_loo`). A window that does not fit is an error."""
+                 protocol: Callable[..., Any] | None = None, **protocol_kw: Any) -> list[WindowSweepRow]:
+    """Accuracy versus window length (Fig. 6B).
+
+    Windows the (full) trials with each length and runs ``protocol`` (default
+    :func:`balanced_loo`). A window that does not fit is an error.
+    """
     from .validation import balanced_loo
     proto = balanced_loo if protocol is None else protocol
     scheme = as_scheme(targets_by_label)

@@ -21,20 +21,21 @@ Fusion of several sensing streams of one trial (e.g. camera + bending):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
 from .errors import S2LConfigError, S2LDataError
 from .trials import Trial, as_samples, round_half_up
 
-SUMMARY_STATS: Tuple[str, ...] = (
+SUMMARY_STATS: tuple[str, ...] = (
     "mean", "std", "early_mean", "early_std", "late_mean", "late_std", "drift", "rms")
 N_SUMMARY = len(SUMMARY_STATS)
 
 
-def segment_lengths(n_frames: int, early: float = 0.35, late: float = 0.35) -> Tuple[int, int]:
+def segment_lengths(n_frames: int, early: float = 0.35, late: float = 0.35) -> tuple[int, int]:
     """Frame counts of the early and late parts: ``round_half_up(fraction * T)``."""
     for nm, fr in (("early", early), ("late", late)):
         if not (isinstance(fr, (int, float, np.floating)) and 0.0 < float(fr) <= 1.0):
@@ -58,9 +59,12 @@ def _ones(n: int) -> np.ndarray:
     return _ONES[:n]
 
 
-def _seg_stats(seg: np.ndarray) -> Tuple[int, np.ndarray, np.ndarray]:
-    """(n, mean, sum of squared deviations) per column, two-pass. Column sums go through a
-    matrix-vector product, which is several times faster than a strided axis-0 reduction."""
+def _seg_stats(seg: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """(n, mean, sum of squared deviations) per column, two-pass.
+
+    Column sums go through a matrix-vector product, which is several times faster than a strided
+    axis-0 reduction.
+    """
     n = seg.shape[0]
     ones = _ones(n)
     m = (ones @ seg) / n
@@ -68,7 +72,7 @@ def _seg_stats(seg: np.ndarray) -> Tuple[int, np.ndarray, np.ndarray]:
     return n, m, ones @ (d * d)
 
 
-def _combine(a: Tuple[int, np.ndarray, np.ndarray], b: Tuple[int, np.ndarray, np.ndarray]):
+def _combine(a: tuple[int, np.ndarray, np.ndarray], b: tuple[int, np.ndarray, np.ndarray]):
     """Merge two disjoint segments' (n, mean, M2) exactly (Chan et al.'s parallel formula)."""
     na, ma, qa = a
     nb, mb, qb = b
@@ -78,7 +82,7 @@ def _combine(a: Tuple[int, np.ndarray, np.ndarray], b: Tuple[int, np.ndarray, np
 
 
 def _summary_one(x: np.ndarray, ne: int, nl: int) -> np.ndarray:
-    """xi of one validated (T, C) window -> (8*C,).
+    """The dynamic summary xi of one validated (T, C) window -> (8*C,).
 
     Early, middle and late segments are each reduced once (two-pass) and merged into the
     full-window mean and variance; RMS^2 = variance + mean^2 (no cancellation: both >= 0).
@@ -117,7 +121,7 @@ def dynamic_summary(x: Any, early: float = 0.35, late: float = 0.35) -> np.ndarr
 
 
 def summary_matrix(arrays: Sequence[np.ndarray], early: float = 0.35, late: float = 0.35) -> np.ndarray:
-    """xi of many validated (T, C) arrays -> (N, 8*C)."""
+    """The dynamic summary xi of many validated (T, C) arrays -> (N, 8*C)."""
     lengths: dict = {}
     rows = []
     for a in arrays:
@@ -128,7 +132,8 @@ def summary_matrix(arrays: Sequence[np.ndarray], early: float = 0.35, late: floa
     return np.array(rows)
 
 
-def summary_feature_names(channels: Sequence[str]) -> List[str]:
+def summary_feature_names(channels: Sequence[str]) -> list[str]:
+    """Names of xi's features, "<channel>:<statistic>", in xi's (channel-major) order."""
     return [f"{c}:{s}" for c in channels for s in SUMMARY_STATS]
 
 
@@ -141,11 +146,12 @@ class StreamLayout:
     """What a model needs to know about one input stream to check later inputs against it."""
 
     sensing: str
-    channels: Optional[Tuple[str, ...]]
-    sample_rate: Optional[float]
+    channels: tuple[str, ...] | None
+    sample_rate: float | None
     n_channels: int
 
     def to_dict(self) -> dict:
+        """The layout as plain data (model file metadata); the inverse of :meth:`from_dict`."""
         return {
             "sensing": self.sensing,
             "channels": list(self.channels) if self.channels is not None else None,
@@ -154,7 +160,8 @@ class StreamLayout:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "StreamLayout":
+    def from_dict(cls, d: dict) -> StreamLayout:
+        """The layout from :meth:`to_dict`'s output."""
         ch = d.get("channels")
         sr = d.get("sample_rate")
         return cls(sensing=str(d.get("sensing", "")),
@@ -167,14 +174,14 @@ class StreamLayout:
 class Prepared:
     """One validated trial: one finite float64 array per stream plus the stream layout."""
 
-    arrays: Tuple[np.ndarray, ...]
-    layout: Tuple[StreamLayout, ...]
-    trial_id: Optional[str]
+    arrays: tuple[np.ndarray, ...]
+    layout: tuple[StreamLayout, ...]
+    trial_id: str | None
     label: Any
     window: Any
 
     @property
-    def n_frames(self) -> Tuple[int, ...]:
+    def n_frames(self) -> tuple[int, ...]:
         return tuple(a.shape[0] for a in self.arrays)
 
 
@@ -202,7 +209,7 @@ def prepare_one(t: Any, index: int = 0) -> Prepared:
     return Prepared((a,), (StreamLayout("", None, None, a.shape[1]),), None, None, None)
 
 
-def layout_mismatch(expected: Sequence[StreamLayout], got: Sequence[StreamLayout]) -> Optional[str]:
+def layout_mismatch(expected: Sequence[StreamLayout], got: Sequence[StreamLayout]) -> str | None:
     """Human-readable description of how ``got`` differs from ``expected`` (None if compatible).
 
     Names and rates are compared only when both sides know them (bare arrays carry neither).
@@ -224,7 +231,8 @@ def layout_mismatch(expected: Sequence[StreamLayout], got: Sequence[StreamLayout
     return None
 
 
-def describe_channel_mismatch(expected: Sequence[str], got: Sequence[str]) -> Optional[str]:
+def describe_channel_mismatch(expected: Sequence[str], got: Sequence[str]) -> str | None:
+    """How channel names ``got`` differ from ``expected`` (missing, extra, reordered); None if equal."""
     expected, got = list(expected), list(got)
     if expected == got:
         return None
@@ -243,7 +251,7 @@ def describe_channel_mismatch(expected: Sequence[str], got: Sequence[str]) -> Op
             f"'{expected[i]}', got '{got[i]}'); reorder the columns to {expected}")
 
 
-def prepare(trials: Sequence[Any], *, what: str = "trials") -> List[Prepared]:
+def prepare(trials: Sequence[Any], *, what: str = "trials") -> list[Prepared]:
     """Validate a list of trial-likes and check that they all share one stream layout."""
     if isinstance(trials, np.ndarray) and trials.ndim == 3:
         trials = list(trials)
@@ -283,7 +291,7 @@ def _bin_mean_resample(x: np.ndarray, fs_in: float, n_out: int, fs_out: float) -
     return out
 
 
-def fuse_arrays(arrays: Sequence[np.ndarray], rates: Sequence[Optional[float]], *, name: str = "trial") -> np.ndarray:
+def fuse_arrays(arrays: Sequence[np.ndarray], rates: Sequence[float | None], *, name: str = "trial") -> np.ndarray:
     """Raw fusion: resample every stream onto the slowest stream's frames, concatenate channels."""
     if len(arrays) == 1:
         return arrays[0]
@@ -315,10 +323,12 @@ def fuse_raw(streams: Sequence[Trial]) -> Trial:
     k = int(np.argmin([s.sample_rate for s in streams]))
     names = tuple(f"{s.sensing or f's{i}'}/{c}" for i, s in enumerate(streams) for c in s.channels)
     base = streams[k]
-    return base.replace(data=data, channels=names, sensing="+".join(s.sensing or f"s{i}" for i, s in enumerate(streams)))
+    sensing = "+".join(s.sensing or f"s{i}" for i, s in enumerate(streams))
+    return base.replace(data=data, channels=names, sensing=sensing)
 
 
 def raw_frames(p: Prepared) -> np.ndarray:
+    """The raw representation's frames of one prepared trial (its streams fused, :func:`fuse_arrays`)."""
     return fuse_arrays(p.arrays, [s.sample_rate for s in p.layout], name=f"trial '{p.trial_id}'")
 
 
@@ -329,8 +339,12 @@ def summary_features(prepared: Sequence[Prepared], early: float = 0.35, late: fl
     return blocks[0] if n_streams == 1 else np.hstack(blocks)
 
 
-def feature_names(layout: Sequence[StreamLayout], representation: str) -> List[str]:
-    names: List[str] = []
+def feature_names(layout: Sequence[StreamLayout], representation: str) -> list[str]:
+    """Feature names of a representation ("summary": xi's, else the channels) over the streams.
+
+    With several streams each name is prefixed with its stream's sensing ("<sensing>/<channel>").
+    """
+    names: list[str] = []
     multi = len(layout) > 1
     for i, s in enumerate(layout):
         chans = s.channels if s.channels is not None else tuple(f"ch{j}" for j in range(s.n_channels))

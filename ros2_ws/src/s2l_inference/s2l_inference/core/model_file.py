@@ -30,8 +30,9 @@ import hashlib
 import json
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Dict, Mapping, Tuple, Union
+from typing import Any
 
 import numpy as np
 
@@ -49,7 +50,7 @@ def _array_digest(a: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def write_model_file(state: Mapping[str, Any], path: Union[str, Path]) -> Path:
+def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
     """Write a readout's state (:meth:`Readout.state`) as a model file, atomically.
 
     The state's metadata is stored as it is, plus the format name and version, the library
@@ -93,7 +94,7 @@ def write_model_file(state: Mapping[str, Any], path: Union[str, Path]) -> Path:
     return path
 
 
-def read_model_file(path: Union[str, Path]) -> Tuple[Dict[str, np.ndarray], Dict[str, Any]]:
+def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a model file and verify its format, version and checksums.
 
     Args:

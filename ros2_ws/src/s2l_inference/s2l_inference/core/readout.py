@@ -1,5 +1,6 @@
-"""The linear readout: z-score, prepend a bias, Moore-Penrose pseudoinverse (paper eq.
-``eq-readout-training``), optionally ridge-regularised.
+"""The linear readout: z-score, prepend a bias, Moore-Penrose pseudoinverse.
+
+That is the paper's eq. ``eq-readout-training``, optionally ridge-regularised.
 
 Conventions (docs/readout.md has the derivation):
 
@@ -31,20 +32,35 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
 from ._version import __version__
 from .errors import (
-    InsufficientDataError, ModelCompatibilityError, ModelFileError, NotFittedError, S2LConfigError, S2LDataError,
+    InsufficientDataError,
+    ModelCompatibilityError,
+    ModelFileError,
+    NotFittedError,
+    S2LConfigError,
+    S2LDataError,
 )
 from .features import (
-    N_SUMMARY, Prepared, StreamLayout, describe_channel_mismatch, feature_names, layout_mismatch, prepare,
-    prepare_one, raw_frames, segment_lengths, summary_features,
+    N_SUMMARY,
+    Prepared,
+    StreamLayout,
+    describe_channel_mismatch,
+    feature_names,
+    layout_mismatch,
+    prepare,
+    prepare_one,
+    raw_frames,
+    segment_lengths,
+    summary_features,
 )
 from .model_file import read_model_file, write_model_file
 from .targets import Decoding, TargetScheme, as_scheme
@@ -70,10 +86,11 @@ class LinearParams:
     coef: np.ndarray     # (1 + D, k)
 
     def predict(self, f: np.ndarray) -> np.ndarray:
+        """Outputs of feature rows ``f`` (N, D) -> (N, k), or of one row (D,) -> (k,)."""
         return self.coef[0] + ((f - self.mean) / self.scale) @ self.coef[1:]
 
 
-def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Apply the constant-feature rule -> (scale, active)."""
     active = std > CONSTANT_RTOL * maxabs
     return np.where(active, std, 1.0), active
@@ -97,10 +114,13 @@ def check_ridge(ridge: float) -> float:
     return r
 
 
-def pinv_rcond(shape: Tuple[int, int]) -> float:
-    """Relative singular-value cut-off of the pseudoinverse: ``max(M, N) * eps`` (MATLAB's
-    ``pinv`` default and numpy's ``rtol=None``); numpy's legacy 1e-15 is too close to the
-    rounding level of exactly collinear columns such as xi's drift = late mean - early mean."""
+def pinv_rcond(shape: tuple[int, int]) -> float:
+    """Relative singular-value cut-off of the pseudoinverse: ``max(M, N) * eps``.
+
+    That is MATLAB's ``pinv`` default and numpy's ``rtol=None``; numpy's legacy 1e-15 is too
+    close to the rounding level of exactly collinear columns such as xi's drift = late mean -
+    early mean.
+    """
     return max(shape) * np.finfo(np.float64).eps
 
 
@@ -154,11 +174,13 @@ class RawStats:
     scatter: np.ndarray  # (N, D, D) centred scatter sum_t (x_t - mean)(x_t - mean)^T
     maxabs: np.ndarray   # (N, D) largest |x| per feature
 
-    def take(self, idx: np.ndarray) -> "RawStats":
+    def take(self, idx: np.ndarray) -> RawStats:
+        """The statistics of the trials ``idx`` (a fold's training trials)."""
         return RawStats(self.n[idx], self.mean[idx], self.scatter[idx], self.maxabs[idx])
 
 
 def raw_stats(frames: Sequence[np.ndarray]) -> RawStats:
+    """The sufficient statistics of each trial's raw frames (T_i, D)."""
     shapes = {f.shape for f in frames}
     if len(shapes) == 1:  # one batched pass for equal-length windows (the usual case)
         X = np.stack(frames)
@@ -170,7 +192,10 @@ def raw_stats(frames: Sequence[np.ndarray]) -> RawStats:
     for f in frames:
         mu = f.mean(axis=0)
         fc = f - mu
-        n.append(f.shape[0]); mus.append(mu); Ss.append(fc.T @ fc); mx.append(np.abs(f).max(axis=0))
+        n.append(f.shape[0])
+        mus.append(mu)
+        Ss.append(fc.T @ fc)
+        mx.append(np.abs(f).max(axis=0))
     return RawStats(np.array(n, dtype=np.int64), np.array(mus), np.array(Ss), np.array(mx))
 
 
@@ -259,24 +284,27 @@ class Readout:
         segment_lengths(1000, early, late)  # validates the fractions
         self.early = float(early)
         self.late = float(late)
-        self._params: Optional[LinearParams] = None
-        self.layout: Tuple[StreamLayout, ...] = ()
-        self.n_frames: Optional[Tuple[int, ...]] = None
-        self.window: Optional[WindowSpec] = None
-        self.scheme: Optional[TargetScheme] = None
-        self.train_targets: Optional[np.ndarray] = None
-        self.train_trial_ids: List[str] = []
+        self._params: LinearParams | None = None
+        self.layout: tuple[StreamLayout, ...] = ()
+        self.n_frames: tuple[int, ...] | None = None
+        self.window: WindowSpec | None = None
+        self.scheme: TargetScheme | None = None
+        self.train_targets: np.ndarray | None = None
+        self.train_trial_ids: list[str] = []
         self.train_data_sha256: str = ""
         self.created_utc: str = ""
         self.library_version: str = __version__
-        self.metadata: Dict[str, Any] = {}   # the JSON metadata after Readout.load
+        self.metadata: dict[str, Any] = {}   # the JSON metadata after Readout.load
 
     # -- fitting ---------------------------------------------------------------------------
 
-    def fit(self, trials: Sequence[Any], targets: Any, *, trial_ids: Optional[Sequence[str]] = None,
-            scheme: Optional[Any] = None, window: Optional[WindowSpec] = None) -> "Readout":
-        """Fit on ``trials`` (list of (T, C) arrays, :class:`Trial` s, or tuples of Trials for
-        fused streams) and ``targets`` (N, k). ``scheme`` (optional) is stored for decoding."""
+    def fit(self, trials: Sequence[Any], targets: Any, *, trial_ids: Sequence[str] | None = None,
+            scheme: Any | None = None, window: WindowSpec | None = None) -> Readout:
+        """Fit on ``trials`` and ``targets`` (N, k); returns the readout itself.
+
+        ``trials`` is a list of (T, C) arrays, :class:`Trial` s, or tuples of Trials for fused
+        streams. ``scheme`` (optional) is stored for decoding.
+        """
         prep = prepare(trials, what="training trials")
         n = len(prep)
         if n < 2:
@@ -286,7 +314,8 @@ class Readout:
         if scheme is not None:
             scheme = as_scheme(scheme)
             if scheme.dim != Y.shape[1]:
-                raise S2LConfigError(f"scheme '{scheme.name}' has {scheme.dim}-D targets but targets are {Y.shape[1]}-D")
+                raise S2LConfigError(f"scheme '{scheme.name}' has {scheme.dim}-D targets but targets are "
+                                     f"{Y.shape[1]}-D")
         self._params = self._fit_prepared(prep, Y)
         self.layout = prep[0].layout
         lengths = {p.n_frames for p in prep}
@@ -307,8 +336,8 @@ class Readout:
         self.library_version = __version__
         return self
 
-    def fit_labels(self, trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
-                   **kw: Any) -> "Readout":
+    def fit_labels(self, trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
+                   **kw: Any) -> Readout:
         """Fit from class labels; ``labels=None`` takes each Trial's ``label``."""
         scheme = as_scheme(targets_by_label)
         prep = prepare(trials, what="training trials")
@@ -326,36 +355,44 @@ class Readout:
 
     @property
     def is_fitted(self) -> bool:
+        """Whether the readout has been fitted or loaded."""
         return self._params is not None
 
     @property
     def params(self) -> LinearParams:
+        """The fitted parameters; NotFittedError before fit() or load()."""
         if self._params is None:
             raise NotFittedError("this Readout is not fitted; call fit() or Readout.load() first")
         return self._params
 
     @property
     def coef_(self) -> np.ndarray:
+        """(1 + D, k): row 0 is the bias, the rest the weights of the z-scored features."""
         return self.params.coef
 
     @property
     def bias_(self) -> np.ndarray:
+        """(k,): the bias, ``coef_[0]``."""
         return self.params.coef[0]
 
     @property
     def weights_(self) -> np.ndarray:
+        """(D, k): the weights, ``coef_[1:]``."""
         return self.params.coef[1:]
 
     @property
     def n_features(self) -> int:
+        """D, the number of features."""
         return int(self.params.mean.size)
 
     @property
     def n_outputs(self) -> int:
+        """k, the dimension of the outputs (the targets)."""
         return int(self.params.coef.shape[1])
 
     @property
-    def channels(self) -> Optional[List[str]]:
+    def channels(self) -> list[str] | None:
+        """The trained channel names ("<sensing>/<channel>" for several streams); None if unknown."""
         if any(s.channels is None for s in self.layout):
             return None
         if len(self.layout) == 1:
@@ -363,12 +400,14 @@ class Readout:
         return [f"{s.sensing or f's{i}'}/{c}" for i, s in enumerate(self.layout) for c in s.channels]
 
     @property
-    def sample_rate(self) -> Optional[float]:
+    def sample_rate(self) -> float | None:
+        """The trained sample rate (several streams: the slowest); None if unknown."""
         rates = [s.sample_rate for s in self.layout]
         return rates[0] if len(rates) == 1 else (min(rates) if None not in rates else None)
 
     @property
-    def feature_names(self) -> List[str]:
+    def feature_names(self) -> list[str]:
+        """The D feature names (:func:`feature_names`)."""
         return feature_names(self.layout, self.representation)
 
     def _check_input(self, p: Prepared, i: int, check_length: bool) -> None:
@@ -384,7 +423,7 @@ class Readout:
 
     def features(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
         """Per-trial feature rows the readout is applied to: xi, or the mean raw frame."""
-        self.params
+        _ = self.params  # NotFittedError before fit()
         prep = prepare(trials, what="trials")
         for i, p in enumerate(prep):
             self._check_input(p, i, check_length)
@@ -407,23 +446,24 @@ class Readout:
         self._check_input(p, 0, check_length)
         return params.predict(self._features_prepared([p]))[0]
 
-    def decode(self, outputs: Any, candidates: Optional[Sequence[Any]] = None) -> Decoding:
+    def decode(self, outputs: Any, candidates: Sequence[Any] | None = None) -> Decoding:
         """Nearest-target decoding of ``outputs`` with the stored scheme."""
         if self.scheme is None:
             raise S2LConfigError("this readout has no target scheme; fit it with scheme=... or fit_labels()")
         return self.scheme.decode(outputs, candidates)
 
-    def predict_labels(self, trials: Sequence[Any], candidates: Optional[Sequence[Any]] = None,
+    def predict_labels(self, trials: Sequence[Any], candidates: Sequence[Any] | None = None,
                        **kw: Any) -> Decoding:
+        """:meth:`predict`, then :meth:`decode` among ``candidates`` (default: every label)."""
         return self.decode(self.predict(trials, **kw), candidates)
 
     # -- compatibility & files --------------------------------------------------------------
 
-    def check_compatible(self, channels: Optional[Sequence[str]] = None,
-                         sample_rate: Optional[Union[float, Sequence[float]]] = None,
-                         n_channels: Optional[int] = None) -> None:
+    def check_compatible(self, channels: Sequence[str] | None = None,
+                         sample_rate: float | Sequence[float] | None = None,
+                         n_channels: int | None = None) -> None:
         """Raise :class:`ModelCompatibilityError` naming every mismatch with a stream."""
-        self.params
+        _ = self.params  # NotFittedError before fit()
         problems = []
         mine = self.channels
         total = sum(s.n_channels for s in self.layout)
@@ -455,7 +495,7 @@ class Readout:
 
     # -- state export / import ---------------------------------------------------------------
 
-    def state(self) -> Dict[str, Any]:
+    def state(self) -> dict[str, Any]:
         """The fitted readout as plain data, the inverse of :meth:`from_state`.
 
         Returns:
@@ -474,7 +514,7 @@ class Readout:
             raise NotFittedError("an unfitted Readout has no state to save or export; call fit() first")
         p = self._params
         k = p.coef.shape[1]
-        arrays: Dict[str, np.ndarray] = {
+        arrays: dict[str, np.ndarray] = {
             "coef": np.array(p.coef, dtype="<f8"),
             "mean": np.array(p.mean, dtype="<f8"),
             "scale": np.array(p.scale, dtype="<f8"),
@@ -510,7 +550,7 @@ class Readout:
         return {"arrays": arrays, "metadata": metadata}
 
     @classmethod
-    def from_state(cls, state: Mapping[str, Any]) -> "Readout":
+    def from_state(cls, state: Mapping[str, Any]) -> Readout:
         """A fitted readout from :meth:`state`'s output (or a model file's arrays and metadata).
 
         Every array is checked against the metadata (shapes, finite weights, positive scales,
@@ -564,7 +604,7 @@ class Readout:
         ro.metadata = dict(meta)
         return ro
 
-    def save(self, path: Union[str, Path]) -> Path:
+    def save(self, path: str | Path) -> Path:
         """Write the readout's :meth:`state` as a model file (docs/readout.md), atomically.
 
         Args:
@@ -579,8 +619,8 @@ class Readout:
         return write_model_file(self.state(), path)
 
     @classmethod
-    def load(cls, path: Union[str, Path], *, channels: Optional[Sequence[str]] = None,
-             sample_rate: Optional[Union[float, Sequence[float]]] = None) -> "Readout":
+    def load(cls, path: str | Path, *, channels: Sequence[str] | None = None,
+             sample_rate: float | Sequence[float] | None = None) -> Readout:
         """Read a model file and, given ``channels`` / ``sample_rate``, check it fits the stream.
 
         Args:

@@ -11,14 +11,15 @@ and late fractions are fractions of the *window*) and the raw frame count withou
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any
 
 import numpy as np
 
 from .errors import S2LConfigError, S2LDataError, WindowError
 
-Label = Union[str, int]
+Label = str | int
 
 
 def round_half_up(x: float) -> int:
@@ -30,7 +31,7 @@ def round_half_up(x: float) -> int:
     return int(math.floor(x + 0.5 + 1e-9))
 
 
-def as_samples(x: Any, *, name: str = "trial", channels: Optional[Sequence[str]] = None) -> np.ndarray:
+def as_samples(x: Any, *, name: str = "trial", channels: Sequence[str] | None = None) -> np.ndarray:
     """Return ``x`` as a finite ``(T, C)`` float64 array or raise :class:`S2LDataError`.
 
     A 1-D input is one channel. Non-finite samples are rejected (with the position of the first
@@ -74,13 +75,16 @@ class WindowSpec:
             raise S2LConfigError(f"delay_s must be finite, got {self.delay_s!r}")
 
     def n_frames(self, sample_rate: float) -> int:
+        """Frames in the window at ``sample_rate``: ``round_half_up(window_s * sample_rate)``."""
         return round_half_up(self.window_s * sample_rate)
 
     def to_dict(self) -> dict:
+        """The window as plain data; the inverse of :meth:`from_dict`."""
         return {"window_s": float(self.window_s), "delay_s": float(self.delay_s)}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "WindowSpec":
+    def from_dict(cls, d: Mapping[str, Any]) -> WindowSpec:
+        """The window from :meth:`to_dict`'s output ("delay_s" optional, default 0)."""
         return cls(window_s=float(d["window_s"]), delay_s=float(d.get("delay_s", 0.0)))
 
 
@@ -97,14 +101,14 @@ class Trial:
 
     data: np.ndarray
     sample_rate: float
-    channels: Tuple[str, ...] = ()
+    channels: tuple[str, ...] = ()
     trial_id: str = ""
     sensing: str = ""
     container: str = ""
-    payload_mass_g: Optional[float] = None
-    label: Optional[Label] = None
+    payload_mass_g: float | None = None
+    label: Label | None = None
     shake_end_s: float = 0.0
-    window: Optional[WindowSpec] = None
+    window: WindowSpec | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -132,17 +136,21 @@ class Trial:
 
     @property
     def n_frames(self) -> int:
+        """T, the number of frames."""
         return int(self.data.shape[0])
 
     @property
     def n_channels(self) -> int:
+        """C, the number of channels."""
         return int(self.data.shape[1])
 
     @property
     def duration_s(self) -> float:
+        """The trial's length in seconds, T / sample_rate."""
         return self.n_frames / self.sample_rate
 
-    def replace(self, **changes: Any) -> "Trial":
+    def replace(self, **changes: Any) -> Trial:
+        """A copy with ``changes`` applied (validated again)."""
         return replace(self, **changes)
 
 

@@ -18,27 +18,28 @@ and ``bench/bench_readout.py`` to show the fast path is exact.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
 from .errors import InsufficientDataError, LabelError, S2LConfigError, S2LDataError
 from .features import Prepared, prepare, raw_frames, segment_lengths, summary_features
-from .readout import (
-    REPRESENTATIONS, check_ridge, fit_design, fit_raw_stats, normalisation, pinv_rcond, raw_stats,
-)
+from .readout import REPRESENTATIONS, check_ridge, fit_design, fit_raw_stats, normalisation, pinv_rcond, raw_stats
 from .targets import TargetScheme, as_scheme
 
 
 @dataclass(frozen=True, eq=False)
 class Fold:
+    """One fold: trial indices to train on and to test."""
+
     train: np.ndarray
     test: np.ndarray
 
 
-def _groups(labels: Sequence[str]) -> Dict[str, List[int]]:
-    g: Dict[str, List[int]] = {}
+def _groups(labels: Sequence[str]) -> dict[str, list[int]]:
+    g: dict[str, list[int]] = {}
     for i, l in enumerate(labels):
         g.setdefault(l, []).append(i)
     return g
@@ -50,7 +51,7 @@ def _complement(n: int, test: Sequence[int]) -> np.ndarray:
     return np.flatnonzero(mask)
 
 
-def balanced_folds(labels: Sequence[str]) -> List[Fold]:
+def balanced_folds(labels: Sequence[str]) -> list[Fold]:
     """Fold j tests the j-th trial of every class (classes with fewer trials sit out late folds)."""
     groups = _groups(labels)
     small = {l: len(g) for l, g in groups.items() if len(g) < 2}
@@ -66,24 +67,32 @@ def balanced_folds(labels: Sequence[str]) -> List[Fold]:
     return folds
 
 
-def loo_folds(n: int) -> List[Fold]:
+def loo_folds(n: int) -> list[Fold]:
+    """Leave-one-out: fold i tests trial i."""
     return [Fold(_complement(n, [i]), np.array([i])) for i in range(n)]
 
 
-def kfold_folds(n: int, k: int, seed: Optional[int] = None) -> List[Fold]:
+def kfold_folds(n: int, k: int, seed: int | None = None) -> list[Fold]:
+    """``k`` contiguous folds of ``n`` trials (2 <= k <= n), permuted first when ``seed`` is given."""
     if not (isinstance(k, (int, np.integer)) and 2 <= k <= n):
         raise S2LConfigError(f"k-fold needs 2 <= k <= number of trials ({n}), got k={k!r}")
     order = np.arange(n) if seed is None else np.random.default_rng(seed).permutation(n)
     return [Fold(_complement(n, part), np.sort(part)) for part in np.array_split(order, int(k))]
 
 
-def label_folds(labels: Sequence[str], train_labels: Sequence[str], test_labels: Sequence[str]) -> List[Fold]:
+def label_folds(labels: Sequence[str], train_labels: Sequence[str], test_labels: Sequence[str]) -> list[Fold]:
+    """Folds that train on the trials of ``train_labels`` and test those of ``test_labels``.
+
+    The test trials whose label is not trained on form one fold; a test trial whose label is also
+    trained on is left out of training in a fold of its own.
+    """
     train_set, test_set = set(train_labels), set(test_labels)
     present = set(labels)
     for nm, s in (("training", train_set), ("test", test_set)):
         absent = sorted(s - present)
         if absent:
-            raise InsufficientDataError(f"no trials with {nm} label(s) {absent}; check the labels or collect those trials")
+            raise InsufficientDataError(f"no trials with {nm} label(s) {absent}; check the labels or collect those "
+                                        "trials")
     train = np.array([i for i, l in enumerate(labels) if l in train_set])
     shared = [i for i, l in enumerate(labels) if l in test_set and l in train_set]
     unseen = [i for i, l in enumerate(labels) if l in test_set and l not in train_set]
@@ -99,11 +108,12 @@ def label_folds(labels: Sequence[str], train_labels: Sequence[str], test_labels:
 class Confusion:
     """Counts ``matrix[i, j]`` of trials with true label ``true_labels[i]`` decoded as ``pred_labels[j]``."""
 
-    true_labels: Tuple[str, ...]
-    pred_labels: Tuple[str, ...]
+    true_labels: tuple[str, ...]
+    pred_labels: tuple[str, ...]
     matrix: np.ndarray
 
     def format(self) -> str:
+        """The matrix as a text table (rows: true labels, columns: decoded labels)."""
         w = max(6, *(len(l) + 1 for l in self.true_labels + self.pred_labels))
         head = "true\\pred".ljust(w + 3) + "".join(l.rjust(w) for l in self.pred_labels)
         rows = [t.ljust(w + 3) + "".join(str(int(v)).rjust(w) for v in r)
@@ -113,6 +123,8 @@ class Confusion:
 
 @dataclass(frozen=True)
 class RegressionStat:
+    """Mean and std of one output component over the trials of one true label."""
+
     label: str
     true_value: float
     mean: float
@@ -122,6 +134,8 @@ class RegressionStat:
 
 @dataclass(frozen=True, eq=False)
 class CellAccuracy:
+    """Outputs rounded to the nearest cell, matched against the true offsets."""
+
     correct: int
     total: int
     cells: np.ndarray
@@ -129,14 +143,17 @@ class CellAccuracy:
 
     @property
     def accuracy(self) -> float:
+        """The fraction correct (NaN without trials)."""
         return self.correct / self.total if self.total else float("nan")
 
     @property
     def counts(self) -> str:
+        """The count as text, e.g. ``"7/12"``."""
         return f"{self.correct}/{self.total}"
 
     @property
     def chance(self) -> float:
+        """The chance level, 1 / number of cells."""
         return 1.0 / len(self.cells)
 
 
@@ -151,32 +168,36 @@ class ValidationResult:
     protocol: str
     representation: str
     scheme: TargetScheme
-    candidates: Tuple[str, ...]
+    candidates: tuple[str, ...]
     indices: np.ndarray
-    trial_ids: Tuple[str, ...]
-    labels: Tuple[str, ...]
+    trial_ids: tuple[str, ...]
+    labels: tuple[str, ...]
     outputs: np.ndarray
-    predicted: Tuple[str, ...]
+    predicted: tuple[str, ...]
     margins: np.ndarray
     distances: np.ndarray
     fold_of: np.ndarray
     n_folds: int
-    params: Dict[str, Any] = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
 
     @property
     def is_correct(self) -> np.ndarray:
+        """(N,) bool: the decoded label is the true one."""
         return np.array([p == t for p, t in zip(self.predicted, self.labels)], dtype=bool)
 
     @property
     def correct(self) -> int:
+        """The number of trials decoded right."""
         return int(self.is_correct.sum())
 
     @property
     def total(self) -> int:
+        """The number of tested trials."""
         return len(self.labels)
 
     @property
     def accuracy(self) -> float:
+        """The fraction decoded right (NaN without trials)."""
         return self.correct / self.total if self.total else float("nan")
 
     @property
@@ -186,6 +207,7 @@ class ValidationResult:
 
     @property
     def confusion(self) -> Confusion:
+        """The confusion matrix: true labels (in scheme order) by candidates."""
         true = tuple(l for l in self.scheme.labels if l in set(self.labels))
         pred = self.candidates
         m = np.zeros((len(true), len(pred)), dtype=np.int64)
@@ -195,9 +217,9 @@ class ValidationResult:
             m[ti[t], pi[p]] += 1
         return Confusion(true, pred, m)
 
-    def regression(self, component: int = 0, ddof: int = 0) -> Dict[str, RegressionStat]:
+    def regression(self, component: int = 0, ddof: int = 0) -> dict[str, RegressionStat]:
         """Mean +- std (``ddof``, default population) of output ``component`` per true label."""
-        out: Dict[str, RegressionStat] = {}
+        out: dict[str, RegressionStat] = {}
         y = self.outputs[:, component]
         lab = np.array(self.labels)
         for l in self.scheme.labels:
@@ -208,10 +230,15 @@ class ValidationResult:
                 out[l] = RegressionStat(l, float(self.scheme.vector(l)[component]), float(v.mean()), sd, int(v.size))
         return out
 
-    def exact_cell_accuracy(self, cells: Optional[Sequence[float]] = None, component: int = 0) -> CellAccuracy:
-        """Round output ``component`` to the nearest cell (default the integer grid -4..+4; ties go
-        to the lower cell) and count matches with the true offset."""
-        c = np.arange(-4, 5, dtype=np.float64) if cells is None else np.sort(np.asarray(cells, dtype=np.float64).ravel())
+    def exact_cell_accuracy(self, cells: Sequence[float] | None = None, component: int = 0) -> CellAccuracy:
+        """Round output ``component`` to the nearest cell and count matches with the true offset.
+
+        ``cells`` defaults to the integer grid -4..+4; ties go to the lower cell.
+        """
+        if cells is None:
+            c = np.arange(-4, 5, dtype=np.float64)
+        else:
+            c = np.sort(np.asarray(cells, dtype=np.float64).ravel())
         if c.size == 0:
             raise S2LConfigError("exact-cell accuracy needs at least one cell")
         truth = np.array([self.scheme.vector(l)[component] for l in self.labels])
@@ -222,7 +249,7 @@ class ValidationResult:
         pred = c[np.argmin(np.abs(y[:, None] - c[None, :]), axis=1)]
         return CellAccuracy(int((pred == truth).sum()), int(truth.size), c, pred)
 
-    def to_dict(self) -> Dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-friendly summary (per-trial rows included)."""
         conf = self.confusion
         return {
@@ -248,7 +275,7 @@ class ValidationResult:
 # ----------------------------------------------------------------------------------------------
 
 
-def _zscore_literal(X: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _zscore_literal(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     mean = X.mean(axis=0)
     scale, active = normalisation(mean, X.std(axis=0), np.abs(X).max(axis=0))
     return mean, scale, active
@@ -287,11 +314,11 @@ def naive_fold_outputs(train: Sequence[Prepared], Y: np.ndarray, test: Sequence[
     return np.array(out)
 
 
-def cross_validate(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
+def cross_validate(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
                    folds: Sequence[Fold], *, representation: str = "summary",
-                   candidates: Optional[Sequence[Any]] = None, ridge: float = 0.0,
+                   candidates: Sequence[Any] | None = None, ridge: float = 0.0,
                    early: float = 0.35, late: float = 0.35, engine: str = "fast",
-                   protocol: str = "custom", _prepared: Optional[Tuple[List[Prepared], List[str]]] = None,
+                   protocol: str = "custom", _prepared: tuple[list[Prepared], list[str]] | None = None,
                    ) -> ValidationResult:
     """Run explicit folds. Each fold trains a readout on ``fold.train`` and predicts ``fold.test``."""
     if representation not in REPRESENTATIONS:
@@ -345,8 +372,8 @@ def cross_validate(trials: Sequence[Any], labels: Optional[Sequence[Any]], targe
     )
 
 
-def _prepare_labelled(trials: Sequence[Any], labels: Optional[Sequence[Any]],
-                      scheme: TargetScheme) -> Tuple[List[Prepared], List[str]]:
+def _prepare_labelled(trials: Sequence[Any], labels: Sequence[Any] | None,
+                      scheme: TargetScheme) -> tuple[list[Prepared], list[str]]:
     prep = prepare(trials, what="trials")
     if labels is None:
         labels = [p.label for p in prep]
@@ -358,8 +385,8 @@ def _prepare_labelled(trials: Sequence[Any], labels: Optional[Sequence[Any]],
     return prep, scheme.resolve_all(labels)
 
 
-def balanced_loo(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
-                 representation: str = "summary", candidates: Optional[Sequence[Any]] = None,
+def balanced_loo(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
+                 representation: str = "summary", candidates: Sequence[Any] | None = None,
                  **kw: Any) -> ValidationResult:
     """The paper's balanced leave-one-trial-per-group validation (Task I)."""
     scheme = as_scheme(targets_by_label)
@@ -368,8 +395,8 @@ def balanced_loo(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets
                           candidates=candidates, protocol="balanced_loo", _prepared=(prep, canon), **kw)
 
 
-def leave_one_out(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
-                  representation: str = "summary", candidates: Optional[Sequence[Any]] = None,
+def leave_one_out(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
+                  representation: str = "summary", candidates: Sequence[Any] | None = None,
                   **kw: Any) -> ValidationResult:
     """Plain leave-one-out (Task II C/D)."""
     scheme = as_scheme(targets_by_label)
@@ -380,9 +407,9 @@ def leave_one_out(trials: Sequence[Any], labels: Optional[Sequence[Any]], target
                           candidates=candidates, protocol="leave_one_out", _prepared=(prep, canon), **kw)
 
 
-def kfold(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
-          representation: str = "summary", candidates: Optional[Sequence[Any]] = None, k: int = 5,
-          seed: Optional[int] = None, **kw: Any) -> ValidationResult:
+def kfold(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
+          representation: str = "summary", candidates: Sequence[Any] | None = None, k: int = 5,
+          seed: int | None = None, **kw: Any) -> ValidationResult:
     """k-fold cross-validation (contiguous folds; shuffled first when ``seed`` is given)."""
     scheme = as_scheme(targets_by_label)
     prep, canon = _prepare_labelled(trials, labels, scheme)
@@ -390,12 +417,14 @@ def kfold(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_lab
                           candidates=candidates, protocol=f"kfold(k={k})", _prepared=(prep, canon), **kw)
 
 
-def train_test_by_label(trials: Sequence[Any], labels: Optional[Sequence[Any]], targets_by_label: Any,
+def train_test_by_label(trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
                         train_labels: Sequence[Any], test_labels: Sequence[Any],
-                        representation: str = "summary", candidates: Optional[Sequence[Any]] = None,
+                        representation: str = "summary", candidates: Sequence[Any] | None = None,
                         **kw: Any) -> ValidationResult:
-    """Train on trials with ``train_labels``, test on trials with ``test_labels``
-    (e.g. Figure 6A: train -3,-1,+1,+3, test -2,+2)."""
+    """Train on trials with ``train_labels``, test on trials with ``test_labels``.
+
+    For example Figure 6A: train -3,-1,+1,+3, test -2,+2.
+    """
     scheme = as_scheme(targets_by_label)
     prep, canon = _prepare_labelled(trials, labels, scheme)
     tr, te = scheme.resolve_all(train_labels), scheme.resolve_all(test_labels)

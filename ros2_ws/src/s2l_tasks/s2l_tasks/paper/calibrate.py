@@ -31,16 +31,19 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec
 
-from .targets import PAPER_TASK1, PAPER_TILT as TILT_TARGETS
-from .targets import TUNING_SEED_MIN as TUNING_SEED_BASE  # tuning dataset seeds are >= this
+from .targets import (
+    PAPER_TASK1,
+    PAPER_TILT as TILT_TARGETS,
+    TUNING_SEED_MIN as TUNING_SEED_BASE,  # tuning dataset seeds are >= this
+)
 
 PER_CLASS = {"bending": 20, "camera": 12}
 

@@ -28,8 +28,9 @@ import platform
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Dict, Optional, Sequence
+from typing import Any
 
 from s2l_common.plain import jsonable
 
@@ -42,15 +43,15 @@ from .report import summary_table, write_readme
 from .seed_sets import DEFAULT_SEED_SETS, MAX_SEED_SET, SEED_SET_STRIDE, TUNING_SEEDS_TEXT, check_seed_sets
 
 
-def _sources(seed_sets: Sequence[int], bag_sets: int) -> Dict[int, str]:
+def _sources(seed_sets: Sequence[int], bag_sets: int) -> dict[int, str]:
     """Seed set -> "bags" for the first ``bag_sets`` seed sets, "memory" for the others."""
     if bag_sets < 0:
         raise ValueError(f"--bag-sets must be >= 0, got {bag_sets}")
     return {s: ("bags" if i < bag_sets else "memory") for i, s in enumerate(seed_sets)}
 
 
-def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, keep_data: Optional[Path] = None,
-        progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1) -> Dict[str, Any]:
+def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, keep_data: Path | None = None,
+        progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1) -> dict[str, Any]:
     """The whole report into ``out``; returns everything that results.json holds."""
     t0 = time.perf_counter()
     seed_sets = check_seed_sets(seed_sets)
@@ -74,7 +75,7 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, ke
         log(f"start: {'quick' if quick else 'full'} run, evaluation seed sets {seed_sets} "
             f"(bags: {[s for s in seed_sets if sources[s] == 'bags']}), tuning seeds {TUNING_SEEDS_TEXT}, "
             f"bags in {workdir}")
-        res: Dict[str, Any] = {"quick": quick, "seed_sets": seed_sets, "tuning_seeds": TUNING_SEEDS_TEXT,
+        res: dict[str, Any] = {"quick": quick, "seed_sets": seed_sets, "tuning_seeds": TUNING_SEEDS_TEXT,
                                "sources": {str(s): v for s, v in sources.items()}, "sets": {}}
         for ss in seed_sets:
             res["sets"][str(ss)] = run_seed_set(gen, ss, sources[ss], cfg)
@@ -98,7 +99,7 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, ke
     return res
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="s2l-paper", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, help="report folder (README.md, PNGs, results.json, datasets/)")
     ap.add_argument("--quick", action="store_true", help="few trials per dataset (a smoke test, seconds)")

@@ -23,13 +23,14 @@ from __future__ import annotations
 import shutil
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any
 
 import numpy as np
-from s2l_common.labels import label_value
 
+from s2l_common.labels import label_value
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_drivers.sim.dataset import dataset_meta, dataset_specs, generate_bag, trial_id
 from s2l_drivers.sim.params import SimParams
@@ -52,20 +53,20 @@ class Dataset:
     seed_set: int
     arm: str
     container: str
-    masses_g: List[float]
-    positions: Optional[List[str]]
+    masses_g: list[float]
+    positions: list[str] | None
     trials_per_position: int
     seed: int
-    sensors: List[str]
-    timing: Dict[str, float] = field(default_factory=dict)
+    sensors: list[str]
+    timing: dict[str, float] = field(default_factory=dict)
     purpose: str = ""
     source: str = "bags"
-    path: Optional[Path] = None   # the bag folder (source "bags")
+    path: Path | None = None      # the bag folder (source "bags")
     n_trials: int = 0
     seconds: float = 0.0
     size_mb: float = 0.0
 
-    def describe(self) -> Dict[str, Any]:
+    def describe(self) -> dict[str, Any]:
         """JSON-friendly description (results.json; without the bag's temporary path)."""
         return {k: v for k, v in vars(self).items() if k != "path"}
 
@@ -75,11 +76,11 @@ class _Recording:
     """The in-memory equivalent of one bag: per trial its whole recorded ringdown per stream."""
 
     params: Any
-    trial_ids: List[str]
-    specs: List[Any]
-    streams: Dict[str, List[np.ndarray]]   # sensing -> per trial (samples SHAKE_END..WINDOW_END, C)
-    rates: Dict[str, float]
-    channels: Dict[str, tuple]
+    trial_ids: list[str]
+    specs: list[Any]
+    streams: dict[str, list[np.ndarray]]   # sensing -> per trial (samples SHAKE_END..WINDOW_END, C)
+    rates: dict[str, float]
+    channels: dict[str, tuple]
 
 
 class Generator:
@@ -91,8 +92,8 @@ class Generator:
         self.outdir = outdir
         self.progress = progress
         self.log = log or (lambda msg: None)
-        self.datasets: List[Dataset] = []
-        self._memory: Dict[str, _Recording] = {}
+        self.datasets: list[Dataset] = []
+        self._memory: dict[str, _Recording] = {}
         (outdir / "datasets").mkdir(parents=True, exist_ok=True)
 
     # ------------------------------------------------------------------ make
@@ -143,9 +144,9 @@ class Generator:
 
         rec = _Recording(p, [], list(specs), {}, {}, {})
         sensings = [s for s, sensor in (("bending", "gauges"), ("camera", "markers")) if sensor in ds.sensors]
-        cuts: Dict[str, List[np.ndarray]] = {s: [] for s in sensings}
-        frame_steps: List[np.ndarray] = []
-        frame_index: List[np.ndarray] = []
+        cuts: dict[str, list[np.ndarray]] = {s: [] for s in sensings}
+        frame_steps: list[np.ndarray] = []
+        frame_index: list[np.ndarray] = []
         with BatchSimulator(p, ds.container) as sim:
             for tr in sim.iter_simulate(specs, seed=ds.seed, progress=bar.update if bar else None,
                                         sensors=tuple(ds.sensors)):
@@ -171,7 +172,7 @@ class Generator:
         (self.outdir / "datasets" / f"{ds.name}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
     # ------------------------------------------------------------------ load
-    def load(self, datasets: Sequence[Dataset], sensing: str, window_s: Optional[float]) -> Extraction:
+    def load(self, datasets: Sequence[Dataset], sensing: str, window_s: float | None) -> Extraction:
         """The trials of ``datasets`` (in order) cut like :func:`load_trials` does: a ``window_s``
         window from SHAKE_END, or (``None``) the whole recorded ringdown."""
         sources = {d.source for d in datasets}
@@ -213,19 +214,19 @@ def _ringdown(tr, sensing: str) -> np.ndarray:
 
 
 def memory_trials(recordings: Sequence[_Recording], names: Sequence[str], sensing: str,
-                  window_s: Optional[float]) -> Extraction:
+                  window_s: float | None) -> Extraction:
     """Trials of in-memory recordings, as :func:`load_trials` would cut their bags (same window
     rule, channels, rates, labels; trial ids shared by several recordings qualified with the
     recording's name, like a bag's folder name)."""
     if sensing not in ("bending", "camera"):
         raise S2LConfigError(f"the in-memory source has sensing bending or camera, got {sensing!r}")
     window = None if window_s is None else WindowSpec(float(window_s), 0.0)
-    seen: Dict[str, int] = {}
+    seen: dict[str, int] = {}
     for r in recordings:
         for t in r.trial_ids:
             seen[t] = seen.get(t, 0) + 1
-    trials: List[Trial] = []
-    records: List[Dict[str, Any]] = []
+    trials: list[Trial] = []
+    records: list[dict[str, Any]] = []
     for rec, name in zip(recordings, names):
         if sensing not in rec.streams:
             raise S2LConfigError(f"dataset {name} has no {sensing} stream; simulate its sensor")

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -22,8 +23,16 @@ from s2l_drivers.sim.params import SimParamError, SimParams, TrialSpec
 from s2l_drivers.sim.physics import static_tilt_deg
 from s2l_drivers.sim.stepper import RigSim
 from s2l_inference.core import (
-    Readout, Trial, balanced_loo, bar_scheme, leave_one_out, pls_raw, pls_summary, spectral_fisher_ratio,
-    train_test_by_label, window_sweep,
+    Readout,
+    Trial,
+    balanced_loo,
+    bar_scheme,
+    leave_one_out,
+    pls_raw,
+    pls_summary,
+    spectral_fisher_ratio,
+    train_test_by_label,
+    window_sweep,
 )
 
 from .datasets import Dataset, Generator
@@ -57,7 +66,7 @@ class RunLog:
 
     def reset(self) -> None:
         self.t0 = time.perf_counter()
-        self.lines: List[str] = []
+        self.lines: list[str] = []
 
     def __call__(self, msg: str) -> None:
         line = f"[{time.perf_counter() - self.t0:6.1f} s] {msg}"
@@ -69,20 +78,20 @@ class RunLog:
 log = RunLog()
 
 
-def _dataset(ss: int, key: str, source: str, arm: str, container: str, masses: List[float],
-             positions: Optional[List[str]], n: int, sensors: List[str], purpose: str,
-             timing: Optional[Dict[str, float]] = None) -> Dataset:
+def _dataset(ss: int, key: str, source: str, arm: str, container: str, masses: list[float],
+             positions: list[str] | None, n: int, sensors: list[str], purpose: str,
+             timing: dict[str, float] | None = None) -> Dataset:
     """A dataset of seed set ``ss``, named ``s<ss>_<key>``, seeded by the seed-set mapping."""
     return Dataset(f"s{ss}_{key}", key, ss, arm, container, masses, positions, n, dataset_seed(ss, key),
                    sensors, dict(timing or {}), purpose, source)
 
 
 def task1(gen: Generator, ss: int, source: str, masses: Sequence[float],
-          per_class: Dict[str, int]) -> Dict[str, Any]:
+          per_class: dict[str, int]) -> dict[str, Any]:
     """Cross container, balanced LOO, bending (4-module arm, 12 gauges) and camera (3-module arm,
     19 markers), raw readout as in the paper (summary reported too); confusion and J_m(f) /
     A_m of every dataset."""
-    out: Dict[str, Any] = {"rows": [], "confusion": {}, "fisher": {}}
+    out: dict[str, Any] = {"rows": [], "confusion": {}, "fisher": {}}
     for sensing, arm, sensors in (("bending", "bending", ["gauges"]), ("camera", "camera", ["markers"])):
         for m in masses:
             ds = gen.make(_dataset(ss, f"task1_{sensing}_{m:g}g", source, arm, "cross", [m], None,
@@ -108,7 +117,7 @@ def task1(gen: Generator, ss: int, source: str, masses: Sequence[float],
     return out
 
 
-def _ybar_rows(res) -> List[Dict[str, Any]]:
+def _ybar_rows(res) -> list[dict[str, Any]]:
     return [{"trial_id": t, "label": l, "ybar": float(o[0]), "predicted": p}
             for t, l, o, p in zip(res.trial_ids, res.labels, res.outputs, res.predicted)]
 
@@ -118,7 +127,7 @@ def _sign_correct(res) -> int:
     return int((np.sign(res.outputs[:, 0]) == np.sign(truth)).sum())
 
 
-def _protocol_summary(res) -> Dict[str, Any]:
+def _protocol_summary(res) -> dict[str, Any]:
     reg = res.regression()
     return {"counts": res.counts, "correct": res.correct, "total": res.total,
             "sign_correct": _sign_correct(res),
@@ -138,10 +147,10 @@ def _separation(scores: np.ndarray, y: np.ndarray) -> float:
     return sb / sw if sw > 0 else float("inf")
 
 
-def task2(gen: Generator, ss: int, source: str, n: int) -> Dict[str, Any]:
+def task2(gen: Generator, ss: int, source: str, n: int) -> dict[str, Any]:
     """Bar, 60 g: LOO at +-2 and at +-3 (12 trials each), raw vs summary; interpolation (train +-3,
     test +-2 and +-3); PLS of raw vs summary on all 24 trials."""
-    out: Dict[str, Any] = {}
+    out: dict[str, Any] = {}
     ds2 = gen.make(_dataset(ss, "task2_pm2", source, "bending", "bar", [BAR_MASS_G], ["-2", "+2"], n,
                             ["gauges"], "Task II C: o = +-2, LOO"))
     ds3 = gen.make(_dataset(ss, "task2_pm3", source, "bending", "bar", [BAR_MASS_G], ["-3", "+3"], n,
@@ -166,7 +175,7 @@ def task2(gen: Generator, ss: int, source: str, n: int) -> Dict[str, Any]:
     return out
 
 
-def bar_signal_diagnosis() -> Dict[str, float]:
+def bar_signal_diagnosis() -> dict[str, float]:
     """How large the bar's COM cue is in the simulator: the ideal rig's (noise-free, nominal)
     window-mean gauge shift for one cell (+2 -> +3) and for the side (-2 -> +2), against the
     per-trial gauge offset spread of the variability model. A physics diagnostic on the
@@ -181,7 +190,7 @@ def bar_signal_diagnosis() -> Dict[str, float]:
             "drift_v_per_s": float(p.variability.gauge_drift_v_per_s)}
 
 
-def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Dict[str, Any]:
+def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> dict[str, Any]:
     """Train on o = +-3 (n_train each), test o = +4 (n_test), decoding over all nine cells; the live
     demo with this seed set's readout."""
     tr = gen.make(_dataset(ss, "task3_train", source, "bending", "bar", [BAR_MASS_G], ["-3", "+3"], n_train,
@@ -189,7 +198,7 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
     te = gen.make(_dataset(ss, "task3_test", source, "bending", "bar", [BAR_MASS_G], ["+4"], n_test,
                            ["gauges"], "Task III test: o = +4 (unseen)"))
     ex = gen.load([tr, te], "bending", 3.0)
-    out: Dict[str, Any] = {}
+    out: dict[str, Any] = {}
     for rep in ("summary", "raw"):
         res = train_test_by_label(ex.trials, None, "bar", ["-3", "+3"], ["+4"], representation=rep,
                                   candidates=BAR_ALL)
@@ -211,7 +220,7 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
     return out
 
 
-def static_tilts(regrasp_cells: float) -> Dict[str, Any]:
+def static_tilts(regrasp_cells: float) -> dict[str, Any]:
     """Static-equilibrium tilt of the nominal rig (``physics.static_tilt_deg``): 60 g at o = +4 with
     the grasp at the bar's centre, and after moving the grasp ``regrasp_cells`` (signed, the
     demo's direction). A regrasp away from the payload leaves it at o = 4 - regrasp_cells; when
@@ -229,7 +238,7 @@ def static_tilts(regrasp_cells: float) -> Dict[str, Any]:
             "static_note": note}
 
 
-def live_demo(readout: Readout, seed: int) -> Dict[str, Any]:
+def live_demo(readout: Readout, seed: int) -> dict[str, Any]:
     """The Task III demo on the step-wise simulator: 60 g at o=+4, grasp at the bar's centre,
     shake, infer o with the readout, release, regrasp ``regrasp_cells`` toward the inferred side;
     the settled tilt before and after, and the static tilt of that regrasp (batch)."""
@@ -269,14 +278,14 @@ def live_demo(readout: Readout, seed: int) -> Dict[str, Any]:
             **static_tilts(direction * p.regrasp_cells)}
 
 
-def fig6a(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Dict[str, Any]:
+def fig6a(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> dict[str, Any]:
     """Regression: train o = -3, -1, +1, +3, test o = +-2; exact-cell accuracy over -3..+3."""
     tr = gen.make(_dataset(ss, "fig6a_train", source, "bending", "bar", [BAR_MASS_G], ["-3", "-1", "+1", "+3"],
                            n_train, ["gauges"], "Fig. 6A training: o = -3, -1, +1, +3"))
     te = gen.make(_dataset(ss, "fig6a_test", source, "bending", "bar", [BAR_MASS_G], ["-2", "+2"], n_test,
                            ["gauges"], "Fig. 6A test: o = +-2"))
     ex = gen.load([tr, te], "bending", 3.0)
-    out: Dict[str, Any] = {}
+    out: dict[str, Any] = {}
     for rep in ("summary", "raw"):
         res = train_test_by_label(ex.trials, None, "bar", ["-3", "-1", "+1", "+3"], ["-2", "+2"],
                                   representation=rep)
@@ -292,11 +301,11 @@ def fig6a(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> Di
 
 
 def fig6b(gen: Generator, ss: int, source: str, n_bar: int, n_cross: int, windows: Sequence[float],
-          ringdown_s: float, with_cross: bool) -> Dict[str, Any]:
+          ringdown_s: float, with_cross: bool) -> dict[str, Any]:
     """Accuracy vs window length on datasets with a longer ringdown: bar LOO (o = +-2, +-3) raw and
     summary, and (full run) Task I bending 40 g balanced LOO raw."""
     timing = {"ringdown_s": ringdown_s, "window_s": ringdown_s}
-    out: Dict[str, Any] = {"windows": list(windows), "curves": {}}
+    out: dict[str, Any] = {"windows": list(windows), "curves": {}}
     bar = gen.make(_dataset(ss, "fig6b_bar", source, "bending", "bar", [BAR_MASS_G], TASK2_CANDIDATES, n_bar,
                             ["gauges"], f"Fig. 6B: o = +-2, +-3 with a {ringdown_s:g} s ringdown", timing))
     full = gen.load([bar], "bending", None)
@@ -317,10 +326,10 @@ def fig6b(gen: Generator, ss: int, source: str, n_bar: int, n_cross: int, window
     return out
 
 
-def run_seed_set(gen: Generator, ss: int, source: str, cfg: Dict[str, Any]) -> Dict[str, Any]:
+def run_seed_set(gen: Generator, ss: int, source: str, cfg: dict[str, Any]) -> dict[str, Any]:
     """Every experiment of the report on the datasets of one seed set."""
     log(f"seed set {ss} ({source}): dataset seeds {SEED_SET_STRIDE * ss + 1}..{SEED_SET_STRIDE * ss + 999}")
-    res: Dict[str, Any] = {"seed_set": ss, "source": source, "seeds": seed_table(ss)}
+    res: dict[str, Any] = {"seed_set": ss, "source": source, "seeds": seed_table(ss)}
     res["task1"] = task1(gen, ss, source, cfg["t1_masses"], cfg["per_class"])
     res["task2"] = task2(gen, ss, source, cfg["t2_n"])
     res["task3"] = task3(gen, ss, source, *cfg["t3"])
@@ -330,7 +339,7 @@ def run_seed_set(gen: Generator, ss: int, source: str, cfg: Dict[str, Any]) -> D
     return res
 
 
-def seed_set_results(res: Dict[str, Any]) -> List[Dict[str, Any]]:
+def seed_set_results(res: dict[str, Any]) -> list[dict[str, Any]]:
     """The per-seed-set results of a report (``res["sets"]``, one :func:`run_seed_set` result
     each), in seed-set order."""
     return [res["sets"][str(s)] for s in res["seed_sets"]]

@@ -7,8 +7,9 @@ Fig. 6A/6B).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Dict, List, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -31,12 +32,12 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
-def figures(res: Dict[str, Any], out: Path) -> Dict[str, str]:
+def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
     """The seven PNGs; returns {figure key: file name}."""
     plt = _plt()
     sets = seed_set_results(res)
     first = sets[0]
-    figs: Dict[str, str] = {}
+    figs: dict[str, str] = {}
     figs["task1_confusion"] = _fig_confusion(plt, first, out)
     figs["task1_fisher"] = _fig_fisher(plt, sets, out)
     figs["task2_outputs"] = _fig_task2_outputs(plt, first, out)
@@ -47,11 +48,11 @@ def figures(res: Dict[str, Any], out: Path) -> Dict[str, str]:
     return figs
 
 
-def _t1_masses(s: Dict[str, Any]) -> List[float]:
+def _t1_masses(s: dict[str, Any]) -> list[float]:
     return sorted({float(k.split("_")[1]) for k in s["task1"]["confusion"]}, reverse=True)
 
 
-def _fig_confusion(plt, s: Dict[str, Any], out: Path) -> str:
+def _fig_confusion(plt, s: dict[str, Any], out: Path) -> str:
     t1 = s["task1"]
     masses = _t1_masses(s)
     fig, axes = plt.subplots(2, len(masses), figsize=(2.7 * len(masses), 6.4), squeeze=False)
@@ -79,7 +80,7 @@ def _fig_confusion(plt, s: Dict[str, Any], out: Path) -> str:
     return _save(fig, out / "task1_confusion.png")
 
 
-def _fig_fisher(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
+def _fig_fisher(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     first = sets[0]
     masses = _t1_masses(first)
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
@@ -108,7 +109,7 @@ def _fig_fisher(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
     return _save(fig, out / "task1_fisher.png")
 
 
-def _fig_task2_outputs(plt, s: Dict[str, Any], out: Path) -> str:
+def _fig_task2_outputs(plt, s: dict[str, Any], out: Path) -> str:
     t2 = s["task2"]
     fig, axes = plt.subplots(3, 2, figsize=(8, 7.5), sharey=True)
     for i, (key, title) in enumerate((("pm2", "C: o = +-2, LOO"), ("pm3", "D: o = +-3, LOO"),
@@ -135,7 +136,7 @@ def _fig_task2_outputs(plt, s: Dict[str, Any], out: Path) -> str:
     return _save(fig, out / "task2_outputs.png")
 
 
-def _fig_pls(plt, s: Dict[str, Any], out: Path) -> str:
+def _fig_pls(plt, s: dict[str, Any], out: Path) -> str:
     pls = s["task2"]["pls"]
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
     y = np.asarray(pls["y"])
@@ -151,7 +152,7 @@ def _fig_pls(plt, s: Dict[str, Any], out: Path) -> str:
     return _save(fig, out / "task2_pls.png")
 
 
-def _fig_task3(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
+def _fig_task3(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), gridspec_kw={"width_ratios": [2, 1]})
     for k, s in enumerate(sets):
         rows = s["task3"]["summary"]["rows"]
@@ -180,7 +181,7 @@ def _fig_task3(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
     return _save(fig, out / "task3.png")
 
 
-def _fig6a(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
+def _fig6a(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     fig, ax = plt.subplots(figsize=(5.2, 3.6))
     n = len(sets)
     for k, s in enumerate(sets):
@@ -200,7 +201,7 @@ def _fig6a(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
     return _save(fig, out / "fig6a.png")
 
 
-def _fig6b(plt, sets: Sequence[Dict[str, Any]], out: Path) -> str:
+def _fig6b(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     fig, ax = plt.subplots(figsize=(5.8, 3.6))
     for k, name in enumerate(sets[0]["fig6b"]["curves"]):
         W = [r[0] for r in sets[0]["fig6b"]["curves"][name]]

@@ -6,20 +6,28 @@ Both read the per-seed-set results of :mod:`.experiments` and write nothing: the
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from .experiments import FIG6B_SUMMARY_CURVE, seed_set_results
 from .judging import (
-    RowResult, judge_am_falls, judge_fig6a, judge_fig6b, judge_task1, judge_task2, judge_task3, judge_tilt,
+    RowResult,
+    judge_am_falls,
+    judge_fig6a,
+    judge_fig6b,
+    judge_task1,
+    judge_task2,
+    judge_task3,
+    judge_tilt,
     window_curve_verdict,
 )
 
 
-def summary_rows(sets: Sequence[Dict[str, Any]]) -> List[RowResult]:
+def summary_rows(sets: Sequence[dict[str, Any]]) -> list[RowResult]:
     """The target table's rows, judged on the per-seed-set results ``sets`` (in seed-set order)."""
-    rows: List[RowResult] = []
+    rows: list[RowResult] = []
     for sensing, lighter_harder in (("bending", True), ("camera", False)):
         t1 = [[r for r in s["task1"]["rows"] if r["sensing"] == sensing] for s in sets]
         per = {r["mass_g"]: [next(x["raw"] for x in rs if x["mass_g"] == r["mass_g"]) for rs in t1] for r in t1[0]}
@@ -43,9 +51,9 @@ def summary_rows(sets: Sequence[Dict[str, Any]]) -> List[RowResult]:
     return rows
 
 
-def findings(res: Dict[str, Any]) -> List[str]:
+def findings(res: dict[str, Any]) -> list[str]:
     """Plain statements, each computed from the numbers of the report (no hand-written results)."""
-    f: List[str] = []
+    f: list[str] = []
     sets = seed_set_results(res)
     rows = {r["key"]: r for r in res["rows"]}
     n = len(sets)
@@ -67,8 +75,9 @@ def findings(res: Dict[str, Any]) -> List[str]:
         sr = [s["task2"][f"{key}_raw"]["sign_correct"] for s in sets]
         ss_ = [s["task2"][f"{key}_summary"]["sign_correct"] for s in sets]
         v = rows[f"task2_{key}"]["values"]
-        f.append(f"Task II {name}: summary {v['summary_mean']:.1f}/{v['total']} vs raw {v['raw_mean']:.1f}/{v['total']} "
-                 f"correct (sign right: summary {np.mean(ss_):.1f}, raw {np.mean(sr):.1f}); summary better than raw "
+        f.append(f"Task II {name}: summary {v['summary_mean']:.1f}/{v['total']} "
+                 f"vs raw {v['raw_mean']:.1f}/{v['total']} correct (sign right: summary {np.mean(ss_):.1f}, "
+                 f"raw {np.mean(sr):.1f}); summary better than raw "
                  f"in {sum(a > b for a, b in zip(v['summary'], v['raw']))}/{n} seed sets.")
     sep = [(s["task2"]["pls"]["separation_summary"], s["task2"]["pls"]["separation_raw"]) for s in sets]
     pls0 = sets[0]["task2"]["pls"]
@@ -76,7 +85,7 @@ def findings(res: Dict[str, Any]) -> List[str]:
              f"(mean {np.mean([a for a, _ in sep]):.2f} vs {np.mean([b for _, b in sep]):.2f}); PLS is fitted "
              f"in-sample, and with {pls0['raw_dims']} raw dimensions for {len(pls0['y'])} trials the raw scores can "
              "separate classes that a held-out readout cannot.")
-    dec: Dict[str, int] = {}
+    dec: dict[str, int] = {}
     for s in sets:
         for k, v in s["task3"]["summary"]["decoded_as"].items():
             dec[k] = dec.get(k, 0) + v

@@ -11,16 +11,27 @@ sets ("a result on one seed is not a result"); the std over seed sets is the sam
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Dict, List, Mapping, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
 # The paper's numbers and the targets have one definition, the target table that
 # s2l-sim calibrate fits the simulator against (on seeds >= TUNING_SEED_MIN).
 from .targets import (
-    FIG6A_EXACT_NEED, FIG6A_SIGMA_MAX, FIG6B_BEST_RANGE, FIG6B_SHORT_DROP, FIG6B_SHORT_S, PAPER,
-    TASK1_TOL_PP, TASK2_NEED, TASK3_EXACT_NEED, TASK3_HEAVY_Y, TASK3_YBAR_NEED, TILT_TOL_DEG,
+    FIG6A_EXACT_NEED,
+    FIG6A_SIGMA_MAX,
+    FIG6B_BEST_RANGE,
+    FIG6B_SHORT_DROP,
+    FIG6B_SHORT_S,
+    PAPER,
+    TASK1_TOL_PP,
+    TASK2_NEED,
+    TASK3_EXACT_NEED,
+    TASK3_HEAVY_Y,
+    TASK3_YBAR_NEED,
+    TILT_TOL_DEG,
 )
 
 EPS = 1e-9                     # float slack of the >= / <= comparisons
@@ -29,7 +40,7 @@ EPS = 1e-9                     # float slack of the >= / <= comparisons
 # ------------------------------------------------------------------------ statistics
 
 
-def mean_std(values: Sequence[float]) -> Tuple[float, float]:
+def mean_std(values: Sequence[float]) -> tuple[float, float]:
     """(mean, sample std with ddof 1) over seed sets; std is NaN for a single seed set."""
     v = np.asarray(list(values), dtype=np.float64)
     if v.size == 0:
@@ -65,16 +76,16 @@ class RowResult:
     paper: str
     target: str
     simulated: str              # mean +- std text of the judged quantities
-    per_seed: List[str]         # one text per seed set, in seed-set order
+    per_seed: list[str]         # one text per seed set, in seed-set order
     met: bool
     why: str                    # the judged numbers, and which condition failed
-    values: Dict[str, Any] = field(default_factory=dict)   # the numbers (results.json)
+    values: dict[str, Any] = field(default_factory=dict)   # the numbers (results.json)
 
-    def to_dict(self) -> Dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def _masses(per_seed: Mapping[float, Sequence[int]]) -> List[float]:
+def _masses(per_seed: Mapping[float, Sequence[int]]) -> list[float]:
     return sorted(per_seed, reverse=True)
 
 
@@ -118,9 +129,9 @@ def judge_am_falls(per_seed: Mapping[str, Sequence[Mapping[float, float]]]) -> R
     """A_m against mass: ``per_seed[sensing]`` = one ``{mass: A_m}`` per seed set. Met when the
     mean A_m strictly falls with the mass for every sensing; how many seed sets fall is stated."""
     sensings = list(per_seed)
-    means: Dict[str, Dict[float, float]] = {}
-    stds: Dict[str, Dict[float, float]] = {}
-    seed_falls: Dict[str, List[bool]] = {}
+    means: dict[str, dict[float, float]] = {}
+    stds: dict[str, dict[float, float]] = {}
+    seed_falls: dict[str, list[bool]] = {}
     for s in sensings:
         masses = sorted(per_seed[s][0], reverse=True)
         means[s] = {m: mean_std([d[m] for d in per_seed[s]])[0] for m in masses}
@@ -222,7 +233,7 @@ def judge_fig6a(exact_frac: Sequence[float], sigma: Sequence[float]) -> RowResul
                 "exact_cell_mean": me, "sigma_mean": ms})
 
 
-def window_curve_verdict(windows: Sequence[float], acc: Sequence[float]) -> Dict[str, Any]:
+def window_curve_verdict(windows: Sequence[float], acc: Sequence[float]) -> dict[str, Any]:
     """Best window (the shortest of tied maxima) and how far the best of the <= 1 s windows lies
     below it [fraction]; ``drop`` is NaN when no window is <= 1 s."""
     w = [float(x) for x in windows]

@@ -6,8 +6,9 @@ and the run log.
 from __future__ import annotations
 
 import platform
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Dict, List, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from .seed_sets import DATASET_SLOTS, SEED_SET_STRIDE, TUNING_SEEDS_TEXT
 from .targets import PAPER, TASK3_HEAVY_Y
 
 
-def summary_table(rows: Sequence[RowResult]) -> List[str]:
+def summary_table(rows: Sequence[RowResult]) -> list[str]:
     """The summary table (Markdown lines): row | paper | target | simulated (per seed) | met?"""
     out = ["| result | paper | target | simulated: mean ± std (per seed set) | met? |",
            "|---|---|---|---|---|"]
@@ -29,10 +30,10 @@ def summary_table(rows: Sequence[RowResult]) -> List[str]:
     return out
 
 
-def pooled_regression(protocols: Sequence[Dict[str, Any]]) -> Dict[str, List[float]]:
+def pooled_regression(protocols: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
     """Mean, population std and n of ybar per true label over the per-trial rows of several
     protocol summaries (one per seed set)."""
-    by: Dict[str, List[float]] = {}
+    by: dict[str, list[float]] = {}
     for d in protocols:
         for r in d["rows"]:
             by.setdefault(str(r["label"]), []).append(r["ybar"])
@@ -46,12 +47,12 @@ def _pm(reg, l):
     return f"{m:+.2f} ± {s:.2f} (n={n})"
 
 
-def write_readme(res: Dict[str, Any], figs: Dict[str, str], datasets, out: Path, meta: Dict[str, Any],
-                 log_lines: List[str]) -> None:
+def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path, meta: dict[str, Any],
+                 log_lines: list[str]) -> None:
     """``out/README.md``: summary table, the experiments, findings, datasets and the run log."""
     sets = seed_set_results(res)
     n = len(sets)
-    L: List[str] = []
+    L: list[str] = []
     w = L.append
     bag_sets = [s for s in res["seed_sets"] if res["sources"][str(s)] == "bags"]
     w("# Shake to Learn: the paper's experiments on the simulated rig\n")
@@ -133,7 +134,8 @@ def _section_task1(w, res, sets, figs) -> None:
     w(f"Spectral Fisher ratio J_m(f) (log(1 + |FFT|) of each channel over the 3 s window, the core's "
       f"`spectral_fisher_ratio`) and A_m = its area over {FISHER_BAND[0]:g}-{FISHER_BAND[1]:g} Hz (up to the "
       "camera's Nyquist frequency, so both sensings use the same band), mean ± std over the seed sets:\n")
-    w("| sensing | " + " | ".join(f"A_m {m} g" for m in masses) + " | mean falls with the mass | seed sets where it falls |")
+    w("| sensing | " + " | ".join(f"A_m {m} g" for m in masses)
+      + " | mean falls with the mass | seed sets where it falls |")
     w("|---|" + "---|" * (len(masses) + 2))
     for sensing in row["mean"]:
         per = row["per_seed"][sensing]
@@ -148,7 +150,8 @@ def _section_task2(w, sets, figs) -> None:
     w("The paper gives no counts for Task II, only that the raw readout gets the side (sign) right but the "
       "position widely dispersed, and the dynamic summary is substantially more accurate. Decoding over "
       "['-3', '-2', '+2', '+3']. ybar is pooled over the seed sets' held-out trials.\n")
-    w("| experiment | representation | correct (mean ± std) | per seed set | sign correct (mean) | ybar at -3 | ybar at -2 | ybar at +2 | ybar at +3 |")
+    w("| experiment | representation | correct (mean ± std) | per seed set | sign correct (mean) "
+      "| ybar at -3 | ybar at -2 | ybar at +2 | ybar at +3 |")
     w("|---|---|---|---|---|---|---|---|---|")
     names = {"pm2": "C: o = +-2, LOO", "pm3": "D: o = +-3, LOO", "interp": "E: train +-3, test +-2/+-3"}
     for key in ("pm2", "pm3", "interp"):
@@ -179,7 +182,7 @@ def _section_task3(w, sets, figs) -> None:
     w("|---|---|---|---|---|---|---|---|")
     for rep in ("summary", "raw"):
         ds = [s["task3"][rep] for s in sets]
-        dec: Dict[str, int] = {}
+        dec: dict[str, int] = {}
         for d in ds:
             for k, v in d["decoded_as"].items():
                 dec[k] = dec.get(k, 0) + v
@@ -215,9 +218,11 @@ def _section_fig6a(w, sets, figs) -> None:
     w("## Figure 6A: regression, train o = -3, -1, +1, +3, test o = +-2\n")
     w("Exact-cell accuracy: the output rounded to the nearest of the seven cells -3..+3 (chance 14.3 %). "
       "sigma = the larger of the two test positions' output std (population) in a seed set.\n")
-    w("| | exact cell (mean ± std) | per seed set | sigma (mean ± std) | predicted at -2 (pooled) | predicted at +2 (pooled) |")
+    w("| | exact cell (mean ± std) | per seed set | sigma (mean ± std) | predicted at -2 (pooled) "
+      "| predicted at +2 (pooled) |")
     w("|---|---|---|---|---|---|")
-    w(f"| paper (summary, 40 trials) | 55 % | | 0.16-0.22 | {PAPER['fig6a']['-2'][0]:+.2f} ± {PAPER['fig6a']['-2'][1]:.2f} | "
+    w("| paper (summary, 40 trials) | 55 % | | 0.16-0.22 "
+      f"| {PAPER['fig6a']['-2'][0]:+.2f} ± {PAPER['fig6a']['-2'][1]:.2f} | "
       f"{PAPER['fig6a']['+2'][0]:+.2f} ± {PAPER['fig6a']['+2'][1]:.2f} |")
     for rep in ("summary", "raw"):
         ds = [s["fig6a"][rep] for s in sets]
@@ -255,7 +260,8 @@ def _section_datasets(w, datasets) -> None:
       "parameter set. Trial order interleaved (repetition r of every position, then r + 1). Dataset seed = "
       f"{SEED_SET_STRIDE} * seed set + k: "
       + ", ".join(f"{k} k={v}" for k, v in DATASET_SLOTS.items()) + " (task3_demo: the live demo's RigSim seed).\n")
-    w("| dataset | seed set | source | purpose | arm | container | payload | positions | trials/pos | trials | seed | sensors | overrides | generated in | bag size |")
+    w("| dataset | seed set | source | purpose | arm | container | payload | positions | trials/pos | trials | seed "
+      "| sensors | overrides | generated in | bag size |")
     w("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for ds in datasets:
         pos = " ".join(ds.positions) if ds.positions else "coor1..coor4"

@@ -10,7 +10,7 @@ no number of the report is measured on data the simulator was tuned on.
 
 from __future__ import annotations
 
-from typing import Dict, List, Sequence
+from collections.abc import Sequence
 
 from .targets import TUNING_SEED_MIN
 
@@ -20,7 +20,7 @@ DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
 TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
 
 #: fixed slot k of every dataset (and of the live demo's RigSim seed) inside a seed set
-DATASET_SLOTS: Dict[str, int] = {
+DATASET_SLOTS: dict[str, int] = {
     "task1_bending_100g": 1, "task1_bending_40g": 2, "task1_bending_20g": 3,
     "task1_camera_100g": 4, "task1_camera_40g": 5, "task1_camera_20g": 6,
     "task2_pm2": 11, "task2_pm3": 12,
@@ -30,7 +30,7 @@ DATASET_SLOTS: Dict[str, int] = {
 }
 
 
-def check_seed_sets(seed_sets: Sequence[int]) -> List[int]:
+def check_seed_sets(seed_sets: Sequence[int]) -> list[int]:
     """The seed sets as a list, or ValueError saying what is wrong (range, duplicates)."""
     sets = [int(s) for s in seed_sets]
     if not sets:
@@ -54,7 +54,7 @@ def dataset_seed(seed_set: int, dataset: str) -> int:
     return SEED_SET_STRIDE * int(seed_set) + DATASET_SLOTS[dataset]
 
 
-def seed_table(seed_set: int) -> Dict[str, int]:
+def seed_table(seed_set: int) -> dict[str, int]:
     """Every dataset seed of one seed set."""
     return {name: dataset_seed(seed_set, name) for name in DATASET_SLOTS}
 

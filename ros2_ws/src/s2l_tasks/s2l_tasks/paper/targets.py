@@ -19,8 +19,8 @@ Metric names (one dict per seed set; counts are counts, accuracies fractions)::
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Mapping, Sequence
 
 import numpy as np
 
@@ -56,7 +56,7 @@ TASK1_BAND = TASK1_TOL_PP / 100.0
 Metrics = Mapping[str, float]
 
 
-def mean_metrics(per_seed: Sequence[Metrics]) -> Dict[str, object]:
+def mean_metrics(per_seed: Sequence[Metrics]) -> dict[str, object]:
     """Mean over seed sets of every metric (arrays element-wise, e.g. the Fig. 6B curve)."""
     keys = per_seed[0].keys()
     return {k: np.mean([np.asarray(m[k], float) for m in per_seed], axis=0) for k in keys}
@@ -152,7 +152,7 @@ def _tilt_loss(m: Metrics) -> float:
                for k, ref in (("tilt_first", PAPER_TILT[0]), ("tilt_second", PAPER_TILT[1])))
 
 
-ROWS: List[Row] = [
+ROWS: list[Row] = [
     _task1_row("bending"),
     _task1_row("camera"),
     Row("A_m against mass", "falls", "falls for both sensings",
