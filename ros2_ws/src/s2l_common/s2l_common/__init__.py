@@ -1,5 +1,6 @@
-"""Shared, ROS-light pieces of the s2l contract: the layer above the interfaces (s2l_msgs) that
-every other package builds on.
+"""Shared, ROS-light pieces of the s2l contract.
+
+The layer above the interfaces (s2l_msgs) that every other package builds on.
 
 - `s2l_common.topics`: the /s2l topic names, types, QoS and rates (ROS-free to import).
 - `s2l_common.contract`: the message contract's values (TrialEvent kinds, stamps, labels).

@@ -14,6 +14,8 @@ NAMESPACE = "/s2l"
 
 @dataclass(frozen=True)
 class Topic:
+    """One row of the topic table."""
+
     name: str          # absolute default name, e.g. "/s2l/bending/raw"
     type: str          # ROS type name, e.g. "s2l_msgs/msg/SensorBlock"
     qos: str           # "stream" | "sensor" | "latched" | "command"  (see qos_profile)
@@ -62,8 +64,11 @@ QOS_DESCRIPTIONS = {kind: f"{r.replace('_', ' ')}, {d.replace('_', ' ')}, keep l
 
 
 def qos_policies(kind_or_topic: str) -> tuple[str, str, int]:
-    """(reliability, durability, depth) of a QoS kind ("stream", ...) or of a topic of the table
-    (TOPICS, /diagnostics, /clock); ValueError for anything else."""
+    """(reliability, durability, depth) of a QoS kind or of a topic of the table.
+
+    A kind is "stream", "sensor", "latched" or "command"; a topic is one of TOPICS, /diagnostics or
+    /clock. ValueError for anything else.
+    """
     topic = TOPICS.get(kind_or_topic) or {DIAGNOSTICS.name: DIAGNOSTICS, CLOCK.name: CLOCK}.get(kind_or_topic)
     kind = topic.qos if topic else kind_or_topic
     if kind not in QOS_POLICIES:

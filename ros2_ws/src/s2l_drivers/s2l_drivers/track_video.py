@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     try:
         config.validate()
         cap = open_video(args.video)
-    except (ValueError, IOError) as exc:
+    except (OSError, ValueError) as exc:
         print(f"s2l-track: {exc}", file=sys.stderr)
         return 2
     fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 30.0
@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     started = time.monotonic()
     try:
         writer = BagWriter(args.out)
-    except Exception as exc:  # noqa: BLE001 - e.g. the folder exists
+    except Exception as exc:  # e.g. the folder exists
         print(f"s2l-track: cannot create bag {args.out}: {exc}", file=sys.stderr)
         return 2
     with writer:

@@ -101,6 +101,7 @@ def training_validation(report: dict, positions: list) -> dict:
     """Side and cell accuracy of s2l-train's held-out outputs (its JSON report), decoded by the
     readout core among the training candidates. side is None for a scheme without sides (cross)."""
     import numpy as np
+
     from s2l_inference.core import TargetScheme
 
     v = report["validation"]
@@ -248,7 +249,8 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
                  "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}-{seed}"}
     session = LiveSession("sim_graph", overrides, run_dir / "logs")
     if on_feedback is not None:
-        say(f"rendering: {'available, camera_tracker runs on rendered frames' if render_ok else 'unavailable (' + why + ')'}")
+        rendering = "available, camera_tracker runs on rendered frames" if render_ok else f"unavailable ({why})"
+        say(f"rendering: {rendering}")
         say(f"starting {', '.join(n.name for n in session.nodes)} (logs: {run_dir / 'logs'})")
         say(f"Regrasp goal sent: container '{rig['container']}', payload hidden at {rig['payload_position']}, "
             f"rig seed {seed}")

@@ -16,6 +16,7 @@ def ringdown_figure(bag: pathlib.Path, trial_id: str, png: pathlib.Path, truth_l
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from s2l_common.bags import read_messages
 
     blocks, events, estimate = [], {}, None

@@ -10,26 +10,66 @@ nothing here imports rclpy or the interfaces. See docs/readout.md.
 
 from ._version import MODEL_FORMAT_NAME, MODEL_FORMAT_VERSION, __version__
 from .analysis import (
-    FisherSpectrum, PLSResult, WindowSweepRow, fisher_area, log_spectrum, pls_projection, pls_raw,
-    pls_summary, spectral_fisher_ratio, window_sweep,
+    FisherSpectrum,
+    PLSResult,
+    WindowSweepRow,
+    fisher_area,
+    log_spectrum,
+    pls_projection,
+    pls_raw,
+    pls_summary,
+    spectral_fisher_ratio,
+    window_sweep,
 )
 from .errors import (
-    InsufficientDataError, LabelError, ModelCompatibilityError, ModelFileError, ModelVersionError,
-    NotFittedError, S2LConfigError, S2LDataError, S2LError, WindowError,
+    InsufficientDataError,
+    LabelError,
+    ModelCompatibilityError,
+    ModelFileError,
+    ModelVersionError,
+    NotFittedError,
+    S2LConfigError,
+    S2LDataError,
+    S2LError,
+    WindowError,
 )
 from .features import (
-    SUMMARY_STATS, StreamLayout, dynamic_summary, fuse_raw, segment_lengths, summary_feature_names,
+    SUMMARY_STATS,
+    StreamLayout,
+    dynamic_summary,
+    fuse_raw,
+    segment_lengths,
+    summary_feature_names,
     summary_matrix,
 )
 from .model_file import read_model_file
 from .readout import CONSTANT_RTOL, GRAM_RTOL, LinearParams, Readout, training_data_hash
 from .targets import (
-    Decoding, TargetScheme, as_scheme, bar_label, bar_scheme, cross_scheme, decode_nearest, load_targets,
+    Decoding,
+    TargetScheme,
+    as_scheme,
+    bar_label,
+    bar_scheme,
+    cross_scheme,
+    decode_nearest,
+    load_targets,
 )
 from .trials import Trial, WindowSpec, window_trial, window_trials
 from .validation import (
-    CellAccuracy, Confusion, Fold, RegressionStat, ValidationResult, balanced_folds, balanced_loo,
-    cross_validate, kfold, kfold_folds, label_folds, leave_one_out, loo_folds, train_test_by_label,
+    CellAccuracy,
+    Confusion,
+    Fold,
+    RegressionStat,
+    ValidationResult,
+    balanced_folds,
+    balanced_loo,
+    cross_validate,
+    kfold,
+    kfold_folds,
+    label_folds,
+    leave_one_out,
+    loo_folds,
+    train_test_by_label,
 )
 
 __all__ = [

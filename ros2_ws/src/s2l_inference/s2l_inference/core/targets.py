@@ -24,10 +24,11 @@ go to the candidate listed first. The margin is (2nd-nearest distance - nearest 
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from numbers import Integral, Real
 from pathlib import Path
-from typing import Any, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any
 
 import numpy as np
 import yaml
@@ -41,11 +42,11 @@ from .errors import LabelError, S2LConfigError
 class Decoding:
     """Nearest-target decoding of N outputs against a candidate set."""
 
-    labels: Tuple[str, ...]          # decoded label per output
+    labels: tuple[str, ...]          # decoded label per output
     index: np.ndarray                # (N,) index into ``candidates``
     distances: np.ndarray            # (N, K) distance to every candidate
     margin: np.ndarray               # (N,) second-nearest minus nearest
-    candidates: Tuple[str, ...]
+    candidates: tuple[str, ...]
 
 
 def decode_nearest(outputs: Any, vectors: Any, labels: Sequence[str]) -> Decoding:
@@ -72,7 +73,7 @@ class TargetScheme:
     """Labels and their target vectors (``vectors[i]`` belongs to ``labels[i]``)."""
 
     name: str
-    labels: Tuple[str, ...]
+    labels: tuple[str, ...]
     vectors: np.ndarray
 
     def __post_init__(self) -> None:
@@ -103,6 +104,7 @@ class TargetScheme:
 
     @property
     def dim(self) -> int:
+        """k, the length of the target vectors."""
         return int(self.vectors.shape[1])
 
     def resolve(self, label: Any) -> str:
@@ -121,20 +123,23 @@ class TargetScheme:
             f"label {label!r} is not defined by target scheme '{self.name}' (known labels: "
             f"{', '.join(self.labels)}); fix the trial's label or use a scheme that defines it")
 
-    def resolve_all(self, labels: Iterable[Any]) -> List[str]:
+    def resolve_all(self, labels: Iterable[Any]) -> list[str]:
+        """:meth:`resolve` of each label."""
         return [self.resolve(l) for l in labels]
 
     def index(self, label: Any) -> int:
+        """The position of ``label`` (resolved) in :attr:`labels`."""
         return self.labels.index(self.resolve(label))
 
     def vector(self, label: Any) -> np.ndarray:
+        """The target vector (k,) of ``label``."""
         return self.vectors[self.index(label)]
 
     def targets_for(self, labels: Iterable[Any]) -> np.ndarray:
         """(N, k) matrix of the target vectors of ``labels``."""
         return np.array([self.vector(l) for l in labels], dtype=np.float64).reshape(-1, self.dim)
 
-    def subset(self, labels: Optional[Iterable[Any]]) -> "TargetScheme":
+    def subset(self, labels: Iterable[Any] | None) -> TargetScheme:
         """The scheme restricted to ``labels`` (in scheme order); ``None`` = the whole scheme."""
         if labels is None:
             return self
@@ -144,15 +149,18 @@ class TargetScheme:
         keep = [i for i, l in enumerate(self.labels) if l in want]
         return TargetScheme(self.name, tuple(self.labels[i] for i in keep), self.vectors[keep])
 
-    def decode(self, outputs: Any, candidates: Optional[Iterable[Any]] = None) -> Decoding:
+    def decode(self, outputs: Any, candidates: Iterable[Any] | None = None) -> Decoding:
+        """Nearest-target decoding of ``outputs`` among ``candidates`` (default: every label)."""
         sub = self.subset(candidates)
         return decode_nearest(outputs, sub.vectors, sub.labels)
 
     def to_dict(self) -> dict:
+        """The scheme as plain data; the inverse of :meth:`from_dict`."""
         return {"name": self.name, "labels": list(self.labels), "vectors": self.vectors.tolist()}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "TargetScheme":
+    def from_dict(cls, d: Mapping[str, Any]) -> TargetScheme:
+        """The scheme from :meth:`to_dict`'s output ("name" optional, default "custom")."""
         return cls(str(d.get("name", "custom")), tuple(d["labels"]), np.asarray(d["vectors"], dtype=float))
 
     def __repr__(self) -> str:
@@ -192,7 +200,7 @@ def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bo
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def _json_no_dups(pairs: List[Tuple[str, Any]]) -> dict:
+def _json_no_dups(pairs: list[tuple[str, Any]]) -> dict:
     d: dict = {}
     for k, v in pairs:
         if k in d:
@@ -241,7 +249,7 @@ def scheme_from_spec(spec: Any, default_name: str = "custom") -> TargetScheme:
     return TargetScheme(name, tuple(labels), np.array(vecs) if vecs else np.zeros((0, 1)))
 
 
-def load_targets(path: Union[str, Path]) -> TargetScheme:
+def load_targets(path: str | Path) -> TargetScheme:
     """Load a custom target scheme from a ``.yaml``/``.yml`` or ``.json`` file."""
     p = Path(path)
     try:
@@ -252,9 +260,10 @@ def load_targets(path: Union[str, Path]) -> TargetScheme:
         if p.suffix.lower() == ".json":
             spec = json.loads(text, object_pairs_hook=_json_no_dups)
         else:
-            spec = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - safe loader subclass
+            spec = yaml.load(text, Loader=_UniqueKeyLoader)  # a safe loader subclass
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise S2LConfigError(f"target file {p} is not valid {'JSON' if p.suffix.lower() == '.json' else 'YAML'}: {exc}") from None
+        kind = "JSON" if p.suffix.lower() == ".json" else "YAML"
+        raise S2LConfigError(f"target file {p} is not valid {kind}: {exc}") from None
     return scheme_from_spec(spec, default_name=p.stem)
 
 
