@@ -317,7 +317,7 @@ def rig_fingerprint() -> str:
     import hashlib
     import json
 
-    from .model import build_mjcf
+    from s2l_drivers.sim.model import build_mjcf
     h = hashlib.sha256()
     for arm in ("bending", "camera"):
         p = SimParams.default(arm, calibrated=False)
