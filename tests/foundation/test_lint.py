@@ -20,7 +20,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 LINTED = (
     "ros2_ws/src/s2l_common/s2l_common/__init__.py",
     "ros2_ws/src/s2l_common/s2l_common/blocks.py",
+    "ros2_ws/src/s2l_common/s2l_common/contract.py",
     "ros2_ws/src/s2l_common/s2l_common/diagnostics.py",
+    "ros2_ws/src/s2l_common/s2l_common/labels.py",
     "ros2_ws/src/s2l_common/s2l_common/node_main.py",
     "ros2_ws/src/s2l_common/s2l_common/params.py",
     "ros2_ws/src/s2l_common/s2l_common/paths.py",

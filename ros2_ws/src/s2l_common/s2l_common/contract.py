@@ -11,7 +11,8 @@ generated ``s2l_msgs.msg`` Python code (no rclpy); a test checks every value her
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from s2l_msgs.msg import TrialEvent as _TrialEvent
 

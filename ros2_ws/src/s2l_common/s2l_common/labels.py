@@ -1,4 +1,5 @@
-"""The position labels of the s2l contract (TrialEvent.label, SimTruth.label, ComEstimate.label):
+"""The position labels of the s2l contract (TrialEvent.label, SimTruth.label, ComEstimate.label).
+
 "coor1".."coor4" on the cross, the signed cell offset "-4".."+4" on the bar, and how label
 values are compared and parsed.
 
