@@ -17,7 +17,7 @@ Task III tilt (``tune_tilt``)
     ``params.regrasp_cells`` toward the payload (o=+2).
 
 Joint calibration (``s2l-sim calibrate --fit``)
-    Every result of the paper at once (:mod:`.paper_targets`): a few physical and variability
+    Every result of the paper at once (:mod:`s2l_tasks.paper.targets`): a few physical and variability
     parameters (:data:`FIT_PARAMETERS`) are fitted with scipy's Nelder-Mead against the whole
     target table, each candidate measured as the mean over *tuning* seed sets (dataset seeds
     >= 900000, never used by ``make paper``), with the Task III tilt re-tuned for each candidate.
@@ -247,7 +247,7 @@ def static_tilts(p: SimParams) -> tuple[float, float]:
 
 def table_metrics(p_bending: SimParams, p_camera: SimParams, seed_sets: Sequence[int],
                   progress: Callable[[str], None] | None = None) -> list[dict]:
-    """The metrics of :mod:`.paper_targets` for each tuning seed set."""
+    """The metrics of :mod:`s2l_tasks.paper.targets` for each tuning seed set."""
     t1, t2 = static_tilts(p_bending)
     rows = []
     with BatchSimulator(p_bending, "cross") as sb, BatchSimulator(p_camera, "cross") as sc, \
@@ -434,7 +434,7 @@ def write_calibrated(row: dict, path, command: str) -> None:
     d.setdefault("container", {})["bar_mass"] = float(f"{row['bar_mass']:.6g}")
     header = (f"# Calibrated defaults of the simulated rig, written by\n#   {command}\n"
               f"# on {datetime.date.today().isoformat()}: joint fit against the paper's target table\n"
-              f"# (sim/paper_targets.py) on tuning seed sets {row['seed_sets']} (dataset seeds >= "
+              f"# (s2l_tasks/paper/targets.py) on tuning seed sets {row['seed_sets']} (dataset seeds >= "
               f"{TUNING_SEED_BASE}); loss {row['loss']:.4g}.\n"
               "# SimParams.default() applies these over the dataclass defaults; docs/simulation.md\n"
               "# explains every parameter and why its value is physical.\n")
@@ -493,8 +493,16 @@ def main(argv=None) -> int:
             if a.write is not None:
                 from s2l_drivers.sim.params import calibrated_file
                 path = a.write or calibrated_file()
-                write_calibrated(best, path, "s2l-sim calibrate " + " ".join(
-                    sys.argv[1:] if argv is None else argv))
+                # the start point made explicit: the defaults it came from are what --write
+                # replaces, so the command in the header replays the fit from its record
+                args = [x for x in (sys.argv[1:] if argv is None else argv)]
+                if "--start" in args:
+                    i = args.index("--start") + 1
+                    while i < len(args) and not args[i].startswith("--"):
+                        del args[i]
+                    args.remove("--start")
+                args += ["--start"] + [f"{n}={v:.6g}" for (n, _, _), v in zip(FIT_PARAMETERS, start)]
+                write_calibrated(best, path, "s2l-sim calibrate " + " ".join(args))
                 print(f"wrote {path}")
             return 0
         pb, pc = SimParams.default("bending"), SimParams.default("camera")
