@@ -183,8 +183,12 @@ def test_nominal_live_trial_is_the_batch_trial():
     sim.close()
     i0 = ev.shake_end_sample - out.first_sample_index
     wl = out.gauges[i0:i0 + 3000].astype(float)
-    np.testing.assert_allclose(wl.mean(axis=0), wb.mean(axis=0), atol=0.05)
-    np.testing.assert_allclose(wl.std(axis=0), wb.std(axis=0), rtol=0.15)
+    # the same physics on the same 2 ms grid; what differs is the live gripper still closing
+    # after the grasp (the batch jaw starts closed): per-channel means within 20 mV, stds within
+    # 3 %, and sample by sample within 10 % of the signal's spread
+    np.testing.assert_allclose(wl.mean(axis=0), wb.mean(axis=0), atol=0.02)
+    np.testing.assert_allclose(wl.std(axis=0), wb.std(axis=0), rtol=0.03)
+    assert np.sqrt(np.mean((wl - wb) ** 2)) < 0.1 * wb.std(axis=0).mean()
 
 
 def test_the_lift_hands_the_weight_over_in_stages():

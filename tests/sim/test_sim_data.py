@@ -200,22 +200,22 @@ def test_stepper_grasp_shake_regrasp(bend):
     sim = RigSim(bend, "bar", seed=0, noise=False)
     sim.set_object(60, "+4")
     sim.set_targets(gripper=sim.gripper_closed)
-    out = sim.step(2500)
-    assert sim.holding and out.gauges.shape == (2500, 12) and out.first_sample_index == 0
-    assert len(out.frames) in (75, 76) and out.frames[0].xy.shape == (38,)
+    out = sim.step(4000)   # the grasp's swing (~0.8 Hz, a 2-3 s ringdown) has decayed to ~1 deg
+    assert sim.holding and out.gauges.shape == (4000, 12) and out.first_sample_index == 0
+    assert len(out.frames) in (120, 121) and out.frames[0].xy.shape == (38,)
     first = sim.truth()
     assert first["label"] == "+4" and first["tilt_deg"] == pytest.approx(43.15, abs=2.0)
     ev = sim.start_impulse()
     assert ev.shake_end_sample - ev.shake_start_sample == 200
     out = sim.step(400)
-    assert out.first_sample_index == 2500
+    assert out.first_sample_index == 4000
     assert np.max(np.abs(out.servo)) >= 0  # servo state exists
     sim.set_targets(gripper=0.0)
     sim.step(400)
     assert not sim.holding
     sim.grasp_cell += bend.regrasp_cells
     sim.set_targets(gripper=sim.gripper_closed)
-    sim.step(3000)
+    sim.step(4000)
     second = sim.truth()
     assert second["label"] == "+2"
     assert second["tilt_deg"] == pytest.approx(21.51, abs=2.0)
@@ -230,9 +230,9 @@ def test_stepper_grasp_shake_regrasp(bend):
     sim.set_targets(bend_left=0.0, bend_right=1.2)
     sim.step(2500)
     right = total_bend_y()
-    # each side moves the bend its way, by more than 0.05 rad (the creeping creases follow slowly:
-    # after 2.5 s the right pull has not yet undone all of the left bend's creep)
-    assert left - rest > 0.05 and left - right > 0.05, (rest, left, right)
+    # each side moves the lowest module's bend its way (its creases are elastic; the creeping
+    # top modules take the larger share of the pull's long-term bending)
+    assert left - rest > 0.01 and rest - right > 0.01, (rest, left, right)
 
 
 def test_rendering_or_clear_unavailable(bend):

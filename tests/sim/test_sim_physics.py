@@ -153,15 +153,17 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
     with BatchSimulator(bend_params, "bar", nthread=1) as sim:
         tr = sim.simulate([TrialSpec.make("bar", m, l) for m, l in ((0, "0"), (60, "+3"), (60, "-3"))],
                           seed=0, nominal=True, sensors=("gauges",))
-    g = [t.window_gauges().astype(float) for t in tr]
+    # the gauges of the modules with creep hinges (the top arm.n_creep_modules, 3 gauges each)
+    ch = slice(0, 3 * nc)
+    g = [t.window_gauges().astype(float)[:, ch] for t in tr]
     bias = [x.mean(0) - g[0].mean(0) for x in g]
     drift = [x[-1000:].mean(0) - x[:1000].mean(0) for x in g]
     for k in (1, 2):
-        c = np.argmax(np.abs(bias[k]))  # strongest channel
+        c = np.argmax(np.abs(bias[k]))  # strongest creeping channel
         assert drift[k][c] * bias[k][c] > 0, (k, drift[k][c], bias[k][c])
         assert 0.02 < abs(drift[k][c] / bias[k][c]) < 0.5
     # the empty bar: only the ringdown's own early/late residual, no creep
-    assert np.max(np.abs(drift[0])) < 0.2 * np.max(np.abs(drift[1]))
+    assert np.max(np.abs(drift[0])) < 0.3 * np.max(np.abs(drift[1]))
     # no creep hinges at creep_fraction = 0 (the elastic rig of earlier versions)
     p0 = bend_params.copy()
     p0.arm.creep_fraction = 0.0

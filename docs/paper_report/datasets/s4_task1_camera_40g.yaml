@@ -302,7 +302,7 @@ params:
     torsion_stiffness: 1.6
     bend_damping: 0.00015
     torsion_damping: 0.00015
-    drag_rate: 0.2
+    drag_rate: 0.12079
     mount_length: 0.025
     mount_mass: 0.02
     shake_axis_deg: 60.0
@@ -310,13 +310,13 @@ params:
     gripper_mass: 0.045
     jaw_mass: 0.006
     jaw_travel: 0.018
-    grasp_pitch_stiffness: 0.04418
+    grasp_pitch_stiffness: 0.0420367
     grasp_roll_stiffness: 0.08
     grasp_damping: 0.0003
     grasp_drop: 0.012
     shake_kp: 30.0
     shake_torque: 1.1
-    shake_armature: 0.0002
+    shake_armature: 0.0027
     shake_speed: 6.2
     bend_speed: 6.2
     bend_horn_radius: 0.018
@@ -327,16 +327,16 @@ params:
     gripper_speed: 10.5
     gripper_closed_angle: 1.2
     jaw_kp: 60.0
-    creep_fraction: 4.526
-    creep_tau_s: 3.936
-    creep_modules: -1
+    creep_fraction: 4.17705
+    creep_tau_s: 3.76014
+    creep_modules: 2
     creep_armature: 0.008
   container:
     cross_mass: 0.03
     cross_arm_length: 0.07
     cross_outer_radius: 0.06
     cross_near_radius: 0.03
-    bar_mass: 0.0141124
+    bar_mass: 0.0133007
     bar_cells: 9
     bar_cell_pitch: 0.02
     payload_radius: 0.008
@@ -374,6 +374,7 @@ params:
     pixel_noise_px: 0.25
   timing:
     timestep: 0.001
+    physics_dt: 0.002
     rest_s: 0.08
     impulse_s: 0.2
     ringdown_s: 3.0
@@ -391,20 +392,20 @@ params:
     impulse_latency_max_s: 0.02
     impulse_duration_jitter_s: 0.004
     trial_stiffness_rel: 0.01
-    grasp_position_jitter: 0.0007
-    cross_grasp_position_jitter: 0.0065
-    container_yaw_jitter_deg: 1.5
-    residual_angle_rad: 0.001
-    residual_rate_rad_s: 0.01
-    gauge_offset_v: 0.5
+    grasp_position_jitter: 0.0003
+    cross_grasp_position_jitter: 0.00505894
+    container_yaw_jitter_deg: 2.14826
+    residual_angle_rad: 0.00193611
+    residual_rate_rad_s: 0.0193611
+    gauge_offset_v: 0.347547
     gauge_common_offset_v: 0.015
-    gauge_drift_v_per_s: 0.0005
+    gauge_drift_v_per_s: 0.000716528
     gauge_gain_rel: 0.01
-    camera_shift_px: 1.0
+    camera_shift_px: 1.30467
     camera_marker_offset_px: 0.2
     camera_drift_px_per_s: 0.1
     camera_outlier_prob: 0.08
-    camera_outlier_px: 5.0
+    camera_outlier_px: 7.67672
     gauge_outlier_prob: 0.0
     gauge_outlier_v: 1.0
     load_age_jitter_s: 0.15
