@@ -30,17 +30,18 @@ from s2l_drivers.sim.stepper import RigSim  # noqa: E402
 BATCH_TARGET = 100   #: trials/s on this project's 2-core reference machine
 
 
-def bench_batch(n: int, threads: int | None) -> float:
+def bench_batch(n: int, threads: int | None) -> tuple[float, float]:
+    """(trials/s wall clock, CPU seconds per trial over all threads)."""
     p = SimParams.default("bending")
     specs = [TrialSpec.make("cross", 40, CROSS_LABELS[i % 4]) for i in range(n)]
     with BatchSimulator(p, "cross", nthread=threads) as sim:
         sim.simulate(specs[:8], seed=0)  # warm-up (thread pool, caches)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tr = sim.simulate(specs, seed=1)
-        dt = time.perf_counter() - t0
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert tr[0].gauges is not None and tr[0].markers_xy is not None
     assert abs(p.timing.trial_s - 3.3) < 1e-9
-    return n / dt
+    return n / dt, cpu / n
 
 
 def bench_stepper(seconds: float) -> float:
@@ -82,11 +83,14 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     ok = True
-    tps = bench_batch(a.trials, a.threads)
+    tps, cpu = bench_batch(a.trials, a.threads)
     r = tps >= BATCH_TARGET
     ok &= r
     print(f"batch (rollout, gauges + markers, 3.3 s trials): {tps:7.1f} trials/s   target >= {BATCH_TARGET}  "
           f"{'PASS' if r else 'FAIL'}")
+    # the work itself, whatever else runs on the machine: its bound on idle cores
+    print(f"  CPU per trial {cpu * 1e3:.1f} ms over all threads: at most "
+          f"{(os.cpu_count() or 1) / cpu:.0f} trials/s on {os.cpu_count()} idle cores")
     rtf = bench_stepper(a.stepper_seconds)
     r = rtf >= 5
     ok &= r
