@@ -11,8 +11,11 @@ from typing import Any, Mapping
 
 from ..topics import qos_policies
 
-#: rmw's "infinite" duration, as rosbag2 writes it for unset deadline/lifespan/lease.
-INFINITE_DURATION = {"sec": 2147483647, "nsec": 4294967295}
+#: rmw's infinite duration (RMW_DURATION_INFINITE, 2^63 - 1 ns), as a Jazzy rosbag2 recording
+#: writes it for the deadline, lifespan and lease of an offer (what rmw reports for a publisher
+#: that sets none). rosbag2 also reads Foxy's {2147483647, 4294967295} as infinite, which the
+#: bags recorded before this constant changed hold.
+INFINITE_DURATION = {"sec": 9223372036, "nsec": 854775807}
 
 
 def qos_dict(reliability: str, durability: str, depth: int, history: str = "keep_last") -> dict:

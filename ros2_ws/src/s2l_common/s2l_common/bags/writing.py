@@ -65,7 +65,7 @@ class McapFile:
                 self._pending += len(topic.definition) + len(topic.type) + 20
             cid = self._writer.register_channel(
                 topic.name, "cdr", sid,
-                {"offered_qos_profiles": dump_yaml(list(topic.qos)).strip() if topic.qos else "",
+                {"offered_qos_profiles": dump_yaml(list(topic.qos)).strip(),   # "[]" when none
                  "topic_type_hash": topic.rihs01})
             self._channels[topic.name] = cid
             self._pending += len(topic.name) + 200  # channel record with its QoS text
