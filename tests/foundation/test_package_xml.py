@@ -32,9 +32,11 @@ LIBRARY_KEYS = {
     "rosbags": "python3-rosbags-pip",
     "mcap": "python3-mcap-pip",
     "nidaqmx": "python3-nidaqmx-pip",
+    "pyarrow": "python3-pyarrow-pip",
+    "foxglove": "python3-foxglove-sdk-pip",
 }
 #: keys that rosdep's database (ros/rosdistro rosdep/*.yaml) does not have: tools/rosdep.yaml
-KEYS_NOT_IN_ROSDEP = {"python3-mcap-pip", "python3-nidaqmx-pip"}
+KEYS_NOT_IN_ROSDEP = {"python3-mcap-pip", "python3-nidaqmx-pip", "python3-pyarrow-pip", "python3-foxglove-sdk-pip"}
 ROSDEP_YAML = ROOT / "tools" / "rosdep.yaml"
 
 

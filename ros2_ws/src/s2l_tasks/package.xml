@@ -29,10 +29,14 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- from PyPI (pip keys; python3-mcap-pip is defined in tools/rosdep.yaml) -->
+  <!-- from PyPI (pip keys, defined in tools/rosdep.yaml) -->
   <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- s2l-bag export's Parquet table -->
+  <exec_depend>python3-pyarrow-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the Foxglove WebSocket client of the live-view test -->
+  <test_depend>python3-websockets</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -4,6 +4,10 @@
     s2l-bag recover PATH [--out DIR]  make a killed recording a valid bag (in place, or into DIR)
     s2l-bag play PATH [--rate R] [--loop] [--start-offset S] [--topics T ...] [--no-clock]
                                       start the player node on the bag
+    s2l-bag export PATH... --out DIR [--formats parquet bag] [--sensing S] [--window S] ...
+                                      the trials as a Parquet table (one row per sample) and a
+                                      bag with one Float64 topic per channel, for pandas,
+                                      Foxglove and PlotJuggler (s2l_tasks.bag_export)
 
 Exit status: 0 ok, 1 the bag cannot be read/recovered (the message says why), 2 usage errors.
 """
@@ -68,6 +72,72 @@ def cmd_play(args) -> int:
     return player_main([sys.argv[0], *ros_args]) or 0
 
 
+class _Progress:
+    """tqdm bars on stderr for the export's stages (or nothing with --no-progress)."""
+
+    UNITS = {"read": ("msg", "reading"), "parquet": ("trial", "Parquet"), "bag": ("msg", "per-channel bag")}
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.stage = None
+        self.bar = None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if stage != self.stage:
+            self.close()
+            from tqdm import tqdm
+
+            unit, what = self.UNITS[stage]
+            self.stage = stage
+            self.bar = tqdm(total=total if total > 0 else None, unit=unit, unit_scale=unit == "msg",
+                            desc=f"s2l-bag export: {what}", file=sys.stderr)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def cmd_export(args) -> int:
+    from .bag_export import export_trials
+
+    out = Path(args.out)
+    if out.exists():
+        raise ValueError(f"{out} already exists; choose a new --out folder (nothing is ever overwritten)")
+    missing = [p for p in args.path if not os.path.exists(p)]
+    if missing:
+        raise ValueError(f"{', '.join(missing)} does not exist; give rosbag2 folders")
+    formats = set(args.formats)
+    parquet = out / "trials.parquet" if "parquet" in formats else None
+    bag = out / "channels" if "bag" in formats else None
+    progress = _Progress(not args.no_progress)
+    out.mkdir(parents=True)
+    try:
+        res = export_trials(args.path, parquet=parquet, bag=bag, sensing=args.sensing, window_s=args.window,
+                            delay_s=args.delay, label_file=args.labels, skip_bad=args.skip_bad_trials,
+                            progress=progress)
+    except BaseException:
+        progress.close()
+        if not any(out.iterdir()):
+            out.rmdir()        # nothing written: leave no empty folder behind
+        raise
+    progress.close()
+    print(f"exported {res.n_trials} trials, {res.n_samples} samples of {len(res.channels)} {args.sensing} "
+          f"channels from {', '.join(args.path)}")
+    for s in res.skipped:
+        print(f"  skipped {s['trial_id']}: {s['reason']}")
+    if res.parquet is not None:
+        print(f"  table: {res.parquet}   (pandas.read_parquet; one row per sample: trial_id, label, "
+              f"t_since_shake_end_s, {res.channels[0]} ...)")
+    if res.bag is not None:
+        print(f"  bag:   {res.bag}   ({len(res.channels)} Float64 topics, e.g. "
+              f"{sorted(t for t in res.bag_counts if '/ch/' in t)[0]}; trial events and estimates copied)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="s2l-bag", description="shake2learn bag tool (rosbag2 + MCAP)")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -89,12 +159,43 @@ def build_parser() -> argparse.ArgumentParser:
                    help="topics that need a subscriber before playing starts")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.set_defaults(func=cmd_play)
+    p = sub.add_parser("export", help="trials to a Parquet table and a per-channel bag (pandas, Foxglove, "
+                       "PlotJuggler)")
+    p.add_argument("path", nargs="+", help="rosbag2 folder(s) (recorded or from s2l-sim generate)")
+    p.add_argument("--out", required=True, help="new folder for trials.parquet and channels/ (must not exist)")
+    p.add_argument("--formats", nargs="+", choices=("parquet", "bag"), default=["parquet", "bag"],
+                   help="what to write (default: both)")
+    p.add_argument("--sensing", choices=("bending", "camera"), default="bending",
+                   help="gauge channels or marker coordinates (default: bending)")
+    p.add_argument("--window", type=_positive, default=None,
+                   help="only this many seconds of each trial from SHAKE_END + delay (default: the "
+                        "whole recorded ringdown, to its WINDOW_END)")
+    p.add_argument("--delay", type=_non_negative, default=0.0, help="start after SHAKE_END [s] (default 0)")
+    p.add_argument("--labels", metavar="FILE", help="label override file (CSV or YAML keyed by trial_id)")
+    p.add_argument("--skip-bad-trials", action="store_true",
+                   help="leave out trials with gaps or NaN samples instead of failing")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.set_defaults(func=cmd_export)
     return ap
+
+
+def _positive(text: str) -> float:
+    v = float(text)
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return v
+
+
+def _non_negative(text: str) -> float:
+    v = float(text)
+    if not (v >= 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a number of seconds >= 0, got {text!r}")
+    return v
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command != "play" and not os.path.exists(args.path):
+    if args.command not in ("play", "export") and not os.path.exists(args.path):
         print(f"s2l-bag {args.command}: {args.path} does not exist", file=sys.stderr)
         return 1
     try:

@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Mapping, Optional
 
 from .metadata import S2L_TOPICS, FileSummary, TopicInfo, bag_information, dump_yaml, write_metadata
-from .qos import offered_qos
+from ..topics import qos_policies
+from .qos import offered_qos, qos_dict
 from .typestore import serialize
 
 #: Default chunk size: large enough for bulk writing, small enough that a reader's chunk index
@@ -114,12 +115,18 @@ class BagWriter:
         topics: topic -> type of the topics that may be written; defaults to ``S2L_TOPICS``.
             Their offered QoS is the topic table's. A topic appears in the bag with its first
             message.
+        qos: topic -> QoS kind of the topic table ("stream", "latched", ...) for topics outside
+            the table (e.g. derived plot topics), so that they too carry an offered QoS; a
+            topic in neither gets none (``[]``).
 
     Raises:
         FileExistsError: the folder exists.
+        ValueError: an unknown QoS kind.
     """
 
-    def __init__(self, path: str | os.PathLike, topics: Optional[Mapping[str, str]] = None):
+    def __init__(self, path: str | os.PathLike, topics: Optional[Mapping[str, str]] = None,
+                 qos: Optional[Mapping[str, str]] = None):
+        self._qos = {t: [qos_dict(*qos_policies(kind))] for t, kind in (qos or {}).items()}
         self.path = Path(path)
         if self.path.exists():
             raise FileExistsError(f"bag folder {self.path} already exists; choose a new folder")
@@ -140,7 +147,7 @@ class BagWriter:
             msgtype = msgtype or self.topics.get(topic)
             if msgtype is None:
                 raise KeyError(f"unknown topic {topic!r}: give its type (topics={{...}} or msgtype=)")
-            info = self._infos[topic] = TopicInfo(topic, msgtype, offered_qos(topic))
+            info = self._infos[topic] = TopicInfo(topic, msgtype, self._qos.get(topic) or offered_qos(topic))
         return info
 
     def write(self, topic: str, msg, log_time_ns: int, msgtype: Optional[str] = None) -> None:

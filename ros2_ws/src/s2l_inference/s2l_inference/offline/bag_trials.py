@@ -161,7 +161,7 @@ def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
                 select_labels: Optional[Sequence[Any]] = None,
                 camera_rate: Optional[float] = None, skip_bad: bool = False,
                 progress: Optional[ProgressFn] = None,
-                saturation_v: float = SATURATION_V) -> Extraction:
+                saturation_v: float = SATURATION_V, allow_unlabelled: bool = False) -> Extraction:
     """Cut the trials of ``bag_paths`` into readout :class:`Trial` s (rules in the module doc).
 
     Args:
@@ -181,6 +181,9 @@ def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
             of failing.
         progress: called with (messages read, messages in all) while reading.
         saturation_v: gauge magnitude that counts as saturated (the inference node's default).
+        allow_unlabelled: keep trials without a label (label None) instead of refusing them
+            (for looking at a session, e.g. ``s2l-bag export`` of a Regrasp recording; training
+            needs labels).
 
     Returns:
         The trials and their records, the skipped trials and the bags.
@@ -223,8 +226,10 @@ def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
             if not _selected(lab, masses_g, select_labels):
                 continue
             if lab.label is None or lab.label == "":
-                unlabelled.append(tid)
-                continue
+                if not allow_unlabelled:
+                    unlabelled.append(tid)
+                    continue
+                lab.label = None
             t_end = et.events["SHAKE_END"]
             t0 = t_end + int(round(float(delay_s) * 1e9))
             meta = {"bag": bag.path, "bag_trial_id": et.trial_id, "label_source": lab.source,

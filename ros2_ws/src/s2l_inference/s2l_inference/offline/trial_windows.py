@@ -51,7 +51,8 @@ def cut_trial(stream: Stream, tid: str, bag: str, t0: int, limit: Optional[int],
         limit: the end of the trial's recording [ns]; None: the end of the stream.
         window: the observation window; None: the whole ringdown.
         label, container, mass: the trial's metadata.
-        meta: extra metadata for the Trial (``first_counter`` is added).
+        meta: extra metadata for the Trial (``first_counter``, the ring index of the first
+            sample, and ``first_sample_ns``, its acquisition time, are added).
         saturation_v: gauge magnitude that counts as saturated.
 
     Returns:
@@ -90,7 +91,8 @@ def cut_trial(stream: Stream, tid: str, bag: str, t0: int, limit: Optional[int],
     try:
         return Trial(w.data, stream.sample_rate, stream.channels, trial_id=tid, sensing=stream.sensing,
                      container=container or "", payload_mass_g=mass, label=label, shake_end_s=0.0,
-                     window=window, meta=dict(meta, first_counter=int(start)))
+                     window=window, meta=dict(meta, first_counter=int(start),
+                                                  first_sample_ns=int(ring.time_of(start))))
     except S2LDataError as exc:
         raise S2LDataError(f"bag {bag}: {exc} ({SKIP_HINT})") from None
 
