@@ -15,6 +15,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -33,6 +34,8 @@
   <exec_depend>python3-mcap-pip</exec_depend>
   <!-- s2l-bag export's Parquet table -->
   <exec_depend>python3-pyarrow-pip</exec_depend>
+  <!-- s2l_viz: the Foxglove WebSocket server and layouts -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- the Foxglove WebSocket client of the live-view test -->

@@ -28,8 +28,13 @@ setup(
             "sequencer_node = s2l_tasks.sequencer_node:main",
             "recorder = s2l_tasks.recorder_node:main",
             "player = s2l_tasks.player_node:main",
+            "s2l_viz = s2l_tasks.viz_node:main",
             "s2l-bag = s2l_tasks.bagtool:main",
             "s2l-graph = s2l_tasks.graph:main",
+            # the real rig's workflow from a shell (rclpy action clients; no ros2 CLI needed)
+            "s2l-collect = s2l_tasks.collect_cli:main",
+            "s2l-regrasp = s2l_tasks.regrasp_cli:main",
+            "s2l-topic = s2l_tasks.topic_cli:main",
             # the rig's command line with its calibration, and the paper's report (both need the
             # rig and the readout): the CLI names of the layers below, provided from here
             "s2l-sim = s2l_tasks.sim_cli:main",

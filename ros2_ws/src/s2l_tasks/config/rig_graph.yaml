@@ -14,6 +14,9 @@ arguments:
   candidates: ""
   bag_dir: bags
   primitives: ""
+  viz: true                    # start s2l_viz, the live view for Foxglove
+  viz_host: 127.0.0.1          # 0.0.0.0 to open it from another computer
+  viz_port: 8765
 
 nodes:
   - name: servo_driver
@@ -59,3 +62,11 @@ nodes:
     required: true
     parameters:
       output_dir: $(arg bag_dir)
+
+  - name: s2l_viz
+    package: s2l_tasks
+    executable: s2l_viz
+    condition: $(arg viz)
+    parameters:
+      host: $(arg viz_host)
+      port: $(arg viz_port)

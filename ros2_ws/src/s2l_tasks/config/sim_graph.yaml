@@ -19,6 +19,8 @@ arguments:
   bag_path: ""                 # or the exact recording folder (must not exist)
   maestro_port: /tmp/s2l_rig_sim/maestro
   primitives: ""               # motion primitives (empty: the package's config/primitives.yaml)
+  viz: true                    # start s2l_viz, the live view for Foxglove
+  viz_port: 8765               # its WebSocket port (ws://localhost:8765)
 
 nodes:
   - name: rig_sim
@@ -75,4 +77,12 @@ nodes:
     parameters:
       output_dir: $(arg bag_dir)
       bag_path: $(arg bag_path)
+      use_sim_time: true
+
+  - name: s2l_viz
+    package: s2l_tasks
+    executable: s2l_viz
+    condition: $(arg viz)
+    parameters:
+      port: $(arg viz_port)
       use_sim_time: true

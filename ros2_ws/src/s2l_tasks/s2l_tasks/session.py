@@ -69,30 +69,30 @@ class LiveSession:
             if predicate():
                 return True
             self._executor.spin_once(timeout_sec=0.05)
-            failed = self.runner.poll()
-            if failed:
-                name = failed.split("'")[1]
-                raise SessionError(f"{failed}; its log ({self.log_dir / (name + '.log')}) ends with:\n"
-                                   f"{self.runner.log_tail(name)}")
+            self._check_graph()
         return predicate()
+
+    def _check_graph(self) -> None:
+        """Raise SessionError (with the node's log tail) when a required node has exited."""
+        failed = self.runner.poll()
+        if failed:
+            name = failed.split("'")[1]
+            raise SessionError(f"{failed}; its log ({self.log_dir / (name + '.log')}) ends with:\n"
+                               f"{self.runner.log_tail(name)}")
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
 
     # --- actions and services -----------------------------------------------------------
     def _goal(self, action_type, name: str, goal, timeout: float, on_feedback=None):
-        from rclpy.action import ActionClient
+        from .goal_client import GoalError, send_goal
 
-        client = ActionClient(self._node, action_type, name)
-        if not self.spin_until(client.server_is_ready, 60.0):
-            raise SessionError(f"the action server {name} did not appear within 60 s")
-        fut = client.send_goal_async(goal, feedback_callback=(lambda m: on_feedback(m.feedback)) if on_feedback else None)
-        if not self.spin_until(fut.done, 30.0) or not fut.result().accepted:
-            raise SessionError(f"the {name} goal was not accepted (sequencer busy?)")
-        res = fut.result().get_result_async()
-        if not self.spin_until(res.done, timeout):
-            raise SessionError(f"no {name} result within {timeout:g} s")
-        return res.result().result
+        try:
+            _status, result = send_goal(self._node, self._executor, action_type, name, goal, timeout,
+                                        server_timeout=60.0, on_feedback=on_feedback, check=self._check_graph)
+        except GoalError as exc:
+            raise SessionError(str(exc)) from None
+        return result
 
     def regrasp(self, container: str, timeout: float = 180.0, on_feedback=None):
         from s2l_msgs.action import Regrasp
