@@ -72,6 +72,7 @@ def test_image_markers_and_decision_reach_a_foxglove_client(ros):
     ({"port": 70000}, "port"),
     ({"host": "not a host!"}, "host"),
     ({"gauge_rate_hz": 0.0}, "gauge_rate_hz"),
+    ({"gauge_channels": "ai0,9bad"}, "gauge_channels"),
 ])
 def test_bad_parameters_refuse_to_start(ros, params, words):
     proc = ros.launch("s2l_tasks", "s2l_viz", **params)
@@ -109,7 +110,8 @@ def layout_topics(node) -> set:
 def test_shipped_layout_is_generated_and_reads_served_topics():
     from s2l_common.topics import DIAGNOSTICS, TOPICS
     from s2l_tasks.viz import DECISION_TOPIC, MARKER_POINTS_TOPIC
-    from s2l_tasks.viz_layout import DEFAULT_CHANNELS, layout_json
+    from s2l_tasks.viz import DEFAULT_CHANNELS
+    from s2l_tasks.viz_layout import layout_json
 
     assert LAYOUT.read_text() == layout_json(), "regenerate: python -m s2l_tasks.viz_layout --out ..."
     served = set(TOPICS) | {DIAGNOSTICS.name, DECISION_TOPIC, MARKER_POINTS_TOPIC} | {

@@ -70,3 +70,4 @@ nodes:
     parameters:
       host: $(arg viz_host)
       port: $(arg viz_port)
+      gauge_channels: $(arg daq_channels)

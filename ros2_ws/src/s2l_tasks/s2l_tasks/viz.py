@@ -31,6 +31,8 @@ from s2l_common.plain import jsonable
 from .bag_export import channel_topic, float64_cdr
 
 DECISION_TOPIC = "/s2l/viz/decision"
+#: The 4-module arm's gauge channels (s2l_drivers.sim SimParams.gauge_channel_names()).
+DEFAULT_CHANNELS = tuple(f"gauge_m{m}_{g}" for m in range(1, 5) for g in "abc")
 MARKER_POINTS_TOPIC = "/s2l/camera/marker_points"
 IMAGE_MARKER = "visualization_msgs/msg/ImageMarker"
 #: ImageMarker.POINTS / ADD (visualization_msgs/msg/ImageMarker.msg)
@@ -188,6 +190,22 @@ def marker_points(stamp, frame_id: str, xy: Sequence[float], visible: Sequence[b
     return serialize(msg, IMAGE_MARKER)
 
 
+def channel_names(spec: str) -> list[str]:
+    """Gauge channel names from the daq_driver's spelling: a range ``ai0:11`` or a comma list.
+
+    Raises:
+        ValueError: no names, or a name that cannot be a topic name token.
+    """
+    from s2l_drivers.daq import DaqConfig
+
+    names = DaqConfig(channels=spec).channel_names() if spec.strip() else []
+    if not names:
+        raise ValueError(f"no channel names in {spec!r}; give a range like ai0:11 or a comma list")
+    for n in names:
+        channel_topic("bending", n)
+    return names
+
+
 class Throttle:
     """At most ``rate_hz`` events per second of a clock (``rate_hz`` 0: none pass)."""
 
@@ -204,5 +222,5 @@ class Throttle:
         return False
 
 
-__all__ = ["DECISION_TOPIC", "MARKER_POINTS_TOPIC", "IMAGE_MARKER", "DECISION_SCHEMA", "ros_schema", "target_cell",
+__all__ = ["DECISION_TOPIC", "DEFAULT_CHANNELS", "channel_names", "MARKER_POINTS_TOPIC", "IMAGE_MARKER", "DECISION_SCHEMA", "ros_schema", "target_cell",
            "decision", "decision_json", "GaugeDecimator", "block_samples", "marker_points", "Throttle"]

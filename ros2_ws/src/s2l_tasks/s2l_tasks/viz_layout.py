@@ -22,10 +22,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .bag_export import channel_topic
-from .viz import DECISION_TOPIC, MARKER_POINTS_TOPIC
-
-#: The 4-module arm's gauge channels (s2l_drivers.sim SimParams.gauge_channel_names()).
-DEFAULT_CHANNELS = tuple(f"gauge_m{m}_{g}" for m in range(1, 5) for g in "abc")
+from .viz import DECISION_TOPIC, DEFAULT_CHANNELS, MARKER_POINTS_TOPIC, channel_names
 
 
 def _groups(channels: Sequence[str]) -> list[tuple[str, list[str]]]:
@@ -92,15 +89,6 @@ def layout_json(channels: Sequence[str] = DEFAULT_CHANNELS) -> str:
     return json.dumps(json.loads(build_layout(channels).to_json()), indent=2) + "\n"
 
 
-def _channel_list(spec: str) -> list[str]:
-    """"ai0:11" -> ai0 .. ai11; a comma list as given."""
-    m = re.fullmatch(r"([A-Za-z_]+)(\d+):(\d+)", spec)
-    if m:
-        lo, hi = int(m.group(2)), int(m.group(3))
-        return [f"{m.group(1)}{i}" for i in range(lo, hi + 1)]
-    return [c.strip() for c in spec.split(",") if c.strip()]
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m s2l_tasks.viz_layout",
                                  description="Write the Foxglove layout for a set of gauge channel names.")
@@ -112,7 +100,7 @@ def main(argv=None) -> int:
         print(f"{out} already exists; choose a new --out", file=sys.stderr)
         return 1
     try:
-        text = layout_json(_channel_list(a.channels))
+        text = layout_json(channel_names(a.channels))
     except ValueError as exc:
         print(f"viz_layout: {exc}", file=sys.stderr)
         return 1

@@ -10,6 +10,10 @@ as received (CDR with rosbag2's definitions), one Float64 series per gauge chann
 ImageMarker over the camera image, and the decision (ȳ against the target cells, with the
 margin) as JSON on /s2l/viz/decision.
 
+The gauge series of `gauge_channels` are advertised before the server starts (foxglove-sdk 0.30.3
+can lose a client's subscription to a channel created while that client connects); a stream's other
+channels are advertised with its first block.
+
 It never slows the graph: the streams are subscribed best effort (keep last 5), the per-event
 latched topics (trial events, estimate, task state) reliable transient-local keep-last, which a
 publisher never waits for; every message is only handed to the server's per-client queues (a slow
@@ -31,8 +35,9 @@ from s2l_common.topics import DIAGNOSTICS, TOPICS
 from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock
 
 from .playback import message_class
-from .viz import (DECISION_SCHEMA, DECISION_TOPIC, IMAGE_MARKER, MARKER_POINTS_TOPIC, GaugeDecimator, Throttle,
-                  block_samples, decision_json, marker_points, ros_schema)
+from .bag_export import channel_topic
+from .viz import (DECISION_SCHEMA, DECISION_TOPIC, DEFAULT_CHANNELS, IMAGE_MARKER, MARKER_POINTS_TOPIC, GaugeDecimator,
+                  Throttle, block_samples, channel_names, decision_json, marker_points, ros_schema)
 
 BENDING, MARKERS, ESTIMATE, IMAGE = "/s2l/bending/raw", "/s2l/camera/markers", "/s2l/com/estimate", "/s2l/camera/image_raw"
 _HOSTNAME = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$")
@@ -47,6 +52,14 @@ def _host_ok(value: str):
     return None if _HOSTNAME.match(value) else "not an IP address or host name (e.g. 127.0.0.1, 0.0.0.0, localhost)"
 
 
+def _channels_ok(value: str):
+    try:
+        channel_names(value)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
 PARAMS = ParamSchema(
     Param("port", 8765, "TCP port of the Foxglove WebSocket server (0: any free port, logged)", min=0, max=65535,
           read_only=True),
@@ -54,6 +67,9 @@ PARAMS = ParamSchema(
           "interface (Foxglove on another computer)", read_only=True, check=_host_ok),
     Param("gauge_rate_hz", 100.0, "samples per second served per gauge channel (/s2l/bending/ch/*); at or above "
           "the DAQ rate every sample", min=1.0, max=100000.0, read_only=True),
+    Param("gauge_channels", ",".join(DEFAULT_CHANNELS), "gauge channel names whose series are advertised at "
+          "start (a range like ai0:11 or a comma list, as daq_driver's channels); others appear with their "
+          "first block", read_only=True, check=_channels_ok),
     Param("image_rate_hz", 10.0, "camera images forwarded per second (0: none)", min=0.0, max=100.0, read_only=True),
 )
 
@@ -75,6 +91,7 @@ class VizNode(Node):
         self.channels: dict = {}
         self.gauge_channels: dict = {}
         self.counts: dict = {}
+        self._gauges_known = False   # until a block showed which channels the stream has
         for topic in [*TOPICS.values(), DIAGNOSTICS]:
             if topic.name == IMAGE and self.p.image_rate_hz <= 0:
                 continue
@@ -85,6 +102,9 @@ class VizNode(Node):
         self.decision_channel = foxglove.Channel(DECISION_TOPIC, schema=foxglove.Schema(
             name="s2l.viz.Decision", encoding="jsonschema", data=_json(DECISION_SCHEMA)), message_encoding="json")
         self.markers_channel = self._ros_channel(MARKER_POINTS_TOPIC, IMAGE_MARKER)
+        for name in channel_names(self.p.gauge_channels):
+            topic = channel_topic("bending", name)
+            self.gauge_channels[topic] = self._ros_channel(topic, "std_msgs/msg/Float64")
         # after the fixed channels exist: a client connecting meanwhile could otherwise be told of a
         # channel the server does not know yet for it ("subscribe to unknown channel")
         try:
@@ -126,7 +146,7 @@ class VizNode(Node):
         return self.get_clock().now().nanoseconds or time.time_ns()
 
     def _gauges(self, data: bytes) -> None:
-        if self.gauge_channels and not any(c.has_sinks() for c in self.gauge_channels.values()):
+        if self._gauges_known and not any(c.has_sinks() for c in self.gauge_channels.values()):
             return
         m = deserialize_message(data, SensorBlock)
         try:
@@ -138,9 +158,10 @@ class VizNode(Node):
             return
         for topic, t_ns, cdr in messages:
             channel = self.gauge_channels.get(topic)
-            if channel is None:   # advertised when the channel first appears
+            if channel is None:   # a channel not in gauge_channels: advertised when it first appears
                 channel = self.gauge_channels[topic] = self._ros_channel(topic, "std_msgs/msg/Float64")
             channel.log(cdr, log_time=t_ns)
+        self._gauges_known = True
 
     def close(self) -> None:
         self.server.stop()
