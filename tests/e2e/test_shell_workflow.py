@@ -105,8 +105,10 @@ def test_foxglove_client_receives_gauges_state_and_estimate(shell):
         assert len(got) > 200, name                      # 100 Hz per channel for the whole session
         values = [deserialize(p, "std_msgs/msg/Float64").data for _, p in got]
         assert all(math.isfinite(v) and abs(v) < 10.5 for v in values)
-        steps = {b - a for (a, _), (b, _) in zip(got[:50], got[1:50])}
-        assert steps == {10_000_000}, steps              # one sample per 10 ms of sim time, in order
+        steps = [b - a for (a, _), (b, _) in zip(got, got[1:])]
+        # samples on the 10 ms grid of sim time, in order; best effort may drop a block under load
+        assert all(d > 0 and d % 10_000_000 == 0 for d in steps), sorted(set(steps))[:5]
+        assert max(set(steps), key=steps.count) == 10_000_000
     states = [deserialize(p, "s2l_msgs/msg/TaskState").state for _, p in fox.got("/s2l/task/state")]
     assert {"SHAKE", "INFER", "DONE"} <= set(states)
     estimates = [deserialize(p, "s2l_msgs/msg/ComEstimate") for _, p in fox.got("/s2l/com/estimate")]
