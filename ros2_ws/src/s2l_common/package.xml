@@ -3,7 +3,7 @@
 <package format="3">
   <name>s2l_common</name>
   <version>0.1.0</version>
-  <description>shake2learn's shared layer above the interfaces: the topic table (names, types, QoS), the typed parameter schema, the node entry point, diagnostics and sample blocks.</description>
+  <description>shake2learn's shared layer above the interfaces: the name contract (topics with types, QoS and frames; services; actions), the typed parameter schema, the node entry point, diagnostics and sample blocks.</description>
   <maintainer email="s2l@example.com">shake2learn developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -17,11 +17,13 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <exec_depend>python3-mcap-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

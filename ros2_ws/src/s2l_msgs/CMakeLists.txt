@@ -5,6 +5,7 @@ find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(unique_identifier_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SensorBlock.msg"
@@ -13,10 +14,11 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ComEstimate.msg"
   "msg/TaskState.msg"
   "msg/SimTruth.msg"
+  "msg/GoalEvent.msg"
   "srv/LoadReadout.srv"
   "action/Regrasp.action"
   "action/CollectTrials.action"
-  DEPENDENCIES std_msgs geometry_msgs
+  DEPENDENCIES std_msgs geometry_msgs unique_identifier_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>s2l_msgs</name>
   <version>0.1.0</version>
-  <description>shake2learn interfaces: sensor blocks, marker frames, trial events, COM estimates, task state, readout loading, Regrasp and CollectTrials actions.</description>
+  <description>shake2learn interfaces: sensor blocks, marker frames, trial events, COM estimates, task state, goal events, readout loading, Regrasp and CollectTrials actions.</description>
   <maintainer email="s2l@example.com">shake2learn developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,7 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>action_msgs</depend>
+  <depend>unique_identifier_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -21,6 +21,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <!-- the recorder and the player import every topic's message class by its type name -->
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <!-- the launch file (ros2 launch; s2l-graph needs neither) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>

@@ -1,5 +1,23 @@
-"""Building /diagnostics messages the same way in every driver."""
+"""Building /diagnostics messages the same way in every node.
+
+Status names follow the ROS convention ``"<node name>: <task>"`` (diagnostic_updater's), e.g.
+``"servo_driver: bus"``: `status_name` takes the node's actual name, so a renamed node
+(``-r __node:=servo_left``) reports as itself; the hardware id tells devices apart.
+"""
 from __future__ import annotations
+
+
+def status_name(node, task: str) -> str:
+    """The diagnostic status name of one of a node's tasks.
+
+    Args:
+        node: the rclpy node (its ``get_name()``).
+        task: what the status is about, e.g. ``"bus"``.
+
+    Returns:
+        ``"<node name>: <task>"``.
+    """
+    return f"{node.get_name()}: {task}"
 
 
 def diagnostic_status(name: str, hardware_id: str, level: str, message: str, values: dict):

@@ -4,10 +4,14 @@
 numbers, booleans and lists, which ``yaml.safe_dump`` writes as plain values (a dataset's
 ``sim_params.yaml``, ``s2l-sim params``). `jsonable` does the same and also makes the result
 strict JSON: NaN and inf become ``None`` and dict keys strings (``s2l-paper``'s results.json,
-``s2l-train``'s report).
+``s2l-train``'s report). `message_plain` does it for a ROS message (rclpy's or rosbags'): its
+fields as a dict, nested messages and arrays included; `flow_yaml` writes such data on one line
+in YAML flow style, the way ``ros2 topic echo`` and ``ros2 action send_goal`` spell messages.
 """
 from __future__ import annotations
 
+import array
+import dataclasses
 import math
 from typing import Any
 
@@ -57,4 +61,38 @@ def jsonable(x: Any) -> Any:
     return x
 
 
-__all__ = ["plain", "jsonable"]
+def message_plain(msg: Any) -> Any:
+    """The fields of a ROS message as plain Python data.
+
+    Args:
+        msg: an rclpy message (``get_fields_and_field_types``) or a rosbags message (a
+            dataclass), or a value inside one.
+
+    Returns:
+        A dict of field name -> value for a message (in the message's field order), with nested
+        messages as dicts and sequences (lists, ``array.array``, numpy arrays, bytes) as lists.
+    """
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {name: message_plain(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
+    if dataclasses.is_dataclass(msg) and not isinstance(msg, type):
+        return {f.name: message_plain(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
+    if isinstance(msg, (list, tuple, array.array, np.ndarray, bytes, bytearray)):
+        return [message_plain(v) for v in msg]
+    return plain(msg)
+
+
+def flow_yaml(data: Any) -> str:
+    """Plain data as one line of YAML in flow style, e.g. ``{container: bar, count: 2}``.
+
+    Args:
+        data: plain Python data (:func:`plain`, :func:`message_plain`); NaN is written ``.nan``.
+
+    Returns:
+        The text, without a trailing newline; ``yaml.safe_load`` reads it back.
+    """
+    import yaml
+
+    return yaml.safe_dump(data, default_flow_style=True, width=float("inf"), sort_keys=False).strip()
+
+
+__all__ = ["plain", "jsonable", "message_plain", "flow_yaml"]
