@@ -28,12 +28,31 @@ class PlaybackError(ValueError):
 
 
 def message_class(type_name: str):
-    """The generated (rclpy) message class of a ROS type name, e.g. 's2l_msgs/msg/SensorBlock'."""
+    """The generated (rclpy) message class of a ROS type name.
+
+    Args:
+        type_name: e.g. ``"s2l_msgs/msg/SensorBlock"``, or a message of an action such as
+            ``"s2l_msgs/action/Regrasp_FeedbackMessage"`` (what its ``_action/feedback`` topic
+            carries).
+
+    Returns:
+        The class.
+
+    Raises:
+        ValueError: not a ROS type name.
+        ImportError, AttributeError: the package or the type is not installed.
+    """
     try:
         pkg, kind, name = type_name.split("/")
     except ValueError:
         raise ValueError(f"{type_name!r} is not a ROS type name like pkg/msg/Type") from None
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    module = importlib.import_module(f"{pkg}.{kind}")
+    if kind == "action" and "_" in name and not hasattr(module, name):
+        # the messages of an action (Regrasp_Goal, Regrasp_FeedbackMessage, ...) live in the
+        # generated module of the action (s2l_msgs.action._regrasp), not in the package's namespace
+        action = getattr(module, name.split("_", 1)[0])
+        module = importlib.import_module(action.__module__)
+    return getattr(module, name)
 
 
 class BagReplay:

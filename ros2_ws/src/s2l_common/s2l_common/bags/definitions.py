@@ -7,6 +7,15 @@ each once, as ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n" + text`` -- what rosbag
 to it goes the RIHS01 type-description hash (computed by rosbags from the typestore; the same
 value rcl computes). A type whose .msg files are not all installed gets rosbags' generated text
 (the same fields, without comments), so it is still self-describing.
+
+Messages of an action (``pkg/action/Regrasp_Feedback``, ``..._FeedbackMessage``: what an action's
+``_action/feedback`` topic carries) have no .msg file: their text is the section of the .action
+file (comments kept), and for ``<Action>_FeedbackMessage`` its two fields as rosidl generates
+them (``unique_identifier_msgs/UUID goal_id``, ``<Action>_Feedback feedback``); dependencies are
+named in full (``MSG: s2l_msgs/action/Regrasp_Feedback``). rosbag2 (Jazzy) finds no file for
+these types and stores no definition; rosbags' AnyReader reads ours, and the RIHS01 hash is the
+one rcl computes. (mcap-ros2-support's decoder refuses any type name with an underscore, so it
+cannot decode action messages from any bag; read those with rosbags.)
 """
 from __future__ import annotations
 
@@ -16,7 +25,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Optional
 
-from .typestore import msg_dir, typestore
+from .typestore import ACTION_PARTS, action_dir, action_sections, feedback_message_text, msg_dir, typestore
 
 #: The delimiter rosbag2 puts before each dependency's definition.
 DEFINITION_SEPARATOR = "=" * 80 + "\n"
@@ -67,6 +76,44 @@ def msg_file(type_name: str) -> Optional[Path]:
     return next((p for p in candidates if p.is_file()), None)
 
 
+def action_file(action_type: str) -> Optional[Path]:
+    """The installed .action file of an action.
+
+    Args:
+        action_type: "pkg/action/Action".
+
+    Returns:
+        s2l_msgs actions from :func:`~s2l_common.bags.typestore.action_dir`, others from the
+        package's share directory (as :func:`msg_file`); None when there is no such file.
+    """
+    pkg, _, name = _parts(action_type)
+    if pkg == "s2l_msgs":
+        candidates = [action_dir() / f"{name}.action"]
+    else:
+        candidates = []
+        try:
+            from ament_index_python.packages import get_package_share_directory
+
+            candidates.append(Path(get_package_share_directory(pkg)) / "action" / f"{name}.action")
+        except Exception:  # noqa: BLE001 - no ament index or package unknown to it
+            pass
+        candidates.append(Path(sys.prefix) / "share" / pkg / "action" / f"{name}.action")
+    return next((p for p in candidates if p.is_file()), None)
+
+
+def _action_message_text(type_name: str) -> Optional[str]:
+    """The text of a message of an action ("pkg/action/Regrasp_Feedback"), None if unknown."""
+    pkg, _, name = _parts(type_name)
+    action, _, part = name.partition("_")
+    action_type = f"{pkg}/action/{action}"
+    if part == "FeedbackMessage":
+        return feedback_message_text(action_type) if action_file(action_type) else None
+    path = action_file(action_type)
+    if part not in ACTION_PARTS or path is None:
+        return None
+    return action_sections(path.read_text(), str(path))[part]
+
+
 def _dependencies(text: str, package: str) -> list[str]:
     deps = set()
     for m in _FIELD_TYPE.finditer(text):
@@ -77,22 +124,26 @@ def _dependencies(text: str, package: str) -> list[str]:
 
 
 def rosbag2_definition(msgtype: str) -> Optional[str]:
-    """The complete ``ros2msg`` definition of a type, exactly as rosbag2 builds it.
+    """The complete ``ros2msg`` definition of a type, as rosbag2 builds it from the .msg files.
 
     Args:
-        msgtype: "pkg/msg/Type".
+        msgtype: "pkg/msg/Type", or a message of an action ("pkg/action/Regrasp_Feedback", see
+            the module doc).
 
     Returns:
-        The text, or None when the .msg file of the type or of one of its dependencies is not
-        installed.
+        The text, or None when the .msg (or .action) file of the type or of one of its
+        dependencies is not installed.
     """
     seen: set[str] = set()
 
     def text_of(type_name: str) -> str:
-        path = msg_file(type_name)
-        if path is None:
+        if _parts(type_name)[1] == "action":
+            text = _action_message_text(type_name)
+        else:
+            path = msg_file(type_name)
+            text = path.read_bytes().decode() if path is not None else None
+        if text is None:
             raise _NoMsgFile(type_name)
-        text = path.read_bytes().decode()
         for dep in _dependencies(text, _parts(type_name)[0]):
             if dep not in seen:
                 seen.add(dep)
@@ -132,4 +183,4 @@ def type_definition(msgtype: str) -> tuple[str, str]:
     return _definition(msgtype, str(msg_dir()))
 
 
-__all__ = ["DEFINITION_SEPARATOR", "msg_file", "rosbag2_definition", "type_definition"]
+__all__ = ["DEFINITION_SEPARATOR", "msg_file", "action_file", "rosbag2_definition", "type_definition"]

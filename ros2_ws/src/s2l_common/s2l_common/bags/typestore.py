@@ -1,13 +1,19 @@
 """The one typestore every bag of the project is written and read with: ROS 2 Jazzy (rosbags'
-built-in store) plus the s2l_msgs messages parsed from their .msg files.
+built-in store) plus the s2l_msgs messages parsed from their .msg files, and the messages of the
+s2l_msgs actions parsed from their .action files: ``s2l_msgs/action/<Action>_Goal``, ``_Result``,
+``_Feedback`` and ``_FeedbackMessage`` (the goal id and the feedback: what the action's
+``_action/feedback`` topic carries; its ``_action/status`` topic carries
+``action_msgs/msg/GoalStatusArray``, which Jazzy's store has).
 
 The .msg files are found in the installed share directory (ament index
 ``get_package_share_directory('s2l_msgs')/msg``) when that works, else in the source tree
-(``ros2_ws/src/s2l_msgs/msg`` above this package); ``S2L_MSGS_DIR`` overrides both.
+(``ros2_ws/src/s2l_msgs/msg`` above this package); ``S2L_MSGS_DIR`` overrides both. The .action
+files are in the ``action`` folder beside it.
 """
 from __future__ import annotations
 
 import os
+import re
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -49,6 +55,58 @@ def msg_dir() -> Path:
         "ros2_ws/src/s2l_msgs/msg above " + str(here) + "; set S2L_MSGS_DIR")
 
 
+#: The parts of an action, in the order of the .action file's sections.
+ACTION_PARTS = ("Goal", "Result", "Feedback")
+
+
+def action_sections(text: str, where: str = "action") -> dict[str, str]:
+    """The goal, result and feedback sections of an .action file.
+
+    Args:
+        text: the file's text.
+        where: what to name in an error (the file).
+
+    Returns:
+        ``{"Goal": text, "Result": text, "Feedback": text}``, each as written (comments kept).
+
+    Raises:
+        ValueError: the text does not have exactly three sections separated by ``---`` lines.
+    """
+    parts = re.split(r"(?m)^---[ \t]*\n", text if text.endswith("\n") else text + "\n")
+    if len(parts) != 3:
+        raise ValueError(f"{where}: an .action file has 3 sections separated by '---' lines, found {len(parts)}")
+    return dict(zip(ACTION_PARTS, parts))
+
+
+def feedback_message_text(action_type: str) -> str:
+    """The fields of an action's FeedbackMessage (as rosidl generates it), as .msg text.
+
+    Args:
+        action_type: e.g. ``"s2l_msgs/action/Regrasp"``.
+
+    Returns:
+        ``"unique_identifier_msgs/UUID goal_id\n<action_type>_Feedback feedback\n"``.
+    """
+    return f"unique_identifier_msgs/UUID goal_id\n{action_type}_Feedback feedback\n"
+
+
+def action_dir() -> Path:
+    """The folder holding the s2l_msgs .action files (beside :func:`msg_dir`)."""
+    return msg_dir().parent / "action"
+
+
+def _action_types(folder: Path) -> dict:
+    from rosbags.typesys import get_types_from_msg
+
+    types: dict = {}
+    for f in sorted(folder.glob("*.action")):
+        action_type = f"s2l_msgs/action/{f.stem}"
+        for part, text in action_sections(f.read_text(), str(f)).items():
+            types.update(get_types_from_msg(text, f"{action_type}_{part}"))
+        types.update(get_types_from_msg(feedback_message_text(action_type), f"{action_type}_FeedbackMessage"))
+    return types
+
+
 @lru_cache(maxsize=None)
 def _typestore_for(folder: str):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -57,12 +115,13 @@ def _typestore_for(folder: str):
     types: dict = {}
     for f in sorted(Path(folder).glob("*.msg")):
         types.update(get_types_from_msg(f.read_text(), f"s2l_msgs/msg/{f.stem}"))
+    types.update(_action_types(Path(folder).parent / "action"))
     ts.register(types)
     return ts
 
 
 def typestore():
-    """The ROS 2 Jazzy typestore with the s2l_msgs messages registered.
+    """The ROS 2 Jazzy typestore with the s2l_msgs messages and action messages registered.
 
     Returns:
         A rosbags ``Typestore`` (cached: one per .msg folder; treat it as read-only).
@@ -112,4 +171,4 @@ def deserialize(data: bytes, msgtype: str):
     return typestore().deserialize_cdr(data, msgtype)
 
 
-__all__ = ["msg_dir", "typestore", "make_msg", "time_msg", "header", "serialize", "deserialize"]
+__all__ = ["msg_dir", "action_dir", "ACTION_PARTS", "action_sections", "feedback_message_text", "typestore", "make_msg", "time_msg", "header", "serialize", "deserialize"]
