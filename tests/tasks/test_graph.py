@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from s2l_tasks.graph import GraphError, GraphRunner, load_graph, parse_overrides, resolve_graph_path
+from s2l_tasks.graph import GraphError, GraphRunner, parse_overrides, read_graph, resolve_graph_path
 
 
 def _graph(tmp_path, text):
@@ -24,13 +24,13 @@ nodes:
      parameters: {payload_mass_g: $(arg mass), payload_position: $(arg pos), tag: "c-$(arg name)"}}
   - {package: s2l_drivers, executable: camera_tracker, condition: $(arg camera)}
 """)
-    args, nodes = load_graph(path, parse_overrides(["mass:=40", "pos:=-3"]))
+    nodes = read_graph(path, parse_overrides(["mass:=40", "pos:=-3"])).nodes
     assert [n.name for n in nodes] == ["rig_sim"] and nodes[0].required
     assert nodes[0].parameters == {"payload_mass_g": 40, "payload_position": "-3", "tag": "c-bar"}
-    _, nodes = load_graph(path, {"camera": True})
+    nodes = read_graph(path, {"camera": True}).nodes
     assert [n.name for n in nodes] == ["rig_sim", "camera_tracker"]
     with pytest.raises(GraphError, match="unknown argument.*nope"):
-        load_graph(path, {"nope": 1})
+        read_graph(path, {"nope": 1})
     with pytest.raises(GraphError, match="name:=value"):
         parse_overrides(["mass=40"])
 
@@ -38,12 +38,54 @@ nodes:
 @pytest.mark.parametrize("graph,drivers", [("sim_graph", {"rig_sim", "servo_driver"}),
                                            ("rig_graph", {"daq_driver", "servo_driver"})])
 def test_the_shipped_graphs_resolve(graph, drivers):
-    _, nodes = load_graph(resolve_graph_path(graph), {"camera": True})
-    names = {n.name for n in nodes}
+    resolved = read_graph(resolve_graph_path(graph), {"camera": True})
+    names = {n.name for n in resolved.nodes}
     assert drivers | {"camera_tracker", "inference_node", "sequencer_node", "recorder"} <= names
-    runner = GraphRunner(nodes)
-    for spec in nodes:
-        assert runner.command(spec)[0].endswith(f"/lib/{spec.package}/{spec.executable}")
+    runner = GraphRunner.for_graph(resolved)
+    for spec in resolved.nodes:
+        cmd = runner.command(spec)
+        assert cmd[0].endswith(f"/lib/{spec.package}/{spec.executable}")
+        assert cmd[cmd.index("--ros-args"):][:5] == ["--ros-args", "-r", f"__node:={spec.name}", "-r", "__ns:=/s2l"]
+
+
+def test_namespace_and_graph_remappings_reach_every_node_after_its_own(tmp_path):
+    path = _graph(tmp_path, """
+arguments:
+  namespace: {default: /s2l, description: where the nodes run}
+  clock_topic: /clock
+namespace: $(arg namespace)
+remappings: {/clock: $(arg clock_topic), bending/raw: /elsewhere}
+nodes:
+  - {name: a, package: s2l_tasks, executable: sequencer_node, remappings: {bending/raw: /mine}}
+  - {name: b, package: s2l_tasks, executable: recorder}
+""")
+    graph = read_graph(path, {"namespace": "/rig2", "clock_topic": "/rig2/clock"})
+    assert graph.namespace == "/rig2" and graph.arguments["namespace"].description == "where the nodes run"
+    runner = GraphRunner.for_graph(graph)
+    a, b = (runner.command(spec) for spec in graph.nodes)
+    rules = lambda cmd: [cmd[i + 1] for i, x in enumerate(cmd) if x == "-r"]  # noqa: E731
+    # the node's own rule comes first: ROS applies the first rule that matches
+    assert rules(a) == ["__node:=a", "__ns:=/rig2", "bending/raw:=/mine", "/clock:=/rig2/clock"]
+    assert rules(b) == ["__node:=b", "__ns:=/rig2", "/clock:=/rig2/clock", "bending/raw:=/elsewhere"]
+    with pytest.raises(GraphError, match="not an absolute ROS namespace"):
+        read_graph(path, {"namespace": "rig2"})
+
+
+def test_graph_argument_declarations_are_checked(tmp_path):
+    path = _graph(tmp_path, "arguments: {x: {default: 1, help: no}}\nnodes: []\n")
+    with pytest.raises(GraphError, match="argument 'x' must be a default value or"):
+        read_graph(path)
+
+
+def test_show_args_lists_every_argument_with_default_and_description(capsys):
+    from s2l_tasks.graph import main
+
+    assert main(["sim_graph", "--show-args"]) == 0
+    out = capsys.readouterr().out
+    graph = read_graph(resolve_graph_path("sim_graph"))
+    for a in graph.arguments.values():
+        assert f"    '{a.name}':\n        {a.description}\n" in out
+    assert "(default: '/s2l')" in out and "(default: 'false')" in out and "(default: '+4')" in out
 
 
 @pytest.mark.ros
@@ -55,14 +97,15 @@ nodes:
   - {{name: broken, package: s2l_drivers, executable: servo_driver, required: true,
      parameters: {{state_rate_hz: 0.0}}}}
 """)
-    _, nodes = load_graph(path)
-    runner = GraphRunner(nodes, output=str(tmp_path / "logs"))
+    runner = GraphRunner.for_graph(read_graph(path), output=str(tmp_path / "logs"))
     runner.start()
-    deadline = time.monotonic() + 30
-    while runner.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.05)
+    try:
+        deadline = time.monotonic() + 30
+        while runner.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:   # never leave a node running into the next test, whatever happened
+        codes = runner.stop()
     assert runner.failed == "required node 'broken' exited with status 2"
-    codes = runner.stop()
     assert codes["healthy"] is not None            # stopped, not left running
     assert "state_rate_hz" in runner.log_tail("broken")
 

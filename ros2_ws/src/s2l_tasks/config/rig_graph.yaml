@@ -3,17 +3,40 @@
 # of the drivers as config/sim_graph.yaml; wall-clock time (no /clock).
 #
 #   s2l-graph rig_graph readout:=readouts/bar60_pm3.npz
-#   ros2 launch s2l_tasks s2l_graph.launch.py graph:=rig_graph readout:=...
+#   ros2 launch s2l_tasks rig_graph.launch.py readout:=...      (--show-args lists the arguments)
 arguments:
-  maestro_port: /dev/ttyACM0   # the Maestro's command port
-  daq_device: cDAQ1Mod1
-  daq_channels: "ai0:11"
-  camera: false                # start camera_tracker (camera-tracked arm)
-  camera_source: "0"           # device index or video file
-  readout: ""
-  candidates: ""
-  bag_dir: bags
-  primitives: ""
+  namespace:
+    default: /s2l
+    description: "ROS namespace of every node: its topics, services and actions are <namespace>/... (a second rig in the same DDS domain: /rig2)"
+  maestro_port:
+    default: /dev/ttyACM0
+    description: "the Maestro's command port"
+  daq_device:
+    default: cDAQ1Mod1
+    description: "NI-DAQmx device name of the NI 9205 module"
+  daq_channels:
+    default: "ai0:11"
+    description: "analog input channels (range ai0:11 or list ai0,ai3)"
+  camera:
+    default: false
+    description: "start camera_tracker (camera-tracked arm)"
+  camera_source:
+    default: "0"
+    description: "camera_tracker's source: a camera device index or a video file"
+  readout:
+    default: ""
+    description: "readout model file for inference_node (empty: none; load one with inference/load_readout)"
+  candidates:
+    default: ""
+    description: "comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"
+  bag_dir:
+    default: bags
+    description: "recorder output folder (a new recording folder in it per run)"
+  primitives:
+    default: ""
+    description: "motion primitives YAML (empty: the package's config/primitives.yaml)"
+
+namespace: $(arg namespace)
 
 nodes:
   - name: servo_driver

@@ -1,24 +1,63 @@
 # The live shake-to-learn graph on the simulated rig: one description for the project's runner
 # (`s2l-graph sim_graph name:=value ...`, used by `make demo`) and for ros2 launch on a full ROS
-# install (`ros2 launch s2l_tasks s2l_graph.launch.py graph:=sim_graph name:=value`).
+# install (`ros2 launch s2l_tasks sim_graph.launch.py name:=value`; that file declares the same
+# arguments, kept equal by tests/tasks/test_launch_args.py). `--show-args` lists them.
 #
 # The real rig runs the same graph with daq_driver (and a real camera) instead of rig_sim:
 # see config/rig_graph.yaml.
 arguments:
-  arm: bending                 # bending (4 modules, 12 gauges) | camera (3 modules, 19 markers)
-  container: bar               # bar | cross
-  payload_mass_g: 60.0
-  payload_position: "+4"       # bar: offset o of the payload from the bar centre; cross: coor1..coor4
-  seed: 7
-  rate_factor: 1.0             # simulation speed: 1 = real time, 2 = twice as fast
-  render: "auto"               # rendered camera frames: auto | on | off
-  camera: false                # start camera_tracker on the rendered frames
-  readout: ""                  # readout model file for inference_node
-  candidates: ""               # comma-separated candidate labels, e.g. "-3,+3" (empty: all of the readout's)
-  bag_dir: out/bags            # recorder output folder (a new recording folder in it per run)
-  bag_path: ""                 # or the exact recording folder (must not exist)
-  maestro_port: /tmp/s2l_rig_sim/maestro
-  primitives: ""               # motion primitives (empty: the package's config/primitives.yaml)
+  namespace:
+    default: /s2l
+    description: "ROS namespace of every node: its topics, services and actions are <namespace>/... (a second rig in the same DDS domain: /rig2)"
+  clock_topic:
+    default: /clock
+    description: "the simulation clock's topic, remapped for every node (a second simulated rig in the same domain needs its own, e.g. /rig2/clock)"
+  arm:
+    default: bending
+    description: "arm variant: bending (4 modules, 12 gauges) | camera (3 modules, 19 markers)"
+  container:
+    default: bar
+    description: "container held by the gripper: bar | cross"
+  payload_mass_g:
+    default: 60.0
+    description: "hidden payload mass [g]"
+  payload_position:
+    default: "+4"
+    description: "bar: offset o of the payload from the bar centre (-4..+4); cross: coor1..coor4"
+  seed:
+    default: 7
+    description: "the simulated rig's random draw (grasp, impulse and gauge variability)"
+  rate_factor:
+    default: 1.0
+    description: "simulation speed: 1 = real time, 2 = twice as fast"
+  render:
+    default: "auto"
+    description: "rendered camera frames: auto | on | off"
+  camera:
+    default: false
+    description: "start camera_tracker on the rendered frames"
+  readout:
+    default: ""
+    description: "readout model file for inference_node (empty: none; load one with inference/load_readout)"
+  candidates:
+    default: ""
+    description: "comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"
+  bag_dir:
+    default: out/bags
+    description: "recorder output folder (a new recording folder in it per run)"
+  bag_path:
+    default: ""
+    description: "or the exact recording folder (must not exist)"
+  maestro_port:
+    default: /tmp/s2l_rig_sim/maestro
+    description: "path of the simulated Maestro's pseudo-terminal (one per rig)"
+  primitives:
+    default: ""
+    description: "motion primitives YAML (empty: the package's config/primitives.yaml)"
+
+namespace: $(arg namespace)
+remappings:
+  /clock: $(arg clock_topic)
 
 nodes:
   - name: rig_sim

@@ -1,17 +1,24 @@
 """One description of the node graph, and the process runner that starts it without ros2 launch.
 
-A graph file (YAML, e.g. config/sim_graph.yaml) lists `arguments` (defaults, overridable as
-`name:=value`) and `nodes` (package, executable, name, parameters, remappings, `required`,
-`condition`). `$(arg name)` substitutes an argument: as the whole value it keeps the argument's
-type, inside a string it is formatted into it. `load_graph()` (ROS-free) resolves a file; the
-runner here starts each node the way `ros2 run` finds it (lib/<pkg>/<exe>), and on a full ROS
-install launch/s2l_graph.launch.py starts the same resolved description with launch_ros.
+A graph file (YAML, e.g. config/sim_graph.yaml) lists
+- `arguments`: each a default (overridable as `name:=value`) or `{default: ..., description: ...}`;
+- `namespace` (optional, default /s2l): the ROS namespace every node runs in; the nodes use
+  relative names, so `namespace:=/rig2` moves the whole graph to /rig2/...;
+- `remappings` (optional): rules applied to every node, e.g. `/clock: $(arg clock_topic)`;
+- `nodes` (package, executable, name, parameters, remappings, `required`, `condition`).
+`$(arg name)` substitutes an argument: as the whole value it keeps the argument's type, inside a
+string it is formatted into it. `read_graph()` (ROS-free) resolves a file; the runner here starts
+each node the way `ros2 run` finds it (lib/<pkg>/<exe>), with `-r __ns:=<namespace>` and the
+remappings, and on a full ROS install launch/<graph>.launch.py starts the same resolved
+description with launch_ros (each launch file declares its graph's arguments; a test keeps them
+equal).
 
 The runner prefixes every output line with the node's name (or writes it to a log file per
 node), forwards SIGINT/SIGTERM to the nodes, and stops the whole graph when a `required` node
 exits.
 
     s2l-graph config/sim_graph.yaml payload_position:=+3 rate_factor:=2.0
+    s2l-graph sim_graph --show-args
 """
 from __future__ import annotations
 
@@ -29,6 +36,7 @@ from typing import Any, Optional
 
 import yaml
 from s2l_common.paths import package_file
+from s2l_common.topics import NAMESPACE
 
 _ARG = re.compile(r"\$\(arg ([A-Za-z_][A-Za-z0-9_]*)\)")
 
@@ -46,6 +54,41 @@ class NodeSpec:
     remappings: dict = field(default_factory=dict)
     arguments: list = field(default_factory=list)
     required: bool = False
+
+
+@dataclass(frozen=True)
+class GraphArgument:
+    """One argument a graph file declares."""
+
+    name: str
+    default: Any
+    description: str = ""
+
+
+@dataclass
+class Graph:
+    """A resolved graph file: its declared arguments, their values, and what to start."""
+
+    path: pathlib.Path
+    arguments: dict[str, GraphArgument]     # as declared, in file order
+    values: dict[str, Any]                  # defaults with the overrides applied
+    namespace: str                          # every node's namespace
+    remappings: dict[str, str]              # applied to every node after its own
+    nodes: list[NodeSpec]                   # the nodes whose condition holds
+
+
+def remapping_rules(spec: NodeSpec, graph_remappings: dict) -> list[tuple[str, str]]:
+    """The remapping rules of one node of a graph, in the order they are given to ROS.
+
+    Args:
+        spec: the node (its own ``remappings``).
+        graph_remappings: the graph's rules for every node.
+
+    Returns:
+        ``(from, to)`` pairs: the node's own first (ROS applies the first rule that matches),
+        then the graph's that the node does not set itself.
+    """
+    return [*spec.remappings.items(), *((k, v) for k, v in graph_remappings.items() if k not in spec.remappings)]
 
 
 def _parse_value(text: str) -> Any:
@@ -86,8 +129,45 @@ def _substitute(value: Any, args: dict, where: str) -> Any:
     return value
 
 
-def load_graph(path, overrides: Optional[dict] = None) -> tuple[dict, list[NodeSpec]]:
-    """Resolved (arguments, nodes) of a graph file; nodes whose condition is false are left out."""
+def _declared_arguments(path: pathlib.Path, raw: Any) -> dict[str, GraphArgument]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise GraphError(f"{path}: 'arguments:' must map names to defaults or to {{default, description}}")
+    out = {}
+    for name, value in raw.items():
+        if isinstance(value, dict):
+            extra = sorted(set(value) - {"default", "description"})
+            if "default" not in value or extra:
+                raise GraphError(f"{path}: argument '{name}' must be a default value or "
+                                 f"{{default: ..., description: ...}} (got keys {sorted(value)})")
+            out[name] = GraphArgument(name, value["default"], str(value.get("description") or ""))
+        else:
+            out[name] = GraphArgument(name, value)
+    return out
+
+
+def _namespace(path: pathlib.Path, value: Any) -> str:
+    ns = str(value).rstrip("/") or "/"
+    if not re.fullmatch(r"/|(/[A-Za-z_][A-Za-z0-9_]*)+", ns):
+        raise GraphError(f"{path}: namespace {value!r} is not an absolute ROS namespace such as /s2l or /rig2")
+    return ns
+
+
+def read_graph(path, overrides: Optional[dict] = None) -> Graph:
+    """Resolve a graph file.
+
+    Args:
+        path: the YAML file.
+        overrides: argument values by name (``parse_overrides`` of ``name:=value`` pairs).
+
+    Returns:
+        The Graph; nodes whose condition is false are left out.
+
+    Raises:
+        GraphError: the file is missing or invalid, or an override names no argument of the file
+            (the message lists the arguments).
+    """
     path = pathlib.Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -95,11 +175,16 @@ def load_graph(path, overrides: Optional[dict] = None) -> tuple[dict, list[NodeS
         raise GraphError(f"graph file {path} not found") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("nodes"), list):
         raise GraphError(f"{path}: needs a 'nodes:' list")
-    args = dict(doc.get("arguments") or {})
-    unknown = sorted(set(overrides or {}) - set(args))
+    declared = _declared_arguments(path, doc.get("arguments"))
+    unknown = sorted(set(overrides or {}) - set(declared))
     if unknown:
-        raise GraphError(f"{path}: unknown argument(s) {', '.join(unknown)}; arguments: {', '.join(sorted(args))}")
+        raise GraphError(f"{path}: unknown argument(s) {', '.join(unknown)}; arguments: {', '.join(sorted(declared))}")
+    args = {name: a.default for name, a in declared.items()}
     args.update(overrides or {})
+    namespace = _namespace(path, _substitute(doc.get("namespace", NAMESPACE), args, f"{path}: namespace"))
+    remappings = _substitute(doc.get("remappings") or {}, args, f"{path}: remappings")
+    if not isinstance(remappings, dict):
+        raise GraphError(f"{path}: 'remappings:' must map names to names")
     nodes, names = [], set()
     for k, raw in enumerate(doc["nodes"]):
         where = f"{path}: nodes[{k}]"
@@ -118,7 +203,37 @@ def load_graph(path, overrides: Optional[dict] = None) -> tuple[dict, list[NodeS
                               remappings=dict(spec.get("remappings") or {}),
                               arguments=[str(a) for a in spec.get("arguments") or []],
                               required=bool(spec.get("required", False))))
-    return args, nodes
+    return Graph(path, declared, args, namespace, {str(k): str(v) for k, v in remappings.items()}, nodes)
+
+
+def launch_default(value: Any) -> str:
+    """An argument's default as ros2 launch holds it (text): ``true``/``false`` for booleans,
+    ``str()`` otherwise; :func:`parse_overrides` reads it back to the same value."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return "" if value is None else str(value)
+
+
+def unknown_arguments(argv: list[str], declared) -> list[str]:
+    """The ``name:=value`` arguments of a command line that name no declared argument.
+
+    Args:
+        argv: e.g. ros2 launch's launch arguments (``context.argv``).
+        declared: the argument names that are accepted.
+
+    Returns:
+        The unknown names, in order.
+    """
+    return [a.split(":=", 1)[0] for a in argv if ":=" in a and a.split(":=", 1)[0] not in set(declared)]
+
+
+def show_arguments(graph: Graph) -> str:
+    """The graph's arguments as ``ros2 launch --show-args`` lists a launch file's."""
+    lines = ["Arguments (pass arguments as '<name>:=<value>'):", ""]
+    for a in graph.arguments.values():
+        lines += [f"    '{a.name}':", f"        {a.description or 'no description given'}",
+                  f"        (default: '{launch_default(a.default)}')", ""]
+    return "\n".join(lines)
 
 
 def executable_path(package: str, executable: str) -> str:
@@ -138,8 +253,11 @@ class GraphRunner:
     """Runs a resolved graph as child processes. `output`: "screen" (prefixed lines on stdout)
     or a directory (one <node>.log per node)."""
 
-    def __init__(self, nodes: list[NodeSpec], output: str = "screen", env: Optional[dict] = None):
+    def __init__(self, nodes: list[NodeSpec], output: str = "screen", env: Optional[dict] = None,
+                 namespace: str = NAMESPACE, remappings: Optional[dict] = None):
         self.nodes = nodes
+        self.namespace = namespace
+        self.remappings = dict(remappings or {})
         self.output = output
         self.env = dict(os.environ if env is None else env)
         self.procs: dict[str, subprocess.Popen] = {}
@@ -149,15 +267,25 @@ class GraphRunner:
         self._logs: dict[str, Any] = {}
         self._lock = threading.Lock()
 
+    @classmethod
+    def for_graph(cls, graph: Graph, extra_nodes: Optional[list[NodeSpec]] = None, **kwargs) -> "GraphRunner":
+        """A runner for a resolved graph (its namespace and remappings), plus extra nodes run the
+        same way."""
+        return cls(graph.nodes + list(extra_nodes or []), namespace=graph.namespace,
+                   remappings=graph.remappings, **kwargs)
+
     def command(self, spec: NodeSpec) -> list[str]:
-        cmd = [executable_path(spec.package, spec.executable), *spec.arguments, "--ros-args", "-r", f"__node:={spec.name}"]
+        cmd = [executable_path(spec.package, spec.executable), *spec.arguments, "--ros-args",
+               "-r", f"__node:={spec.name}", "-r", f"__ns:={self.namespace}"]
         # An empty list has no ROS parameter type: leave such a parameter at the node's default.
         parameters = {k: v for k, v in spec.parameters.items() if v != []}
         if parameters:
             params = pathlib.Path(self._tmp.name) / f"{spec.name}.yaml"
-            params.write_text(yaml.safe_dump({spec.name: {"ros__parameters": parameters}}))
+            # keyed by the fully qualified node name: a bare name would match only in "/"
+            fqn = f"{self.namespace.rstrip('/')}/{spec.name}"
+            params.write_text(yaml.safe_dump({fqn: {"ros__parameters": parameters}}))
             cmd += ["--params-file", str(params)]
-        for src, dst in spec.remappings.items():
+        for src, dst in remapping_rules(spec, self.remappings):
             cmd += ["-r", f"{src}:={dst}"]
         return cmd
 
@@ -232,13 +360,18 @@ def main(argv=None) -> int:
     ap.add_argument("overrides", nargs="*", help="argument overrides name:=value")
     ap.add_argument("--log-dir", default="screen", help="write each node's output to DIR/<node>.log instead of the screen")
     ap.add_argument("--print", action="store_true", help="print the resolved commands and exit")
+    ap.add_argument("--show-args", action="store_true",
+                    help="list the graph's arguments with their defaults and descriptions and exit")
     args = ap.parse_intermixed_args(argv)
     try:
         path = resolve_graph_path(args.graph)
-        _, nodes = load_graph(path, parse_overrides(args.overrides))
-        runner = GraphRunner(nodes, output=args.log_dir)
+        graph = read_graph(path, parse_overrides(args.overrides))
+        if args.show_args:
+            print(show_arguments(graph))
+            return 0
+        runner = GraphRunner.for_graph(graph, output=args.log_dir)
         if args.print:
-            for spec in nodes:
+            for spec in graph.nodes:
                 print(" ".join(runner.command(spec)))
             return 0
         runner.start()

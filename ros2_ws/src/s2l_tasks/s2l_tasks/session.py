@@ -1,6 +1,8 @@
 """A live session on the graph: start a graph description, then drive it over ROS 2 as a user
 would — the Regrasp and CollectTrials actions, the recorder's stop service — while watching the
-COM estimates. Used by the demo, the fixture recorder and the end-to-end tests.
+COM estimates. Used by the demo, the fixture recorder and the end-to-end tests. The session's
+own node joins the graph's namespace with its remappings (e.g. its /clock), so every name it uses
+is relative and a session drives the graph it started, whatever its namespace.
 
     with LiveSession("sim_graph", {"payload_position": "+3", "rate_factor": 2.0}, log_dir) as s:
         result = s.regrasp("bar", on_feedback=print)
@@ -13,7 +15,7 @@ import pathlib
 import time
 from typing import Callable, Optional
 
-from .graph import GraphRunner, NodeSpec, load_graph, resolve_graph_path
+from .graph import GraphRunner, NodeSpec, read_graph, resolve_graph_path
 
 
 class SessionError(RuntimeError):
@@ -22,10 +24,10 @@ class SessionError(RuntimeError):
 
 class LiveSession:
     def __init__(self, graph: str, overrides: dict, log_dir, extra_nodes: Optional[list[NodeSpec]] = None):
-        _, nodes = load_graph(resolve_graph_path(graph), overrides)
-        self.nodes = nodes + list(extra_nodes or [])
+        self.graph = read_graph(resolve_graph_path(graph), overrides)
         self.log_dir = pathlib.Path(log_dir)
-        self.runner = GraphRunner(self.nodes, output=str(self.log_dir))
+        self.runner = GraphRunner.for_graph(self.graph, extra_nodes, output=str(self.log_dir))
+        self.nodes = self.runner.nodes
         self.estimates: list = []
         self.exit_codes: dict = {}
         self._node = None
@@ -40,13 +42,15 @@ class LiveSession:
         self._rclpy = rclpy
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
+        remaps = [x for src, dst in self.graph.remappings.items() for x in ("-r", f"{src}:={dst}")]
         self._node = rclpy.create_node(
-            "s2l_session", context=self._context,
+            "s2l_session", namespace=self.graph.namespace, context=self._context,
+            cli_args=["--ros-args", *remaps] if remaps else None,
             parameter_overrides=[rclpy.parameter.Parameter("use_sim_time", value=True)])
         self._executor = rclpy.executors.SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self._node)
-        self._node.create_subscription(ComEstimate, "/s2l/com/estimate", self.estimates.append,
-                                       qos_profile("/s2l/com/estimate"))
+        self._node.create_subscription(ComEstimate, "com/estimate", self.estimates.append,
+                                       qos_profile("com/estimate"))
         return self
 
     def __exit__(self, *exc) -> None:
@@ -97,16 +101,16 @@ class LiveSession:
     def regrasp(self, container: str, timeout: float = 180.0, on_feedback=None):
         from s2l_msgs.action import Regrasp
 
-        return self._goal(Regrasp, "/s2l/regrasp", Regrasp.Goal(container=container), timeout, on_feedback)
+        return self._goal(Regrasp, "regrasp", Regrasp.Goal(container=container), timeout, on_feedback)
 
     def collect(self, count: int, container: str, payload_mass_g: float, label: str, timeout: float = 600.0,
                 on_feedback=None):
         from s2l_msgs.action import CollectTrials
 
         goal = CollectTrials.Goal(count=count, container=container, payload_mass_g=payload_mass_g, label=label)
-        return self._goal(CollectTrials, "/s2l/collect_trials", goal, timeout, on_feedback)
+        return self._goal(CollectTrials, "collect_trials", goal, timeout, on_feedback)
 
-    def stop_recorder(self, service: str = "/s2l/recorder/stop") -> str:
+    def stop_recorder(self, service: str = "recorder/stop") -> str:
         """Stop (close) the recording; returns the recorder's message."""
         from std_srvs.srv import Trigger
 
