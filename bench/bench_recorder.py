@@ -7,7 +7,7 @@ data lost when the recorder is killed with SIGKILL.
     scripts/s2l-run python bench/bench_recorder.py --images        # + 640x480 rgb8 frames at 30 Hz
 
 1. the real `recorder` executable records this process's publishers over DDS at the live rates
-   (bending 50 blocks/s of 20x12 float32, markers 30 Hz, servo state 50 Hz, truth 10 Hz,
+   (bending 50 blocks/s of 20x12 float32, markers 30 Hz, servo state and commanded 50 Hz each, truth 10 Hz,
    diagnostics 1 Hz, images 30 Hz behind --images); published vs recorded per topic: PASS when
    nothing is lost;
 2. SIGKILL loss window: the recorder is killed --kills times while bending blocks stream in;
@@ -56,13 +56,12 @@ class LiveRig:
                             sample_rate_hz=1000.0, num_samples=20, unit="V")
         block.data = pack(np.random.default_rng(0).normal(size=(20, 12)).astype(np.float32))
         markers = MarkerFrame(marker_ids=[f"m{i:02d}" for i in range(19)], xy=[1.0] * 38, visible=[True] * 19)
-        servo = JointState(name=["shake", "bend_left", "bend_right", "gripper"] +
-                           [n + "/commanded" for n in ("shake", "bend_left", "bend_right", "gripper")],
-                           position=[0.1] * 8)
+        servo = JointState(name=["shake", "bend_left", "bend_right", "gripper"], position=[0.1] * 4)
         truth = SimTruth(container="bar", payload_mass_g=60.0, label="+3")
         diag = DiagnosticArray(status=[DiagnosticStatus(name="bench", hardware_id="bench", message="ok")])
         streams = [("/s2l/bending/raw", block, 50.0), ("/s2l/camera/markers", markers, 30.0),
-                   ("/s2l/servo/state", servo, 50.0), ("/s2l/sim/truth", truth, 10.0),
+                   ("/s2l/servo/state", servo, 50.0), ("/s2l/servo/commanded", servo, 50.0),
+                   ("/s2l/sim/truth", truth, 10.0),
                    ("/diagnostics", diag, 1.0)]
         if images:
             img = Image(height=480, width=640, encoding="rgb8", step=640 * 3)

@@ -87,7 +87,8 @@ def test_daq_driver_node_publishes_blocks_over_dds(ros):
     got = ros.collect(SensorBlock, "/s2l/bending/raw")
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = DaqDriver(nidaqmx_module=fake_module(), context=context)
+    # in-process, the node gets no default namespace from node_main: give it the graph's
+    node = DaqDriver(nidaqmx_module=fake_module(), context=context, namespace="/s2l")
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     spinner = threading.Thread(target=executor.spin, daemon=True)
@@ -98,6 +99,7 @@ def test_daq_driver_node_publishes_blocks_over_dds(ros):
         assert all(b - a == 20 for a, b in zip(idx, idx[1:])), idx
         x = unpack(got[5])
         assert x.shape == (20, 12) and got[5].unit == "V" and got[5].channel_names[0] == "ai0"
+        assert got[5].header.frame_id == "arm_base"   # a frame (the topic table's), not the device
     finally:
         node.close()
         executor.shutdown()

@@ -42,7 +42,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
         return len(blocks) > 1 and ns(blocks[-1].header.stamp) - ns(blocks[0].header.stamp) >= span_ns + 200_000_000
 
     assert ros.spin_until(covered, timeout=60), ros.stop(proc)
-    assert ros.spin_until(lambda: any(s.name == "s2l/rig_sim" for d in diags for s in d.status), timeout=10)
+    assert ros.spin_until(lambda: any(s.name == "rig_sim: simulation" for d in diags for s in d.status), timeout=10)
     output = ros.stop(proc)
     assert proc.returncode == 0, output
 
@@ -53,7 +53,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
     stamps = np.array([ns(b.header.stamp) for b in blocks], np.int64)
     np.testing.assert_array_equal(stamps - t0, (idx - idx[0]) * 1_000_000)
     b = blocks[-1]
-    assert b.unit == "V" and b.header.frame_id == "rig_sim" and b.sample_rate_hz == 1000.0
+    assert b.unit == "V" and b.header.frame_id == "arm_base" and b.sample_rate_hz == 1000.0
     assert b.channel_names == [f"gauge_m{m}_{c}" for m in range(1, 5) for c in "abc"]
     assert unpack(b).shape == (20, 12) and np.all(np.isfinite(unpack(b)))
 
@@ -68,7 +68,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
     fi = np.array([m.frame_index for m in frames])
     assert np.all(np.diff(fi) == 1)
     assert len(frames[0].marker_ids) == 19 and len(frames[0].xy) == 38
-    status = [s for d in diags for s in d.status if s.name == "s2l/rig_sim"][-1]
+    status = [s for d in diags for s in d.status if s.name == "rig_sim: simulation"][-1]
     values = {kv.key: kv.value for kv in status.values}
     if render_ok:
         # one image per camera frame is published (30 per sim second); best effort at 3x real

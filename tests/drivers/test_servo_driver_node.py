@@ -19,11 +19,13 @@ def test_trajectory_reaches_the_wire_and_state_is_published(ros, tmp_path):
     board = MaestroEmulator(str(tmp_path / "ttyACM0"))
     try:
         states = ros.collect(JointState, "/s2l/servo/state")
+        commanded = ros.collect(JointState, "/s2l/servo/commanded")
         proc = ros.launch("s2l_drivers", "servo_driver", port=board.path)
-        assert ros.spin_until(lambda: len(states) >= 5, timeout=30), ros.stop(proc)
-        names = states[-1].name
-        assert names[:4] == ["shake", "bend_left", "bend_right", "gripper"]
-        assert names[4:] == [n + "/commanded" for n in names[:4]]
+        assert ros.spin_until(lambda: len(states) >= 5 and len(commanded) >= 5, timeout=30), ros.stop(proc)
+        # read-back and commanded positions on their own topics, the same joints, no NaN
+        for stream in (states, commanded):
+            assert stream[-1].name == ["shake", "bend_left", "bend_right", "gripper"]
+            assert all(math.isfinite(x) for m in stream for x in m.position)
 
         pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
         assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=20)
@@ -42,7 +44,14 @@ def test_trajectory_reaches_the_wire_and_state_is_published(ros, tmp_path):
         assert len({q for _, q in ramp}) >= 3, ramp
         assert ramp[-1][0] - ramp[0][0] > 0.05, ramp
         assert max(q for _, q in sent) <= final_q
+        assert ros.spin_until(lambda: math.isclose(commanded[-1].position[0], math.pi / 4, abs_tol=1e-3), timeout=10)
         assert ros.spin_until(lambda: math.isclose(states[-1].position[0], math.pi / 4, abs_tol=1e-3), timeout=10)
+        # the board goes away: the read-back stops (never NaN), the commanded positions go on
+        board.unplug()
+        n_state = len(states)
+        n_commanded = len(commanded)
+        assert ros.spin_until(lambda: len(commanded) >= n_commanded + 20, timeout=10)
+        assert len(states) <= n_state + 2, "read-back published without a board"   # at most in flight
         output = ros.stop(proc)
         assert proc.returncode == 0, output
         assert "clamped" in output

@@ -39,7 +39,7 @@ class SimStreams:
             msg = SensorBlock(channel_names=self.channels, sample_rate_hz=1000.0,
                               first_sample_index=first, num_samples=samples.shape[0], unit="V")
             set_stamp(msg.header.stamp, self.sample_ns(first))
-            msg.header.frame_id = "rig_sim"
+            msg.header.frame_id = "arm_base"
             msg.data = pack(samples)
             yield msg
 

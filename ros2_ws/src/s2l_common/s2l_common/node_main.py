@@ -7,7 +7,12 @@
   line and the process exits with status 2 instead of a traceback;
 - Ctrl-C / SIGINT and SIGTERM (noted by the handler, the spin loop ends within 0.1 s) and
   `ExternalShutdownException` end the node cleanly (status 0);
-- the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices.
+- the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices;
+- the node lands in the namespace `/s2l` (s2l_common.topics.NAMESPACE) unless the command line
+  names one: `--ros-args -r __ns:=/rig2` (or launch's `namespace=`, which passes the same rule)
+  wins, because the default is appended as the last remapping rule and ROS applies the first
+  rule that matches. Nodes use relative names, so `ros2 run s2l_drivers rig_sim` publishes
+  /s2l/bending/raw and `... -r __ns:=/rig2` publishes /rig2/bending/raw.
 
 rclpy's own signal handler is not installed: it shuts the context down from the signal, while a
 callback may still be publishing ("publisher's context is invalid"). Here the signal only stops
@@ -19,6 +24,7 @@ import sys
 from typing import Callable, Optional
 
 from .params import ParameterError
+from .topics import NAMESPACE
 
 
 class StartupError(RuntimeError):
@@ -26,8 +32,32 @@ class StartupError(RuntimeError):
     and what to do instead."""
 
 
+def with_default_namespace(args: Optional[list[str]] = None, namespace: str = NAMESPACE) -> list[str]:
+    """The command line with the default namespace rule appended.
+
+    Args:
+        args: the process arguments (None: ``sys.argv``).
+        namespace: the default namespace.
+
+    Returns:
+        ``args + ["--ros-args", "-r", "__ns:=<namespace>"]``: a namespace given earlier on the
+        command line (global or for this node) wins, as ROS applies the first matching rule.
+    """
+    return [*(sys.argv if args is None else args), "--ros-args", "-r", f"__ns:={namespace}"]
+
+
 def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
              executor_factory: Optional[Callable[[], object]] = None) -> int:
+    """Start, spin and shut down one node (see the module doc).
+
+    Args:
+        factory: builds the node (after rclpy.init); ParameterError / StartupError refuse to start.
+        args: the process arguments (None: ``sys.argv``); the default namespace is added to them.
+        executor_factory: the executor class or factory (default SingleThreadedExecutor).
+
+    Returns:
+        The exit status: 0 after a clean shutdown, 2 when the node refused to start.
+    """
     import signal
 
     import rclpy
@@ -41,7 +71,7 @@ def run_node(factory: Callable[[], object], args: Optional[list[str]] = None,
         # rclpy (take_message) and come out as "Unable to convert call argument" (exit 1)
         stop.append(signum)
 
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=with_default_namespace(args), signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node = None

@@ -1,6 +1,6 @@
-"""camera_tracker: camera frames -> tracked markers on /s2l/camera/markers (MarkerFrame).
+"""camera_tracker: camera frames -> tracked markers on camera/markers (MarkerFrame; /s2l/camera/markers).
 
-Sources (parameter `source`): "topic" (sensor_msgs/Image on /s2l/camera/image_raw, e.g. from
+Sources (parameter `source`): "topic" (sensor_msgs/Image on camera/image_raw, e.g. from
 rig_sim's renderer), a camera device index ("0"), or a video file path. Detection and identity
 rules are in s2l_drivers.tracker. Frames are published at the source's rate.
 
@@ -14,10 +14,10 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
-from s2l_common.topics import DIAGNOSTICS, qos_profile
+from s2l_common.topics import DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame
 from sensor_msgs.msg import Image
 
@@ -31,7 +31,8 @@ def _hsv_ok(v):
 PARAMS = ParamSchema(
     Param("source", "topic", "'topic' (sensor_msgs/Image on image_topic), a camera index ('0') or a "
           "video file path", read_only=True),
-    Param("image_topic", "/s2l/camera/image_raw", "image topic when source is 'topic'", read_only=True),
+    Param("image_topic", "camera/image_raw", "image topic when source is 'topic' (relative names "
+          "resolve in the node's namespace)", read_only=True),
     Param("n_markers", 19, "number of markers on the arm", min=1, max=200, read_only=True),
     Param("hsv_lo", [40, 80, 80], "lower HSV bound of the marker colour (OpenCV: H 0..179)", check=_hsv_ok),
     Param("hsv_hi", [85, 255, 255], "upper HSV bound of the marker colour", check=_hsv_ok),
@@ -40,9 +41,10 @@ PARAMS = ParamSchema(
     Param("max_jump_px", 25.0, "largest frame-to-frame motion of a marker [px]", min=0.5, max=10000.0),
     Param("realtime", True, "video file source: publish at the file's frame rate (false: as fast as possible)",
           read_only=True),
-    Param("wait_for_subscriber", False, "video file source: start reading only once /s2l/camera/markers "
+    Param("wait_for_subscriber", False, "video file source: start reading only once camera/markers "
           "has a subscriber, so that no frame is lost to discovery", read_only=True),
-    Param("frame_id", "camera_optical", "header.frame_id of the published frames", read_only=True),
+    Param("frame_id", topic("camera/markers").frame_id, "header.frame_id of the published frames: "
+          "the camera's optical frame", read_only=True),
 )
 
 
@@ -70,8 +72,8 @@ class CameraTracker(Node):
         except ValueError as exc:
             raise ParameterError(f"marker colour/size parameters: {exc}") from None
         self.tracker = MarkerTracker(self.p.n_markers, self.p.max_jump_px)
-        self.pub = self.create_publisher(MarkerFrame, "/s2l/camera/markers", qos_profile("/s2l/camera/markers"))
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
+        self.pub = self.create_publisher(MarkerFrame, "camera/markers", qos_profile("camera/markers"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
         wall = lambda: self.get_clock().now().nanoseconds * 1e-9  # noqa: E731
         self.rate = RateMeter(wall)
         self.frame_index = 0
@@ -82,7 +84,7 @@ class CameraTracker(Node):
         self._stop = threading.Event()
         self._thread = None
         if self.p.source == "topic":
-            self.create_subscription(Image, self.p.image_topic, self.on_image, qos_profile("sensor"))
+            self.create_subscription(Image, self.p.image_topic, self.on_image, qos_profile("camera/image_raw"))
             self._last_stamp_ns = None
         else:
             try:
@@ -139,7 +141,7 @@ class CameraTracker(Node):
         msg = self.error or ("waiting for a reference frame with all markers" if not self.tracker.initialised
                              else "tracking")
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/camera_tracker", str(self.p.source), level, msg,
+            status_name(self, "tracking"), str(self.p.source), level, msg,
             {"frame_rate_hz": f"{self.rate.rate():.1f}", "frames": self.frame_index,
              "bad_frames": self.bad_frames, "invisible_marker_frames": self.invisible})))
 

@@ -1,4 +1,4 @@
-"""daq_driver: NI 9205 (cDAQ-9178) bending gauges -> /s2l/bending/raw SensorBlocks.
+"""daq_driver: NI 9205 (cDAQ-9178) bending gauges -> bending/raw SensorBlocks (/s2l/bending/raw).
 
 Continuous acquisition at `rate_hz`, published in blocks of `block_samples` with a continuous
 `first_sample_index`; a buffer overflow restarts the task and shows as an index gap plus a
@@ -12,10 +12,10 @@ import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
-from s2l_common.topics import DIAGNOSTICS, qos_profile
+from s2l_common.topics import DIAGNOSTICS, qos_profile, topic
 from s2l_common.blocks import pack
 from s2l_msgs.msg import SensorBlock
 
@@ -39,7 +39,8 @@ PARAMS = ParamSchema(
     Param("max_v", 10.0, "upper end of the input range [V]", min=-10.0, max=10.0, read_only=True),
     Param("rate_hz", 1000.0, "sample rate per channel [Hz]", min=1.0, max=20000.0, read_only=True),
     Param("block_samples", 20, "samples per SensorBlock message", min=1, max=10000, read_only=True),
-    Param("frame_id", "cDAQ1Mod1", "header.frame_id of the blocks", read_only=True),
+    Param("frame_id", topic("bending/raw").frame_id, "header.frame_id of the blocks: the frame the "
+          "gauges are mounted in", read_only=True),
 )
 
 
@@ -57,8 +58,8 @@ class DaqDriver(Node):
             self.daq.open()
         except DaqUnavailable as exc:
             raise StartupError(str(exc)) from None
-        self.pub = self.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
+        self.pub = self.create_publisher(SensorBlock, "bending/raw", qos_profile("bending/raw"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
         self.rate = RateMeter(wall)
         self.saturated: set[str] = set()
         self.error = ""
@@ -96,7 +97,7 @@ class DaqDriver(Node):
         level = "error" if self.error else ("warn" if sat or self.daq.restarts else "ok")
         message = self.error or ("saturated: " + ", ".join(sat) if sat else "acquiring")
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/daq_driver", self.p.device, level, message,
+            status_name(self, "acquisition"), self.p.device, level, message,
             {"block_rate_hz": f"{self.rate.rate():.1f}", "restarts": self.daq.restarts,
              "samples_lost": self.daq.samples_lost, "saturated_channels": ",".join(sat)})))
 

@@ -3,16 +3,20 @@ drivers daq_driver + camera + Maestro board.
 
 One loop thread advances `RigSim` (1 step = 1 ms = one gauge sample), paced to wall time x
 `rate_factor` (0 = as fast as possible), and publishes, all stamped on the sim clock (epoch =
-wall time at start, so stamps look like real times):
+wall time at start, so stamps look like real times); names relative to the node's namespace
+(/s2l by default), frames from the topic table:
 
     /clock                  rosgraph_msgs/Clock     every clock_period_ms of sim time (the graph
-                                                    runs with use_sim_time:=true)
-    /s2l/bending/raw        s2l_msgs/SensorBlock    block_samples per block, continuous
+                                                    runs with use_sim_time:=true; a second rig in
+                                                    the same domain remaps it, e.g.
+                                                    -r /clock:=/rig2/clock, for all its nodes)
+    bending/raw             s2l_msgs/SensorBlock    block_samples per block, continuous
                                                     first_sample_index, stamp = first sample
-    /s2l/camera/image_raw   sensor_msgs/Image       bgr8 at the camera's 30 Hz, when rendering
-    /s2l/camera/markers     s2l_msgs/MarkerFrame    projected truth, only with bypass_tracker
-    /s2l/sim/truth          s2l_msgs/SimTruth       truth_rate_hz
-    /diagnostics            real-time factor, rates, rendering, emulator errors (1 Hz wall)
+    camera/image_raw        sensor_msgs/Image       bgr8 at the camera's 30 Hz, when rendering
+    camera/markers          s2l_msgs/MarkerFrame    projected truth, only with bypass_tracker
+    sim/truth               s2l_msgs/SimTruth       truth_rate_hz
+    /diagnostics            real-time factor, rates, rendering, emulator errors, another clock
+                            publisher (1 Hz wall)
 
 The simulated servo controller is a pseudo-terminal speaking the Maestro protocol at
 `maestro_port`: the real servo_driver drives the simulated arm through pyserial exactly as it
@@ -39,10 +43,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from s2l_common.blocks import pack
-from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
-from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile
+from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 from sensor_msgs.msg import Image
 
@@ -66,16 +70,16 @@ PARAMS = ParamSchema(
     Param("noise", True, "sensor noise and per-grasp variability (false: the ideal rig)", read_only=True),
     Param("sim_params", "", "simulation parameter file (YAML from `s2l-sim params`); empty: defaults",
           read_only=True),
-    Param("render", "auto", "camera images on /s2l/camera/image_raw: auto (when EGL/OSMesa works), "
+    Param("render", "auto", "camera images on camera/image_raw: auto (when EGL/OSMesa works), "
           "on (refuse to start without), off", choices=("auto", "on", "off"), read_only=True),
-    Param("bypass_tracker", False, "publish /s2l/camera/markers from the projected truth (no "
+    Param("bypass_tracker", False, "publish camera/markers from the projected truth (no "
           "camera_tracker needed)", read_only=True),
     Param("rate_factor", 1.0, "sim time per wall time: 1 real time, 2 twice as fast, 0 as fast as "
           "possible", min=0.0, max=100.0, read_only=True),
     Param("block_samples", 20, "gauge samples per SensorBlock", min=1, max=1000, read_only=True),
     Param("clock_period_ms", 5, "sim time between /clock messages (and servo command pick-ups) [ms]",
           min=1, max=100, read_only=True),
-    Param("truth_rate_hz", 10.0, "rate of /s2l/sim/truth [Hz of sim time]", min=0.1, max=100.0,
+    Param("truth_rate_hz", 10.0, "rate of sim/truth [Hz of sim time]", min=0.1, max=100.0,
           read_only=True),
     Param("maestro_port", "/tmp/s2l_rig_sim/maestro", "path of the simulated Maestro's pseudo-terminal "
           "(a symlink; give it to servo_driver as port)", read_only=True),
@@ -118,7 +122,7 @@ class RigSimNode(Node):
                                    "render:=auto/off, or install libegl1 libegl-mesa0 libgl1-mesa-dri")
             else:
                 self.render_reason = f"unavailable: {why}"
-                log.warning(f"rendering unavailable ({why}): no /s2l/camera/image_raw; everything else runs")
+                log.warning(f"rendering unavailable ({why}): no camera/image_raw; everything else runs")
 
         # sim clock epoch = wall time now (whole ms), so that stamps look like real times
         sim_params.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
@@ -138,13 +142,15 @@ class RigSimNode(Node):
             raise StartupError(f"cannot create the simulated Maestro at {self.p.maestro_port}: {exc}") from None
         self.targets_received = 0
 
-        self.block_pub = self.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))
-        self.truth_pub = self.create_publisher(SimTruth, "/s2l/sim/truth", qos_profile("/s2l/sim/truth"))
+        self.frames = {name: topic(name).frame_id for name in ("bending/raw", "camera/image_raw",
+                                                               "camera/markers", "sim/truth")}
+        self.block_pub = self.create_publisher(SensorBlock, "bending/raw", qos_profile("bending/raw"))
+        self.truth_pub = self.create_publisher(SimTruth, "sim/truth", qos_profile("sim/truth"))
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK.name, qos_profile(CLOCK.name))
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
-        self.image_pub = (self.create_publisher(Image, "/s2l/camera/image_raw", qos_profile("/s2l/camera/image_raw"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
+        self.image_pub = (self.create_publisher(Image, "camera/image_raw", qos_profile("camera/image_raw"))
                           if self.rendering else None)
-        self.marker_pub = (self.create_publisher(MarkerFrame, "/s2l/camera/markers", qos_profile("/s2l/camera/markers"))
+        self.marker_pub = (self.create_publisher(MarkerFrame, "camera/markers", qos_profile("camera/markers"))
                            if self.p.bypass_tracker else None)
 
         # loop state, written by the loop thread, read by the diagnostics timer
@@ -248,7 +254,7 @@ class RigSimNode(Node):
         msg = SensorBlock(channel_names=self.channel_names, sample_rate_hz=1.0 / self.dt,
                           first_sample_index=first, num_samples=data.shape[0], unit="V")
         msg.header.stamp = stamp(self.sim.params.epoch_ns + first * self.sim.dt_ns)
-        msg.header.frame_id = "rig_sim"
+        msg.header.frame_id = self.frames["bending/raw"]
         msg.data = pack(data)
         self.block_pub.publish(msg)
         self.counts["blocks"] += 1
@@ -261,7 +267,7 @@ class RigSimNode(Node):
             img = Image(height=frame.image.shape[0], width=frame.image.shape[1], encoding="bgr8",
                         is_bigendian=0, step=frame.image.shape[1] * 3)
             img.header.stamp = stamp(frame.stamp_ns)
-            img.header.frame_id = "camera_optical"
+            img.header.frame_id = self.frames["camera/image_raw"]
             data = array.array("B")   # array.array: rclpy takes it without a per-element check
             data.frombytes(memoryview(cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)).cast("B"))
             img.data = data
@@ -271,7 +277,7 @@ class RigSimNode(Node):
             msg = MarkerFrame(frame_index=frame.frame_index, marker_ids=self.marker_ids,
                               xy=frame.xy.astype(float).tolist(), visible=frame.visible.tolist())
             msg.header.stamp = stamp(frame.stamp_ns)
-            msg.header.frame_id = "camera_optical"
+            msg.header.frame_id = self.frames["camera/markers"]
             self.marker_pub.publish(msg)
             self.counts["markers"] += 1
 
@@ -283,7 +289,7 @@ class RigSimNode(Node):
                        tilt_deg=float(t["tilt_deg"]),
                        grasp_cell=float(t["grasp_cell"]) if t["container"] == "bar" else math.nan)
         msg.header.stamp = stamp(t["stamp_ns"])
-        msg.header.frame_id = "world"
+        msg.header.frame_id = self.frames["sim/truth"]
         self.truth_pub.publish(msg)
         self.counts["truth"] += 1
         self.last_truth = t
@@ -304,8 +310,16 @@ class RigSimNode(Node):
             del self.board.received[:-1000]
             del self.board.received_at[:-1000]
         slow = self.p.rate_factor > 0 and rtf < 0.9 * self.p.rate_factor
+        clock = self.clock_pub.topic_name
+        other_clocks = self.count_publishers(clock) - 1
         if self.error:
             level, message = "error", self.error
+        elif other_clocks > 0:
+            # two simulated rigs on one /clock: every use_sim_time node sees both times
+            level = "error"
+            message = (f"{other_clocks} other publisher(s) of {clock}: another simulated rig or a "
+                       "player? give each rig its own clock (s2l-graph sim_graph namespace:=/rig2 "
+                       "clock_topic:=/rig2/clock)")
         elif slow or sat or board_errors or (self.p.render != "off" and not self.rendering):
             level = "warn"
             message = "; ".join(x for x in (
@@ -317,7 +331,7 @@ class RigSimNode(Node):
             level, message = "ok", "running"
         t = self.last_truth
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/rig_sim", self.p.maestro_port, level, message,
+            status_name(self, "simulation"), self.p.maestro_port, level, message,
             {"real_time_factor": f"{rtf:.3f}", "rate_factor": self.p.rate_factor,
              "sim_time_s": f"{sample * self.dt:.3f}", "next_sample_index": sample,
              "block_rate_hz": f"{rates['blocks']:.1f}", "image_rate_hz": f"{rates['images']:.1f}",
@@ -329,7 +343,8 @@ class RigSimNode(Node):
              "maestro_targets": self.targets_received, "maestro_errors": ",".join(board_errors),
              "holding": t.get("holding", False), "label": t.get("label", ""),
              "grasp_cell": t.get("grasp_cell", ""), "tilt_deg": f"{t.get('tilt_deg', math.nan):.2f}",
-             "grasps_clamped_to_bar_end": self.sim.grasp_clamped})))
+             "grasps_clamped_to_bar_end": self.sim.grasp_clamped, "clock_topic": clock,
+             "other_clock_publishers": other_clocks})))
 
     def close(self) -> None:
         self._stop.set()

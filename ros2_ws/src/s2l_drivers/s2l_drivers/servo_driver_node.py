@@ -1,11 +1,13 @@
 """servo_driver: JointTrajectory commands -> Pololu Maestro over pyserial -> JointState.
 
-Subscribes /s2l/servo/command (trajectory_msgs/JointTrajectory, played with its timing; a new
-trajectory replaces the running one) and publishes /s2l/servo/state (sensor_msgs/JointState):
-names `shake, bend_left, bend_right, gripper` carry the read-back positions (the board's ramped
-pulse, rad) and `<name>/commanded` the commanded ones. Targets outside the servo map's limits are
-clamped with a warning. A missing or unplugged port is a diagnostic and a retry with backoff,
-never a crash; nothing stale is replayed after a reconnect.
+Subscribes servo/command (trajectory_msgs/JointTrajectory, played with its timing; a new
+trajectory replaces the running one) and publishes two sensor_msgs/JointState streams with the
+joints `shake, bend_left, bend_right, gripper` [rad]: servo/state the read-back positions (the
+board's ramped pulses; nothing is published while the board does not answer) and
+servo/commanded the commanded ones (the trajectory's current targets). Targets outside the
+servo map's limits are clamped with a warning. A missing or unplugged port is a diagnostic and a
+retry with backoff, never a crash; nothing stale is replayed after a reconnect. Names are
+relative: /s2l/servo/... in the default namespace.
 
     ros2 run s2l_drivers servo_driver --ros-args -p port:=/dev/ttyACM0
 """
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
@@ -27,7 +29,7 @@ PARAMS = ParamSchema(
     Param("port", "/dev/ttyACM0", "serial device of the Maestro's command port (or the simulated "
           "rig's pseudo-terminal path)", read_only=True),
     Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
-    Param("state_rate_hz", 50.0, "rate of /s2l/servo/state", min=1.0, max=500.0, read_only=True),
+    Param("state_rate_hz", 50.0, "rate of servo/state and servo/commanded", min=1.0, max=500.0, read_only=True),
     Param("control_rate_hz", 100.0, "rate at which trajectory targets are sent", min=1.0, max=1000.0,
           read_only=True),
     Param("read_timeout_s", 0.05, "serial read/write timeout", min=0.001, max=2.0, read_only=True),
@@ -50,10 +52,10 @@ class ServoDriver(Node):
                             log=self.get_logger().warning)
         self.player = TrajectoryPlayer()
         self._now = clock
-        self.state_pub = self.create_publisher(JointState, "/s2l/servo/state", qos_profile("/s2l/servo/state"))
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
-        self.create_subscription(JointTrajectory, "/s2l/servo/command", self.on_command,
-                                 qos_profile("/s2l/servo/command"))
+        self.state_pub = self.create_publisher(JointState, "servo/state", qos_profile("servo/state"))
+        self.commanded_pub = self.create_publisher(JointState, "servo/commanded", qos_profile("servo/commanded"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
+        self.create_subscription(JointTrajectory, "servo/command", self.on_command, qos_profile("servo/command"))
         self.state_rate = RateMeter(clock)
         self.create_timer(1.0 / self.p.control_rate_hz, self.on_control)
         self.create_timer(1.0 / self.p.state_rate_hz, self.on_state)
@@ -69,7 +71,7 @@ class ServoDriver(Node):
             self.player.load(list(msg.joint_names), times, [list(p.positions) for p in msg.points],
                              start, self.bus.commanded)
         except ValueError as exc:
-            self.get_logger().error(f"rejected /s2l/servo/command: {exc}")
+            self.get_logger().error(f"rejected servo/command: {exc}")
             return
         self.on_control()
 
@@ -84,15 +86,18 @@ class ServoDriver(Node):
             self.get_logger().warning("trajectory dropped: Maestro not connected")
 
     def on_state(self) -> None:
-        readback = self.bus.read()
-        msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        """Publish the commanded positions, and the read-back ones when the board answered."""
+        stamp = self.get_clock().now().to_msg()
         names = list(self.bus.servos)
-        msg.name = names + [n + "/commanded" for n in names]
-        nan = float("nan")
-        msg.position = [readback[n] if readback else nan for n in names] + [self.bus.commanded[n] for n in names]
-        self.state_pub.publish(msg)
-        self.state_rate.tick()
+        commanded = JointState(name=names, position=[float(self.bus.commanded[n]) for n in names])
+        commanded.header.stamp = stamp
+        self.commanded_pub.publish(commanded)
+        readback = self.bus.read()
+        if readback:
+            state = JointState(name=names, position=[float(readback[n]) for n in names])
+            state.header.stamp = stamp
+            self.state_pub.publish(state)
+            self.state_rate.tick()
 
     def on_diagnostics(self) -> None:
         s = self.bus.stats
@@ -101,7 +106,7 @@ class ServoDriver(Node):
         message = ("connected" if s.connected else f"disconnected: {s.last_error}") + \
                   (f"; board errors: {', '.join(errors)}" if errors else "")
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/servo_driver", self.p.port, level, message,
+            status_name(self, "bus"), self.p.port, level, message,
             {"state_rate_hz": f"{self.state_rate.rate():.1f}", "connects": s.connects,
              "serial_errors": s.serial_errors, "timeouts": s.timeouts, "clamped": s.clamped,
              "targets_sent": s.targets_sent})))

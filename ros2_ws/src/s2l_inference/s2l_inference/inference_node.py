@@ -1,7 +1,8 @@
-"""inference_node: ringdown windows of the sensor streams -> ComEstimate on /s2l/com/estimate.
+"""inference_node: ringdown windows of the sensor streams -> ComEstimate on com/estimate.
 
-Subscribes /s2l/bending/raw (SensorBlock), /s2l/camera/markers (MarkerFrame) and
-/s2l/trial/events (TrialEvent). At SHAKE_END it opens the trial's window and publishes one
+Subscribes bending/raw (SensorBlock), camera/markers (MarkerFrame) and trial/events
+(TrialEvent); serves inference/load_readout (names relative to the node's namespace: /s2l/...
+by default). At SHAKE_END it opens the trial's window and publishes one
 ComEstimate per trial when the window's last sample has arrived (by sample index and stamps,
 never by wall-clock waits, so replayed bags and use_sim_time work), or with `status` saying why
 there is no estimate. The window logic and checks are in s2l_inference.engine (windows cut by
@@ -20,7 +21,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from s2l_common.contract import set_stamp
-from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
@@ -31,7 +32,7 @@ from .core import S2LError
 from .windows import SATURATION_V
 from .engine import InferenceEngine, WindowResult
 
-LOAD_SERVICE = "/s2l/inference/load_readout"
+LOAD_SERVICE = "inference/load_readout"
 
 
 def _labels(text: str) -> list[str]:
@@ -51,7 +52,7 @@ PARAMS = ParamSchema(
           min=1.0, max=600.0, read_only=True),
     Param("saturation_v", SATURATION_V, "a gauge sample whose magnitude is at or above this [V] marks "
           "the window saturated", min=0.0, max=1000.0, read_only=True),
-    Param("camera_rate_hz", 30.0, "nominal frame rate of /s2l/camera/markers [Hz] (MarkerFrame "
+    Param("camera_rate_hz", 30.0, "nominal frame rate of camera/markers [Hz] (MarkerFrame "
           "carries no rate); a camera readout must have been trained at it",
           min=1.0, max=1000.0, read_only=True),
 )
@@ -74,15 +75,11 @@ class InferenceNode(Node):
             self._load(self.p.readout, at_startup=True)
         else:
             log.info(f"no readout given: every trial reports '{self.engine.no_readout_status}'")
-        self.estimate_pub = self.create_publisher(ComEstimate, "/s2l/com/estimate",
-                                                  qos_profile("/s2l/com/estimate"))
-        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile("stream"))
-        self.create_subscription(SensorBlock, "/s2l/bending/raw", self.on_block,
-                                 qos_profile("/s2l/bending/raw"))
-        self.create_subscription(MarkerFrame, "/s2l/camera/markers", self.on_frame,
-                                 qos_profile("/s2l/camera/markers"))
-        self.create_subscription(TrialEvent, "/s2l/trial/events", self.on_event,
-                                 qos_profile("/s2l/trial/events"))
+        self.estimate_pub = self.create_publisher(ComEstimate, "com/estimate", qos_profile("com/estimate"))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
+        self.create_subscription(SensorBlock, "bending/raw", self.on_block, qos_profile("bending/raw"))
+        self.create_subscription(MarkerFrame, "camera/markers", self.on_frame, qos_profile("camera/markers"))
+        self.create_subscription(TrialEvent, "trial/events", self.on_event, qos_profile("trial/events"))
         self.create_service(LoadReadout, LOAD_SERVICE, self.on_load_readout)
         self.create_timer(1.0, self.on_diagnostics)
 
@@ -150,7 +147,7 @@ class InferenceNode(Node):
         level = "warn" if e.active is None or dropped or bend.gaps or cam.gaps else "ok"
         message = (e.active.model_id if e.active else e.no_readout_status)
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/inference_node", "inference_node", level, message,
+            status_name(self, "readout"), self.get_fully_qualified_name(), level, message,
             {"blocks_received": c.blocks_received, "blocks_dropped": c.blocks_dropped,
              "frames_received": c.frames_received, "frames_dropped": c.frames_dropped,
              "gaps": bend.gaps + cam.gaps, "samples_lost": bend.samples_lost + cam.samples_lost,
