@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from bag_checks import bag_topics, read_mcap, read_rosbags  # noqa: F401 - read_mcap: test_bagtool imports it here
+
 pytestmark = pytest.mark.ros
 
 CHANNELS = [f"gauge_{i}" for i in range(12)]
@@ -23,35 +25,6 @@ def sensor_block(k: int):
     msg.header.stamp.sec, msg.header.stamp.nanosec = 1000 + k, 7
     msg.data = pack(np.arange(240, dtype=np.float32).reshape(20, 12) + k)
     return msg
-
-
-def read_mcap(folder: Path) -> dict[str, list]:
-    """topic -> decoded messages of every file of the bag (mcap reader, ros2 decoder), checking
-    the profile and the embedded ros2msg schemas on the way."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    out: dict[str, list] = {}
-    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    for name in meta["relative_file_paths"]:
-        with open(folder / name, "rb") as f:
-            reader = make_reader(f, decoder_factories=[DecoderFactory()])
-            assert reader.get_header().profile == "ros2"
-            summary = reader.get_summary()
-            assert all(s.encoding == "ros2msg" and s.data for s in summary.schemas.values())
-            assert all(c.message_encoding == "cdr" for c in summary.channels.values())
-            for _schema, channel, _message, decoded in reader.iter_decoded_messages():
-                out.setdefault(channel.topic, []).append(decoded)
-    return out
-
-
-def read_rosbags(folder: Path) -> dict[str, list]:
-    from s2l_common.bags import read_messages
-
-    out: dict[str, list] = {}
-    for topic, _type, _t, msg in read_messages(folder):
-        out.setdefault(topic, []).append(msg)
-    return out
 
 
 def wait_matched(ros, *publishers, timeout=30.0):
@@ -108,7 +81,7 @@ def test_records_raw_messages_readable_by_rosbags_and_mcap(ros, tmp_path):
         ours = [s for m in got["/diagnostics"] for s in m.status if s.hardware_id == "hw-1"]
         assert len(ours) == 1 and ours[0].message == "hi"
         # the recorder reports itself (and the bag's path) on /diagnostics
-        assert any(s.name == "s2l/recorder" for m in got["/diagnostics"] for s in m.status)
+        assert any(s.name == "recorder: recording" for m in got["/diagnostics"] for s in m.status)
 
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
@@ -231,3 +204,65 @@ def test_bad_parameters_refuse_to_start(ros, tmp_path):
     out = proc.stdout.read()
     assert proc.returncode == 2 and "flush_period_s" in out, out
     assert not (tmp_path / "x").exists()
+
+
+def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tmp_path):
+    """An action server's hidden feedback and status topics are recorded (what `ros2 bag record
+    --include-hidden-topics` adds), with the action messages' definitions embedded, so rosbags and
+    the mcap reader decode them from the bag alone, and with the type hashes rcl computes."""
+    from action_msgs.msg import GoalStatus
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.action import ActionClient, ActionServer
+    from s2l_msgs.action import Regrasp
+
+    bag = tmp_path / "bag"
+    diags = ros.collect(DiagnosticArray, "/diagnostics")
+    states = ["STANDBY", "GRASP", "SHAKE", "DONE"]
+
+    def execute(goal_handle):
+        for state in states:
+            goal_handle.publish_feedback(Regrasp.Feedback(state=state, detail=f"in {state}"))
+        goal_handle.succeed()
+        return Regrasp.Result(success=True, label="+4", trial_id="t1")
+
+    ActionServer(ros.node, Regrasp, "/s2l/regrasp", execute_callback=execute)
+    feedback, status = "/s2l/regrasp/_action/feedback", "/s2l/regrasp/_action/status"
+    # /diagnostics not recorded: the recorder's `received` count is then the action topics' alone
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), flush_period_s=0.1, exclude=["/diagnostics"])
+    assert ros.spin_until(lambda: ros.node.count_subscribers(feedback) and ros.node.count_subscribers(status),
+                          timeout=30), ros.stop(proc)
+    client = ActionClient(ros.node, Regrasp, "/s2l/regrasp")
+    assert client.wait_for_server(timeout_sec=30)
+    sent = client.send_goal_async(Regrasp.Goal(container="bar"))
+    assert ros.spin_until(sent.done, timeout=30) and sent.result().accepted
+    result = sent.result().get_result_async()
+    assert ros.spin_until(result.done, timeout=30) and result.result().status == GoalStatus.STATUS_SUCCEEDED
+    goal_id = bytes(sent.result().goal_id.uuid)
+    rcl_hashes = {t: str(ros.node.get_publishers_info_by_topic(t)[0].topic_type_hash) for t in (feedback, status)}
+    # Every feedback message (reliable, depth 10) and the final status reach the recorder; the
+    # status topic keeps 1 message (rcl_action's QoS), so the ACCEPTED one may be superseded before
+    # delivery. Wait for two of the recorder's 1 Hz reports after the result: by then its
+    # callbacks have taken what DDS delivered within a second.
+    reports = lambda: [int(kv.value) for d in diags for s in d.status if s.name == "recorder: recording"  # noqa: E731
+                       for kv in s.values if kv.key == "received"]
+    seen = len(reports())
+    assert ros.spin_until(lambda: len(reports()) >= seen + 2 and reports()[-1] >= len(states) + 1, timeout=20), \
+        (reports(), ros.stop(proc))
+    output = ros.stop(proc)
+    assert proc.returncode == 0, output
+    assert "not recording" not in output, output
+
+    for got in (read_rosbags(bag), read_mcap(bag)):
+        fb = got[feedback]
+        assert [m.feedback.state for m in fb] == states and fb[0].feedback.detail == "in STANDBY"
+        assert all(bytes(m.goal_id.uuid) == goal_id for m in fb)
+        final = got[status][-1].status_list
+        assert [(bytes(s.goal_info.goal_id.uuid), s.status) for s in final] == \
+            [(goal_id, GoalStatus.STATUS_SUCCEEDED)]
+    topics = bag_topics(bag)
+    for topic, type_name in ((feedback, "s2l_msgs/action/Regrasp_FeedbackMessage"),
+                             (status, "action_msgs/msg/GoalStatusArray")):
+        meta = topics[topic]["topic_metadata"]
+        assert meta["type"] == type_name
+        assert meta["type_description_hash"] == rcl_hashes[topic]      # the hash rcl computes
+    assert topics[status]["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"

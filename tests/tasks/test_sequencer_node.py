@@ -30,17 +30,18 @@ def fast_primitives(tmp_path: pathlib.Path) -> str:
     return str(path)
 
 
-def _send_goal(ros, client, goal, feedback):
-    import rclpy
-
+def _send_goal(ros, client, goal, feedback, while_running=None):
+    """The goal's result (and its handle); `while_running(handle)` is called once it is accepted."""
     assert client.wait_for_server(timeout_sec=30)
     fut = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
     assert ros.spin_until(fut.done, timeout=60)
     handle = fut.result()
     assert handle.accepted
+    if while_running is not None:
+        while_running(handle)
     res = handle.get_result_async()
     assert ros.spin_until(res.done, timeout=60)
-    return res.result()
+    return res.result(), handle
 
 
 @pytest.mark.flaky(reruns=2)  # an action request can be lost while DDS discovery settles under load
@@ -48,10 +49,11 @@ def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
     from rclpy.action import ActionClient
     from s2l_common.topics import qos_profile
     from s2l_msgs.action import Regrasp
-    from s2l_msgs.msg import ComEstimate, TaskState, TrialEvent
+    from s2l_msgs.msg import ComEstimate, GoalEvent, TaskState, TrialEvent
     from trajectory_msgs.msg import JointTrajectory
 
     events = ros.collect(TrialEvent, "/s2l/trial/events")
+    goals = ros.collect(GoalEvent, "/s2l/task/goals")
     commands = ros.collect(JointTrajectory, "/s2l/servo/command")
     states = ros.collect(TaskState, "/s2l/task/state")
     estimates = ros.publisher(ComEstimate, "/s2l/com/estimate")
@@ -64,7 +66,8 @@ def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
     ros.node.create_subscription(TrialEvent, "/s2l/trial/events", answer, qos_profile("/s2l/trial/events"))
     ros.launch("s2l_tasks", "sequencer_node", primitives=fast_primitives(tmp_path))
     feedback = []
-    result = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"), feedback)
+    result, handle = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"),
+                                feedback)
     assert result.status == 4, result.result.message          # GoalStatus.STATUS_SUCCEEDED
     r = result.result
     assert r.success and r.label == "+4" and math.isclose(r.offset, 3.8, abs_tol=1e-6)
@@ -79,20 +82,54 @@ def test_regrasp_goal_runs_to_done_with_the_estimate(ros, tmp_path):
     t_end = events[1].header.stamp.sec + events[1].header.stamp.nanosec * 1e-9
     assert t_end - t_start == pytest.approx(0.20, abs=1e-6)
     assert ros.spin_until(lambda: states and states[-1].state == "DONE", timeout=5)
+    # the goal and its result, recorded on task/goals with the action's goal id
+    assert ros.spin_until(lambda: len(goals) >= 2, timeout=10)
+    accepted, finished = goals
+    assert [accepted.kind, finished.kind] == [GoalEvent.ACCEPTED, GoalEvent.FINISHED]
+    assert accepted.action == finished.action == "/s2l/regrasp"
+    assert bytes(accepted.goal_id.uuid) == bytes(finished.goal_id.uuid) == bytes(handle.goal_id.uuid)
+    assert (accepted.status, finished.status) == (1, 4)      # STATUS_ACCEPTED, STATUS_SUCCEEDED
+    assert yaml.safe_load(accepted.goal) == yaml.safe_load(finished.goal) == {"container": "bar"}
+    assert accepted.result == ""
+    done = yaml.safe_load(finished.result)
+    assert done["success"] is True and done["label"] == "+4" and done["trial_id"] == r.trial_id
+    assert done["offset"] == pytest.approx(3.8, abs=1e-6) and finished.detail == r.message
 
 
 @pytest.mark.flaky(reruns=2)  # an action request can be lost while DDS discovery settles under load
 def test_regrasp_without_estimate_aborts(ros, tmp_path):
     from rclpy.action import ActionClient
     from s2l_msgs.action import Regrasp
-    from s2l_msgs.msg import TrialEvent
+    from s2l_msgs.action import CollectTrials
+    from s2l_msgs.msg import GoalEvent, TrialEvent
 
     events = ros.collect(TrialEvent, "/s2l/trial/events")
+    goals = ros.collect(GoalEvent, "/s2l/task/goals")
     ros.launch("s2l_tasks", "sequencer_node", primitives=fast_primitives(tmp_path))
-    result = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"), [])
+    second = []
+
+    def send_another(_handle):   # the sequencer is busy: a second goal is refused, and recorded
+        client = ActionClient(ros.node, CollectTrials, "/s2l/collect_trials")
+        assert client.wait_for_server(timeout_sec=30)
+        fut = client.send_goal_async(CollectTrials.Goal(count=2, container="bar", payload_mass_g=60.0, label="+3"))
+        assert ros.spin_until(fut.done, timeout=30)
+        second.append(fut.result())
+
+    result, _ = _send_goal(ros, ActionClient(ros.node, Regrasp, "/s2l/regrasp"), Regrasp.Goal(container="bar"), [],
+                           while_running=send_another)
     assert result.status == 6 and not result.result.success   # STATUS_ABORTED
     assert "timeout in INFER" in result.result.message
     assert ros.spin_until(lambda: any(e.kind == TrialEvent.ABORTED for e in events), timeout=5)
+    assert not second[0].accepted
+    assert ros.spin_until(lambda: len(goals) >= 3, timeout=10)
+    by_kind = {g.kind: g for g in goals}
+    rejected = by_kind[GoalEvent.REJECTED]
+    assert rejected.action == "/s2l/collect_trials" and rejected.detail.startswith("busy in ")
+    assert yaml.safe_load(rejected.goal) == {"count": 2, "container": "bar", "payload_mass_g": 60.0, "label": "+3"}
+    assert bytes(rejected.goal_id.uuid) == bytes(16) and rejected.status == 0
+    finished = by_kind[GoalEvent.FINISHED]
+    assert finished.status == 6 and "timeout in INFER" in finished.detail
+    assert yaml.safe_load(finished.result)["success"] is False
 
 
 def test_bad_primitives_file_refuses_to_start(ros, tmp_path):

@@ -1,21 +1,26 @@
-"""recorder: every /s2l topic and /diagnostics, as raw CDR, into rosbag2-layout MCAP bags.
+"""recorder: every topic of the graph's namespace and /diagnostics, as raw CDR, into rosbag2-layout
+MCAP bags.
 
     ros2 run s2l_tasks recorder --ros-args -p output_dir:=bags          # bags/s2l_YYYYmmdd_HHMMSS
     ros2 run s2l_tasks recorder --ros-args -p bag_path:=/tmp/run1 -p max_bag_duration_s:=60.0
 
-Subscribes (raw=True: nothing is deserialised) to every topic of s2l_common.topics.TOPICS and
-/diagnostics with the table's QoS (latched topics transient local, so events published before the
-recorder matched are still recorded), plus `topics`, plus any /s2l topic that appears later (the
-graph is polled every `graph_poll_s`). /clock is not recorded unless listed in `topics` (the
-player regenerates it from the log times). Log time = receive time on the node clock (sim time
+Subscribes (raw=True: nothing is deserialised) to every topic of s2l_common.topics.TOPICS in its
+own namespace (/s2l/... by default; names as they resolve, so a recorder in /rig2 records
+/rig2/bending/raw, like rosbag2) and /diagnostics, with the table's QoS (latched topics transient
+local, so events published before the recorder matched are still recorded). The table holds the
+actions' hidden topics too (`regrasp/_action/feedback`, `regrasp/_action/status`, the same for
+collect_trials; what `ros2 bag record --include-hidden-topics` adds), with their definitions
+embedded, and task/goals, where the sequencer records each goal and its result. Plus `topics`,
+plus any topic of the namespace that appears later (the graph is polled every `graph_poll_s`).
+/clock is not recorded unless listed in `topics` (the player regenerates it from the log times). Log time = receive time on the node clock (sim time
 under use_sim_time). The bag files are written by a background thread (s2l_tasks.recording, on
 the bag layer s2l_common.bags), so a callback never waits for the disk; chunks are closed every
 `flush_period_s`, so a SIGKILL loses well under 1 s (`s2l-bag recover PATH` makes the killed bag
 valid).
 
-Services (std_srvs/srv/Trigger): /s2l/recorder/start, /s2l/recorder/stop, /s2l/recorder/split.
-The bag's path is logged at start, returned by start, and published on /diagnostics (status
-"s2l/recorder", key "path").
+Services (std_srvs/srv/Trigger): recorder/start, recorder/stop, recorder/split (relative: in the
+default namespace /s2l/recorder/start, ...). The bag's path is logged at start, returned by
+start, and published on /diagnostics (status "recorder: recording", key "path").
 """
 from __future__ import annotations
 
@@ -30,37 +35,42 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from s2l_common.bags.metadata import TopicInfo
 from s2l_common.bags.qos import offered_from_profile
-from s2l_common.diagnostics import diagnostic_array, diagnostic_status
+from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParamSchema
-from s2l_common.topics import CLOCK, DIAGNOSTICS, NAMESPACE, TOPICS, qos_profile
+from s2l_common.topics import CLOCK, DIAGNOSTICS, TOPICS, qos_profile
 from std_srvs.srv import Trigger
 
 from .playback import message_class
 from .recording import BackgroundWriter, Recording, RecordingError
 
-SERVICE_START = "/s2l/recorder/start"
-SERVICE_STOP = "/s2l/recorder/stop"
-SERVICE_SPLIT = "/s2l/recorder/split"
+#: History depth of every recording subscription, at least: a burst the callbacks have not taken
+#: yet is never dropped by a shallow keep-last history (the action status topic offers depth 1).
+RECORD_DEPTH = 200
+
+SERVICE_START = "recorder/start"
+SERVICE_STOP = "recorder/stop"
+SERVICE_SPLIT = "recorder/split"
 
 PARAMS = ParamSchema(
     Param("output_dir", "bags", "folder under which each recording gets a new folder named by its "
           "start time (s2l_YYYYmmdd_HHMMSS)", read_only=True),
     Param("bag_path", "", "exact bag folder for the (single) recording; must not exist; overrides "
           "output_dir", read_only=True),
-    Param("autostart", True, "start recording at start-up (else wait for /s2l/recorder/start)",
+    Param("autostart", True, "start recording at start-up (else wait for recorder/start)",
           read_only=True),
     Param("max_bag_size_mb", 0.0, "split into the next .mcap file at this size [MB]; 0 = never",
           min=0.0, max=1e6, read_only=True),
     Param("max_bag_duration_s", 0.0, "split into the next .mcap file after this much log time [s]; "
           "0 = never", min=0.0, max=1e7, read_only=True),
-    Param("topics", [], "extra topics to record besides /s2l/* and /diagnostics, e.g. ['/clock'] "
-          "(types from the graph); [] = none", read_only=True),
-    Param("exclude", [], "topics not to record, as fnmatch patterns, e.g. "
-          "['/s2l/camera/image_raw']; [] = none", read_only=True),
+    Param("topics", [], "extra topics to record besides the namespace's and /diagnostics, e.g. "
+          "['/clock'] (types from the graph); [] = none", read_only=True),
+    Param("exclude", [], "topics not to record, as fnmatch patterns on the full or the "
+          "namespace-relative name, e.g. ['camera/image_raw'] or ['/s2l/camera/*']; [] = none",
+          read_only=True),
     Param("flush_period_s", 0.25, "close the open chunk at least this often [s] (data lost on a "
           "SIGKILL is about this much)", min=0.01, max=0.5, read_only=True),
-    Param("graph_poll_s", 1.0, "how often to look for new /s2l topics [s]", min=0.1, max=10.0,
+    Param("graph_poll_s", 1.0, "how often to look for new topics in the namespace [s]", min=0.1, max=10.0,
           read_only=True),
 )
 
@@ -79,6 +89,8 @@ class Recorder(Node):
         self.qos_by_topic: dict[str, QoSProfile] = {}
         self.received: dict[str, int] = {}
         self.skipped: set[str] = set()
+        self.namespace_prefix = self.get_namespace().rstrip("/") + "/"
+        self.clock_topic = self.resolve_topic_name(CLOCK.name)   # /clock, or where it is remapped
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
         if self.p.autostart:  # before subscribing, so that nothing received is missed
             try:
@@ -86,8 +98,9 @@ class Recorder(Node):
             except (OSError, RecordingError) as exc:
                 raise StartupError(str(exc)) from None
         for topic in [*TOPICS.values(), DIAGNOSTICS]:
-            if not self._excluded(topic.name):
-                self._subscribe(topic.name, topic.type, qos_profile(topic.name))
+            name = self.resolve_topic_name(topic.relative)
+            if not self._excluded(name):
+                self._subscribe(name, topic.type, qos_profile(topic.name))
         self.create_service(Trigger, SERVICE_START, self.on_start)
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
         self.create_service(Trigger, SERVICE_SPLIT, self.on_split)
@@ -98,11 +111,16 @@ class Recorder(Node):
     # -- topics ---------------------------------------------------------------------------------
 
     def _excluded(self, name: str) -> bool:
-        return any(fnmatch.fnmatchcase(name, pattern) for pattern in self.exclude)
+        relative = name[len(self.namespace_prefix):] if name.startswith(self.namespace_prefix) else name
+        return any(fnmatch.fnmatchcase(name, pattern) or fnmatch.fnmatchcase(relative, pattern)
+                   for pattern in self.exclude)
 
-    def _subscribe(self, name: str, type_name: str, qos: QoSProfile) -> None:
+    def _subscribe(self, name: str, type_name: str, offered: QoSProfile) -> None:
+        """Record one topic; `offered`: its publishers' QoS (what the bag stores for playback)."""
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(offered.depth, RECORD_DEPTH),
+                         reliability=offered.reliability, durability=offered.durability)
         try:
-            info = TopicInfo(name, type_name, [offered_from_profile(qos)])
+            info = TopicInfo(name, type_name, [offered_from_profile(offered)])
             msg_class = message_class(type_name)
         except (KeyError, ImportError, AttributeError, ValueError) as exc:
             if name not in self.skipped:
@@ -148,12 +166,12 @@ class Recorder(Node):
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
     def poll_graph(self) -> None:
-        """Subscribe to /s2l topics (and listed extras) that appeared since the last poll."""
+        """Subscribe to the namespace's topics (and listed extras) that appeared since the last poll."""
         for name, types in self.get_topic_names_and_types():
             if name in self.subscriptions_by_topic or name in self.skipped:
                 continue
             wanted = name in self.extra_topics or (
-                name.startswith(NAMESPACE + "/") and name != CLOCK.name)
+                name.startswith(self.namespace_prefix) and name not in (CLOCK.name, self.clock_topic))
             if not wanted or self._excluded(name):
                 continue
             if len(types) != 1:
@@ -252,7 +270,7 @@ class Recorder(Node):
             values.update(written=w.written, queued=w.queued, dropped=w.dropped,
                           file=w.recording.current.path.name if w.recording.current else "")
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
-            "s2l/recorder", path or "recorder", level, message, values)))
+            status_name(self, "recording"), path or self.get_fully_qualified_name(), level, message, values)))
 
     def close(self) -> None:
         if self.writer is not None:

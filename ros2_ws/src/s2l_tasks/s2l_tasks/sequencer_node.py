@@ -1,10 +1,12 @@
 """sequencer_node: the grasp-shake-regrasp state machine (s2l_tasks.sequencer) on ROS 2.
 
-Action servers `/s2l/regrasp` (s2l_msgs/action/Regrasp: the paper's Task III) and
-`/s2l/collect_trials` (s2l_msgs/action/CollectTrials: labelled training trials); service
-`/s2l/sequencer/abort` (std_srvs/Trigger). Publishes /s2l/task/state, /s2l/trial/events and
-/s2l/servo/command; listens to /s2l/com/estimate and, in simulation, /s2l/sim/truth for the
-bar's tilt. The machine is ticked on the node clock, so it runs on sim time under use_sim_time.
+Action servers `regrasp` (s2l_msgs/action/Regrasp: the paper's Task III) and `collect_trials`
+(s2l_msgs/action/CollectTrials: labelled training trials); service `sequencer/abort`
+(std_srvs/Trigger). Publishes task/state, trial/events, servo/command and task/goals (a
+GoalEvent when a goal is accepted, rejected or finished, with its goal and result, so that a
+recording holds them); listens to com/estimate and, in simulation, sim/truth for the bar's tilt.
+Names are relative (/s2l/... in the default namespace). The machine is ticked on the node clock,
+so it runs on sim time under use_sim_time.
 
     ros2 run s2l_tasks sequencer_node --ros-args -p primitives:=my_primitives.yaml
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import math
 import time
 
+from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration as DurationMsg
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
@@ -20,9 +23,10 @@ from rclpy.task import Future
 from s2l_common.contract import TRIAL_EVENT_KINDS
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
+from s2l_common.plain import flow_yaml, message_plain
 from s2l_common.topics import qos_profile
 from s2l_msgs.action import CollectTrials, Regrasp
-from s2l_msgs.msg import ComEstimate, SimTruth, TaskState, TrialEvent
+from s2l_msgs.msg import ComEstimate, GoalEvent, SimTruth, TaskState, TrialEvent
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -34,7 +38,7 @@ PARAMS = ParamSchema(
           read_only=True),
     Param("tick_rate_hz", 50.0, "rate at which the state machine is advanced", min=1.0, max=1000.0,
           read_only=True),
-    Param("state_rate_hz", 1.0, "rate of /s2l/task/state while a state lasts", min=0.1, max=100.0,
+    Param("state_rate_hz", 1.0, "rate of task/state while a state lasts", min=0.1, max=100.0,
           read_only=True),
 )
 
@@ -53,12 +57,13 @@ class SequencerNode(Node):
             self.seq = Sequencer(load_primitives(self.p.primitives or None))
         except PrimitivesError as exc:
             raise ParameterError(f"parameter 'primitives': {exc}") from None
-        self.cmd_pub = self.create_publisher(JointTrajectory, "/s2l/servo/command", qos_profile("/s2l/servo/command"))
-        self.event_pub = self.create_publisher(TrialEvent, "/s2l/trial/events", qos_profile("/s2l/trial/events"))
-        self.state_pub = self.create_publisher(TaskState, "/s2l/task/state", qos_profile("/s2l/task/state"))
-        self.create_subscription(ComEstimate, "/s2l/com/estimate", self.on_estimate, qos_profile("/s2l/com/estimate"))
-        self.create_subscription(SimTruth, "/s2l/sim/truth", self.on_truth, qos_profile("/s2l/sim/truth"))
-        self.create_service(Trigger, "/s2l/sequencer/abort", self.on_abort)
+        self.cmd_pub = self.create_publisher(JointTrajectory, "servo/command", qos_profile("servo/command"))
+        self.event_pub = self.create_publisher(TrialEvent, "trial/events", qos_profile("trial/events"))
+        self.state_pub = self.create_publisher(TaskState, "task/state", qos_profile("task/state"))
+        self.goal_pub = self.create_publisher(GoalEvent, "task/goals", qos_profile("task/goals"))
+        self.create_subscription(ComEstimate, "com/estimate", self.on_estimate, qos_profile("com/estimate"))
+        self.create_subscription(SimTruth, "sim/truth", self.on_truth, qos_profile("sim/truth"))
+        self.create_service(Trigger, "sequencer/abort", self.on_abort)
         self._goal = None            # the running goal handle
         self._done: Future | None = None
         self._goal_meta = ("", math.nan, "")   # container, payload mass, label for the events
@@ -66,10 +71,14 @@ class SequencerNode(Node):
         # Under use_sim_time the clock reads 0 until the first /clock: a goal waits for it, or its
         # state timeouts would see the jump from 0 to the simulation's epoch.
         self._clock_ready = Future()
-        ActionServer(self, Regrasp, "/s2l/regrasp", execute_callback=self.execute_regrasp,
-                     goal_callback=self.on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT)
-        ActionServer(self, CollectTrials, "/s2l/collect_trials", execute_callback=self.execute_collect,
-                     goal_callback=self.on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT)
+        self.action_names = {Regrasp: self.resolve_service_name("regrasp"),
+                             CollectTrials: self.resolve_service_name("collect_trials")}
+        ActionServer(self, Regrasp, "regrasp", execute_callback=self.execute_regrasp,
+                     goal_callback=lambda goal: self.on_goal(Regrasp, goal),
+                     cancel_callback=lambda _g: CancelResponse.ACCEPT)
+        ActionServer(self, CollectTrials, "collect_trials", execute_callback=self.execute_collect,
+                     goal_callback=lambda goal: self.on_goal(CollectTrials, goal),
+                     cancel_callback=lambda _g: CancelResponse.ACCEPT)
         self.create_timer(1.0 / self.p.tick_rate_hz, self.on_tick)
         self.create_timer(1.0 / self.p.state_rate_hz, self.publish_state)
         self.get_logger().info(f"sequencer ready, primitives from {self.seq.p.source}")
@@ -90,9 +99,11 @@ class SequencerNode(Node):
     def on_truth(self, msg: SimTruth) -> None:
         self.seq.on_tilt(msg.tilt_deg)
 
-    def on_goal(self, _request) -> GoalResponse:
+    def on_goal(self, action_type, goal) -> GoalResponse:
         if self.seq.busy:
-            self.get_logger().warning(f"goal rejected: busy in {self.seq.state}")
+            reason = f"busy in {self.seq.state}"
+            self.get_logger().warning(f"goal rejected: {reason}")
+            self._goal_event(action_type, GoalEvent.REJECTED, goal, detail=reason)
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
@@ -105,6 +116,7 @@ class SequencerNode(Node):
 
     # --- actions ---------------------------------------------------------------------------
     async def execute_regrasp(self, goal_handle):
+        self._goal_event(Regrasp, GoalEvent.ACCEPTED, goal_handle.request, goal_handle)
         self._goal_meta = (goal_handle.request.container, math.nan, "")
         outcome = await self._run(goal_handle, lambda now: self.seq.start_regrasp(now, self.new_trial_id(now)))
         result = Regrasp.Result(success=outcome[0], message=outcome[1], label=self.seq.outcome.label,
@@ -112,18 +124,39 @@ class SequencerNode(Node):
                                 tilt_before_deg=float(self.seq.outcome.tilt_before_deg),
                                 tilt_after_deg=float(self.seq.outcome.tilt_after_deg),
                                 trial_id=self.seq.trial_id)
-        return result
+        return self._finished(Regrasp, goal_handle, result)
 
     async def execute_collect(self, goal_handle):
         req = goal_handle.request
+        self._goal_event(CollectTrials, GoalEvent.ACCEPTED, req, goal_handle)
         self._goal_meta = (req.container, req.payload_mass_g, req.label)
         if req.count == 0:
             goal_handle.abort()
-            return CollectTrials.Result(collected=0, trial_ids=[], message="count must be >= 1")
+            return self._finished(CollectTrials, goal_handle, CollectTrials.Result(
+                collected=0, trial_ids=[], message="count must be >= 1"))
         _, message = await self._run(
             goal_handle, lambda now: self.seq.start_collect(now, [self.new_trial_id(now) for _ in range(req.count)]))
         done = list(self.seq.outcome.completed)
-        return CollectTrials.Result(collected=len(done), trial_ids=done, message=message)
+        return self._finished(CollectTrials, goal_handle,
+                              CollectTrials.Result(collected=len(done), trial_ids=done, message=message))
+
+    def _finished(self, action_type, goal_handle, result):
+        """Record the goal's end (its final status is set by now) and hand the result back."""
+        self._goal_event(action_type, GoalEvent.FINISHED, goal_handle.request, goal_handle,
+                         result=result, detail=result.message)
+        return result
+
+    def _goal_event(self, action_type, kind: int, goal, goal_handle=None, result=None, detail: str = "") -> None:
+        """Publish one GoalEvent on task/goals (see s2l_msgs/msg/GoalEvent.msg)."""
+        msg = GoalEvent(action=self.action_names[action_type], kind=kind, goal=flow_yaml(message_plain(goal)),
+                        result=flow_yaml(message_plain(result)) if result is not None else "", detail=detail)
+        if goal_handle is not None:
+            msg.goal_id = goal_handle.goal_id
+            msg.status = GoalStatus.STATUS_ACCEPTED if kind == GoalEvent.ACCEPTED else int(goal_handle.status)
+        else:
+            msg.status = GoalStatus.STATUS_UNKNOWN
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.goal_pub.publish(msg)
 
     async def _run(self, goal_handle, start):
         self._goal = goal_handle
