@@ -3,7 +3,8 @@
 - a readout trained (s2l-train) on generated trials at o = -3/+3 decodes a live trial at the
   unseen o = +4 (Task III's extrapolation) among all nine cells;
 - the Regrasp goal runs STANDBY .. DONE and the regrasp lowers the tilt;
-- the recording holds every topic of the graph;
+- the recording holds every topic of the graph, the actions' feedback and status and a record of
+  each goal and result (read back with rosbags and with the mcap reader);
 - labelled CollectTrials are recorded twice — one recorder is SIGKILLed — and the recovered bag
   (s2l-bag recover) re-trains to the same readout as the cleanly closed one;
 - replaying the recording (player) into a fresh inference_node gives the live ComEstimate.
@@ -15,6 +16,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from bag_checks import read_mcap, read_rosbags
 from ros_harness import executable_path
 from s2l_tasks.graph import NodeSpec
 from s2l_tasks.session import LiveSession
@@ -89,11 +91,43 @@ def test_the_recording_holds_every_topic(live):
         counts = {}
         for c in reader.connections:
             counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-    for topic in ["/s2l/bending/raw", "/s2l/servo/command", "/s2l/servo/state", "/s2l/trial/events",
-                  "/s2l/com/estimate", "/s2l/task/state", "/s2l/sim/truth", "/diagnostics"]:
+    for topic in ["/s2l/bending/raw", "/s2l/servo/command", "/s2l/servo/state", "/s2l/servo/commanded",
+                  "/s2l/trial/events", "/s2l/com/estimate", "/s2l/task/state", "/s2l/task/goals", "/s2l/sim/truth",
+                  "/s2l/regrasp/_action/feedback", "/s2l/regrasp/_action/status",
+                  "/s2l/collect_trials/_action/feedback", "/s2l/collect_trials/_action/status", "/diagnostics"]:
         assert counts.get(topic, 0) > 0, f"{topic} missing from the recording: {counts}"
     assert counts["/s2l/trial/events"] == 3 * 3            # regrasp + 2 collected trials
     assert counts["/s2l/com/estimate"] == 3
+
+
+def test_the_recording_holds_each_goal_its_feedback_status_and_result(live):
+    """Read back with rosbags and with the mcap reader: for each goal (Regrasp, then CollectTrials)
+    its GoalEvents (accepted with the goal, finished with the result), its feedback and its final
+    status, all under the one goal id."""
+    import yaml
+    from s2l_msgs.msg import GoalEvent
+
+    regrasp, collect = live["regrasp"], live["collect"]
+    for got in (read_rosbags(live["bag"]), read_mcap(live["bag"])):
+        goals = got["/s2l/task/goals"]
+        assert [(g.action, g.kind) for g in goals] == [
+            ("/s2l/regrasp", GoalEvent.ACCEPTED), ("/s2l/regrasp", GoalEvent.FINISHED),
+            ("/s2l/collect_trials", GoalEvent.ACCEPTED), ("/s2l/collect_trials", GoalEvent.FINISHED)]
+        assert yaml.safe_load(goals[0].goal) == {"container": "bar"}
+        done = yaml.safe_load(goals[1].result)
+        assert (done["success"], done["label"], done["trial_id"]) == (True, regrasp.label, regrasp.trial_id)
+        assert done["tilt_after_deg"] == pytest.approx(regrasp.tilt_after_deg, abs=1e-4)
+        assert yaml.safe_load(goals[2].goal) == {"count": 2, "container": "bar", "payload_mass_g": 60.0, "label": "+3"}
+        assert yaml.safe_load(goals[3].result)["trial_ids"] == list(collect.trial_ids)
+        for action, accepted, finished in (("regrasp", goals[0], goals[1]), ("collect_trials", goals[2], goals[3])):
+            goal_id = bytes(accepted.goal_id.uuid)
+            assert bytes(finished.goal_id.uuid) == goal_id and finished.status == 4      # SUCCEEDED
+            feedback = got[f"/s2l/{action}/_action/feedback"]
+            assert feedback and all(bytes(f.goal_id.uuid) == goal_id for f in feedback)
+            assert feedback[-1].feedback.state == "DONE"
+            final = {bytes(s.goal_info.goal_id.uuid): s.status for s in got[f"/s2l/{action}/_action/status"][-1].status_list}
+            assert final[goal_id] == 4
+        assert [f.feedback.state for f in got["/s2l/regrasp/_action/feedback"]] == [f.state for f in live["feedback"]]
 
 
 def test_killed_recording_recovers_and_retrains_to_the_same_readout(live, readout, tmp_path):
@@ -138,3 +172,56 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
         assert (est.label, est.status) == (ref.label, ref.status)
         np.testing.assert_allclose(est.output, ref.output, rtol=0, atol=1e-5)
         assert est.header.stamp == ref.header.stamp
+
+
+def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path):
+    """The whole sim graph twice in one DDS domain: in the default namespace /s2l and in /rig2
+    (with its own /rig2/clock and Maestro), payloads on opposite sides. Both Regrasp goals run at
+    once; each rig decodes its own payload, and each recording holds only its own rig's topics,
+    trials, truth and goals."""
+    import concurrent.futures
+
+    import yaml
+
+    rigs = {"/s2l": {"payload_position": "+4", "seed": 5},
+            "/rig2": {"payload_position": "-3", "seed": 6, "namespace": "/rig2", "clock_topic": "/rig2/clock"}}
+    sessions = {}
+    for ns, own in rigs.items():
+        d = tmp_path / ns.strip("/")
+        overrides = {"container": "bar", "payload_mass_g": 60.0, "rate_factor": 1.0, "render": "off",
+                     "camera": False, "readout": str(readout / "bar.npz"), "bag_dir": str(d / "bags"),
+                     "maestro_port": str(d / "maestro"), **own}
+        sessions[ns] = LiveSession("sim_graph", overrides, d / "logs")
+    results = {}
+    with sessions["/s2l"] as a, sessions["/rig2"] as b:
+        with concurrent.futures.ThreadPoolExecutor(2) as pool:
+            running = {ns: pool.submit(s.regrasp, "bar", 240) for ns, s in (("/s2l", a), ("/rig2", b))}
+            results = {ns: f.result() for ns, f in running.items()}
+        for s in (a, b):
+            s.stop_recorder()
+    for ns, session in sessions.items():
+        r = results[ns]
+        assert r.success, (ns, r.message)
+        side = 1 if rigs[ns]["payload_position"].startswith("+") else -1
+        assert side * r.offset > 2.0, f"{ns} decoded {r.label} ({r.offset:+.2f}) for {rigs[ns]['payload_position']}"
+        assert [e.trial_id for e in session.estimates] == [r.trial_id], (ns, [e.trial_id for e in session.estimates])
+        assert set(session.exit_codes.values()) == {0}, (ns, session.exit_codes)
+
+        bags = sorted(p.parent for p in (tmp_path / ns.strip("/") / "bags").glob("**/metadata.yaml"))
+        assert len(bags) == 1, bags
+        got = read_rosbags(bags[0])
+        foreign = [t for t in got if not t.startswith(ns + "/") and t != "/diagnostics"]
+        assert foreign == [], f"{ns}'s recording holds {foreign}"
+        assert {e.trial_id for e in got[f"{ns}/trial/events"]} == {r.trial_id}
+        truth = got[f"{ns}/sim/truth"]
+        assert truth[0].label == rigs[ns]["payload_position"]          # its own payload (before the regrasp)
+        assert {m.payload_mass_g for m in truth} == {60.0} and all(side * float(m.label) >= 0 for m in truth)
+        goals = got[f"{ns}/task/goals"]
+        assert [g.action for g in goals] == [f"{ns}/regrasp"] * 2
+        assert yaml.safe_load(goals[-1].result)["trial_id"] == r.trial_id
+        # each rig_sim is alone on its clock (it reports another publisher there as an error)
+        sims = [s for m in got["/diagnostics"] for s in m.status
+                if s.name == "rig_sim: simulation" and s.hardware_id == str(tmp_path / ns.strip("/") / "maestro")]
+        assert sims and not any("other publisher" in s.message for s in sims), sims[-1]
+        clocks = {kv.value for s in sims for kv in s.values if kv.key == "clock_topic"}
+        assert clocks == {"/clock" if ns == "/s2l" else "/rig2/clock"}
