@@ -44,6 +44,41 @@ def test_definitions_parse_to_the_typestore_types(msgtype):
     assert ts.hash_rihs01(msgtype) == rihs01
 
 
+def test_action_messages_have_the_action_file_sections_as_definitions(tmp_path):
+    """An action's FeedbackMessage: its two fields as rosidl generates them, then the feedback
+    section of the .action file (comments kept) and the UUID; written by BagWriter and read back
+    with rosbags and with the mcap reader from the bag alone."""
+    from bag_checks import read_mcap, read_rosbags
+    from s2l_common.bags.definitions import action_file
+    from s2l_common.bags.typestore import action_sections
+
+    text, rihs01 = type_definition("s2l_msgs/action/Regrasp_FeedbackMessage")
+    sections = action_sections(action_file("s2l_msgs/action/Regrasp").read_text())
+    parts = text.split("\n" + DEFINITION_SEPARATOR)
+    assert parts[0] == "unique_identifier_msgs/UUID goal_id\ns2l_msgs/action/Regrasp_Feedback feedback\n"
+    assert parts[1] == "MSG: s2l_msgs/action/Regrasp_Feedback\n" + sections["Feedback"]
+    assert "# Current sequencer state" in parts[1] and parts[2].startswith("MSG: unique_identifier_msgs/UUID\n")
+    assert rihs01 == bags.typestore().hash_rihs01("s2l_msgs/action/Regrasp_FeedbackMessage")
+    goal_text, _ = type_definition("s2l_msgs/action/CollectTrials_Goal")
+    assert "uint32 count" in goal_text and "float32 payload_mass_g" in goal_text and "collected" not in goal_text
+
+    msg = bags.make_msg("s2l_msgs/action/Regrasp_FeedbackMessage",
+                        goal_id=bags.make_msg("unique_identifier_msgs/msg/UUID", uuid=np.arange(16, dtype=np.uint8)),
+                        feedback=bags.make_msg("s2l_msgs/action/Regrasp_Feedback", state="SHAKE", detail="x"))
+    with bags.BagWriter(tmp_path / "bag") as w:
+        w.write("/s2l/regrasp/_action/feedback", msg, T0)
+    for got in (read_rosbags(tmp_path / "bag"), read_mcap(tmp_path / "bag")):
+        (back,) = got["/s2l/regrasp/_action/feedback"]
+        assert back.feedback.state == "SHAKE" and list(back.goal_id.uuid) == list(range(16))
+
+
+def test_a_malformed_action_file_is_named():
+    from s2l_common.bags.typestore import action_sections
+
+    with pytest.raises(ValueError, match="broken.action: an .action file has 3 sections"):
+        action_sections("int32 a\n---\nint32 b\n", "broken.action")
+
+
 def test_unknown_type_has_no_definition():
     with pytest.raises(KeyError, match="no definition in the typestore"):
         type_definition("nope_msgs/msg/Nothing")

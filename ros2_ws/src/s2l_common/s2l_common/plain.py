@@ -75,7 +75,9 @@ def message_plain(msg: Any) -> Any:
     if hasattr(msg, "get_fields_and_field_types"):
         return {name: message_plain(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
     if dataclasses.is_dataclass(msg) and not isinstance(msg, type):
-        return {f.name: message_plain(getattr(msg, f.name)) for f in dataclasses.fields(msg)}
+        # rosbags' message classes carry their type name as a field, __msgtype__: not a ROS field
+        return {f.name: message_plain(getattr(msg, f.name)) for f in dataclasses.fields(msg)
+                if not f.name.startswith("__")}
     if isinstance(msg, (list, tuple, array.array, np.ndarray, bytes, bytearray)):
         return [message_plain(v) for v in msg]
     return plain(msg)
