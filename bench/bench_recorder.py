@@ -7,7 +7,7 @@ data lost when the recorder is killed with SIGKILL.
     scripts/s2l-run python bench/bench_recorder.py --images        # + 640x480 rgb8 frames at 30 Hz
 
 1. the real `recorder` executable records this process's publishers over DDS at the live rates
-   (bending 50 blocks/s of 20x12 float32, markers 30 Hz, servo state 50 Hz, truth 10 Hz,
+   (bending 50 blocks/s of 20x12 float32, markers 30 Hz, servo state and commanded 50 Hz each, truth 10 Hz,
    diagnostics 1 Hz, images 30 Hz behind --images); published vs recorded per topic: PASS when
    nothing is lost;
 2. SIGKILL loss window: the recorder is killed --kills times while bending blocks stream in;
@@ -47,22 +47,22 @@ class LiveRig:
     def __init__(self, node, images: bool):
         import numpy as np
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from sensor_msgs.msg import Image, JointState
+
         from s2l_common.blocks import pack
         from s2l_common.topics import qos_profile
         from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
-        from sensor_msgs.msg import Image, JointState
 
         block = SensorBlock(channel_names=[f"gauge_m{m}_{s}" for m in range(1, 5) for s in "abc"],
                             sample_rate_hz=1000.0, num_samples=20, unit="V")
         block.data = pack(np.random.default_rng(0).normal(size=(20, 12)).astype(np.float32))
         markers = MarkerFrame(marker_ids=[f"m{i:02d}" for i in range(19)], xy=[1.0] * 38, visible=[True] * 19)
-        servo = JointState(name=["shake", "bend_left", "bend_right", "gripper"] +
-                           [n + "/commanded" for n in ("shake", "bend_left", "bend_right", "gripper")],
-                           position=[0.1] * 8)
+        servo = JointState(name=["shake", "bend_left", "bend_right", "gripper"], position=[0.1] * 4)
         truth = SimTruth(container="bar", payload_mass_g=60.0, label="+3")
         diag = DiagnosticArray(status=[DiagnosticStatus(name="bench", hardware_id="bench", message="ok")])
         streams = [("/s2l/bending/raw", block, 50.0), ("/s2l/camera/markers", markers, 30.0),
-                   ("/s2l/servo/state", servo, 50.0), ("/s2l/sim/truth", truth, 10.0),
+                   ("/s2l/servo/state", servo, 50.0), ("/s2l/servo/commanded", servo, 50.0),
+                   ("/s2l/sim/truth", truth, 10.0),
                    ("/diagnostics", diag, 1.0)]
         if images:
             img = Image(height=480, width=640, encoding="rgb8", step=640 * 3)
@@ -162,10 +162,9 @@ def soak(node, seconds: float, images: bool, work: Path) -> bool:
 
 
 def kill_window(node, kills: int, work: Path) -> bool:
+    from s2l_common.bags import read_messages
     from s2l_common.topics import qos_profile
     from s2l_msgs.msg import SensorBlock
-
-    from s2l_common.bags import read_messages
 
     recover = [os.path.join(os.path.dirname(recorder_cmd(work, "x")[0]), "s2l-bag"), "recover"]
     pub = node.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))

@@ -9,7 +9,7 @@ import json
 import struct
 import threading
 import time
-from typing import Callable
+from collections.abc import Callable
 
 
 class FoxgloveClient:
@@ -25,7 +25,7 @@ class FoxgloveClient:
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=lambda: asyncio.run(self._run()), daemon=True)
 
-    def start(self) -> "FoxgloveClient":
+    def start(self) -> FoxgloveClient:
         self._thread.start()
         return self
 
@@ -74,7 +74,7 @@ class FoxgloveClient:
                         self._on_binary(frame)
                     else:
                         await self._on_text(ws, json.loads(frame))
-        except Exception as exc:  # noqa: BLE001 - reported to the test through wait()
+        except Exception as exc:
             self.error = f"{type(exc).__name__}: {exc}"
 
     async def _on_text(self, ws, msg: dict) -> None:

@@ -14,11 +14,10 @@ import os
 import signal
 import subprocess
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-
 
 # Executables that moved package with the one-way layers (issue 11): s2l-sim is installed by
 # s2l_tasks since its `calibrate` needs the rig and the readout. Callers still naming the old

@@ -13,7 +13,7 @@ from nidaqmx.errors import DaqReadError
 
 
 class FakeTask:
-    instances: list["FakeTask"] = []
+    instances: list[FakeTask] = []
 
     def __init__(self):
         self.channels = None

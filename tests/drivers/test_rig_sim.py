@@ -23,9 +23,10 @@ def ns(stamp) -> int:
 def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image
+
     from s2l_common.blocks import unpack
     from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
-    from sensor_msgs.msg import Image
 
     render_ok, why = rendering_available()
     blocks = ros.collect(SensorBlock, "/s2l/bending/raw")
@@ -42,7 +43,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
         return len(blocks) > 1 and ns(blocks[-1].header.stamp) - ns(blocks[0].header.stamp) >= span_ns + 200_000_000
 
     assert ros.spin_until(covered, timeout=60), ros.stop(proc)
-    assert ros.spin_until(lambda: any(s.name == "s2l/rig_sim" for d in diags for s in d.status), timeout=10)
+    assert ros.spin_until(lambda: any(s.name == "rig_sim: simulation" for d in diags for s in d.status), timeout=10)
     output = ros.stop(proc)
     assert proc.returncode == 0, output
 
@@ -53,7 +54,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
     stamps = np.array([ns(b.header.stamp) for b in blocks], np.int64)
     np.testing.assert_array_equal(stamps - t0, (idx - idx[0]) * 1_000_000)
     b = blocks[-1]
-    assert b.unit == "V" and b.header.frame_id == "rig_sim" and b.sample_rate_hz == 1000.0
+    assert b.unit == "V" and b.header.frame_id == "arm_base" and b.sample_rate_hz == 1000.0
     assert b.channel_names == [f"gauge_m{m}_{c}" for m in range(1, 5) for c in "abc"]
     assert unpack(b).shape == (20, 12) and np.all(np.isfinite(unpack(b)))
 
@@ -68,7 +69,7 @@ def test_publishes_10_s_with_continuous_indices_and_rates(ros, tmp_path):
     fi = np.array([m.frame_index for m in frames])
     assert np.all(np.diff(fi) == 1)
     assert len(frames[0].marker_ids) == 19 and len(frames[0].xy) == 38
-    status = [s for d in diags for s in d.status if s.name == "s2l/rig_sim"][-1]
+    status = [s for d in diags for s in d.status if s.name == "rig_sim: simulation"][-1]
     values = {kv.key: kv.value for kv in status.values}
     if render_ok:
         # one image per camera frame is published (30 per sim second); best effort at 3x real
@@ -102,12 +103,12 @@ def _traj(**angles):
 
 
 def test_servo_driver_drives_the_simulated_arm_grasp_bend_regrasp(ros, tmp_path):
-    from s2l_common.blocks import unpack
-    from s2l_msgs.msg import SensorBlock, SimTruth
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
+    from s2l_common.blocks import unpack
     from s2l_drivers.sim.stepper import side_servo_table
+    from s2l_msgs.msg import SensorBlock, SimTruth
 
     two_cells = side_servo_table(cells=[2])[2]
     assert two_cells["servo"] == "bend_right" and two_cells["angle"] is not None

@@ -6,8 +6,15 @@ import time
 
 import pytest
 
-from s2l_drivers.maestro import (GET_ERRORS, GET_POSITION, SET_ACCELERATION, SET_SPEED, SET_TARGET,
-                                 MaestroEmulator, encode_set_target)
+from s2l_drivers.maestro import (
+    GET_ERRORS,
+    GET_POSITION,
+    SET_ACCELERATION,
+    SET_SPEED,
+    SET_TARGET,
+    MaestroEmulator,
+    encode_set_target,
+)
 from s2l_drivers.servo_bus import ServoBus, TrajectoryPlayer
 from s2l_drivers.servo_map import ServoMapError, load_servo_map
 

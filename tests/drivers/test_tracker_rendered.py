@@ -3,7 +3,6 @@ images over DDS from rig_sim (compared with rig_sim's projected truth, published
 name). Skipped, with the reason, when offscreen rendering is unavailable."""
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 import pytest

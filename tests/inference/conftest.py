@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("mujoco", reason="the simulated rig needs mujoco (Python >= 3.11)")
 
-from sim_streams import simulate, train  # noqa: E402
+from sim_streams import simulate, train
 
 N_TRAIN = 8  # 4 per position; the trials after them are held out
 

@@ -10,9 +10,9 @@ import pytest
 
 from s2l_common.contract import ABORTED, SHAKE_END
 from s2l_inference.core import ModelFileError, Readout, S2LError
+from s2l_inference.engine import NO_READOUT, InferenceEngine
 from s2l_inference.sample_ring import SampleRing
 from s2l_inference.windows import marker_channel_names
-from s2l_inference.engine import NO_READOUT, InferenceEngine
 from sim_streams import BLOCK, bending_trial, camera_trial
 
 

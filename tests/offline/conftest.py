@@ -7,8 +7,7 @@ import pytest
 
 from s2l_drivers.sim.dataset import dataset_specs, generate_bag
 from s2l_drivers.sim.params import SimParams
-
-from synthetic_bags import SEED  # noqa: F401  (re-exported for fixtures)
+from synthetic_bags import SEED
 
 
 @pytest.fixture(scope="session")

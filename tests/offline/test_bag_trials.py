@@ -5,14 +5,18 @@ import numpy as np
 import pytest
 import yaml
 
-from synthetic_bags import CHANNELS, SEED, synthetic_trials, write_synthetic_bag
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_inference.core import WindowError, window_trials
 from s2l_inference.offline.bag_trials import load_trials
 from s2l_inference.offline.errors import (
-    BagContentError, ChannelMismatchError, LabelFileError, TrialGapError, UnlabelledTrialError,
+    BagContentError,
+    ChannelMismatchError,
+    LabelFileError,
+    TrialGapError,
+    UnlabelledTrialError,
 )
 from s2l_inference.offline.label_files import read_label_file
+from synthetic_bags import SEED, synthetic_trials, write_synthetic_bag
 
 
 def test_sim_bag_trials_equal_the_simulators_own_windows(cross_bag, bend_params):

@@ -22,7 +22,7 @@ def s2l_train() -> str:
         exe = Path(get_package_prefix("s2l_inference")) / "lib" / "s2l_inference" / "s2l-train"
         if exe.exists():
             return str(exe)
-    except Exception:  # noqa: BLE001 - fall back to PATH below
+    except Exception:
         pass
     exe = shutil.which("s2l-train")
     assert exe, "s2l-train is not installed: run `make build` (tests run inside scripts/s2l-run)"

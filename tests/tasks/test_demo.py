@@ -10,8 +10,17 @@ import subprocess
 import pytest
 
 from s2l_tasks import demo
-from s2l_tasks.demo_tally import (Check, Criterion, RunRow, bar_offset, judge, needed, reposition_cells,
-                                  table_lines, tally)
+from s2l_tasks.demo_tally import (
+    Check,
+    Criterion,
+    RunRow,
+    bar_offset,
+    judge,
+    needed,
+    reposition_cells,
+    table_lines,
+    tally,
+)
 from s2l_tasks.primitives import load_primitives
 
 TASK3 = Check(regrasp=True, tilt_after_deg=21.51, tilt_band_deg=3.0, right_min=0.9, exact_min=0.8)

@@ -64,6 +64,7 @@ def finish(ros, proc, timeout=60):
 
 def test_replays_bytes_with_timing_and_clock(ros, sim_bag):
     from rosgraph_msgs.msg import Clock
+
     from s2l_msgs.msg import SensorBlock, TrialEvent
 
     rate = 2.0

@@ -158,6 +158,7 @@ def test_generated_bag_plays_into_a_late_transient_local_subscriber(generated, r
     """The player offers the recorded transient-local QoS: a subscriber that only joins after the
     player published every event still gets all of them (a volatile offer would match nothing)."""
     from rclpy.qos import DurabilityPolicy
+
     from s2l_common.topics import qos_profile
     from s2l_msgs.msg import TrialEvent
 

@@ -7,8 +7,7 @@ import math
 import pytest
 
 from s2l_tasks.primitives import PrimitivesError, load_primitives
-from s2l_tasks.sequencer import (Estimate, Finished, PublishEvent, SendMotion, Sequencer,
-                                 StateChange)
+from s2l_tasks.sequencer import Estimate, Finished, PublishEvent, SendMotion, Sequencer, StateChange
 
 
 @pytest.fixture

@@ -26,8 +26,9 @@ def free_port() -> int:
 
 def test_image_markers_and_decision_reach_a_foxglove_client(ros):
     from rclpy.serialization import deserialize_message
-    from s2l_msgs.msg import ComEstimate, MarkerFrame
     from sensor_msgs.msg import Image
+
+    from s2l_msgs.msg import ComEstimate, MarkerFrame
 
     port = free_port()
     proc = ros.launch("s2l_tasks", "s2l_viz", port=port, image_rate_hz=100.0)
@@ -109,8 +110,7 @@ def layout_topics(node) -> set:
 
 def test_shipped_layout_is_generated_and_reads_served_topics():
     from s2l_common.topics import DIAGNOSTICS, TOPICS
-    from s2l_tasks.viz import DECISION_TOPIC, MARKER_POINTS_TOPIC
-    from s2l_tasks.viz import DEFAULT_CHANNELS
+    from s2l_tasks.viz import DECISION_TOPIC, DEFAULT_CHANNELS, MARKER_POINTS_TOPIC
     from s2l_tasks.viz_layout import layout_json
 
     assert LAYOUT.read_text() == layout_json(), "regenerate: python -m s2l_tasks.viz_layout --out ..."

@@ -7,9 +7,9 @@ opened, so reloading mid-trial never mixes models.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence, Tuple
 
 from .core import Readout, S2LConfigError, TargetScheme
 from .windows import BENDING, CAMERA, SENSINGS, window_samples
@@ -22,14 +22,14 @@ class ActiveReadout:
     readout: Readout
     path: str
     model_id: str
-    sensings: Tuple[str, ...]       # node stream of each model stream, in model order
+    sensings: tuple[str, ...]       # node stream of each model stream, in model order
     window_s: float
     delay_s: float
-    n_frames: Tuple[int, ...]       # window length per model stream
+    n_frames: tuple[int, ...]       # window length per model stream
     candidates: TargetScheme        # the model's scheme restricted to the candidate set
 
     @property
-    def target_labels(self) -> Tuple[str, ...]:
+    def target_labels(self) -> tuple[str, ...]:
         return self.candidates.labels
 
     @property

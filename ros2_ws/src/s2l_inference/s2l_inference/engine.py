@@ -25,8 +25,8 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -36,7 +36,15 @@ from .active_readout import ActiveReadout, load_active_readout
 from .core import S2LConfigError, S2LError, Trial
 from .sample_ring import SampleRing
 from .windows import (
-    BENDING, CAMERA, SATURATION_V, SENSINGS, Window, cut_window, ingest_block, ingest_frame, layout_problem,
+    BENDING,
+    CAMERA,
+    SATURATION_V,
+    SENSINGS,
+    Window,
+    cut_window,
+    ingest_block,
+    ingest_frame,
+    layout_problem,
 )
 
 # Open windows kept at most; beyond, the oldest is answered as never completed.
@@ -58,13 +66,13 @@ class WindowResult:
     output: np.ndarray = field(default_factory=lambda: np.zeros(0))
     label: str = ""
     offset: float = math.nan
-    target_labels: Tuple[str, ...] = ()
+    target_labels: tuple[str, ...] = ()
     target_distances: np.ndarray = field(default_factory=lambda: np.zeros(0))
     margin: float = math.nan
     compute_ms: float = math.nan
     #: the windows the status (and output) come from, one per model stream; empty when no
     #: window was cut (no readout, aborted, never completed)
-    windows: Tuple[Window, ...] = ()
+    windows: tuple[Window, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -76,7 +84,7 @@ class OpenWindow:
     trial_id: str
     readout: ActiveReadout      # the readout active when the window opened
     start_ns: int               # SHAKE_END + delay
-    starts: List[Optional[int]]  # first sample index per model stream (None until known)
+    starts: list[int | None]  # first sample index per model stream (None until known)
 
 
 @dataclass
@@ -113,11 +121,11 @@ class InferenceEngine:
         self.candidates = tuple(candidates)
         self.camera_rate_hz = float(camera_rate_hz)
         self.warn = warn
-        self.rings: Dict[str, SampleRing] = {s: SampleRing(s, buffer_s) for s in SENSINGS}
-        self.active: Optional[ActiveReadout] = None
+        self.rings: dict[str, SampleRing] = {s: SampleRing(s, buffer_s) for s in SENSINGS}
+        self.active: ActiveReadout | None = None
         self.no_readout_status = NO_READOUT
-        self.open: "OrderedDict[str, OpenWindow]" = OrderedDict()
-        self._finished: "OrderedDict[str, None]" = OrderedDict()
+        self.open: OrderedDict[str, OpenWindow] = OrderedDict()
+        self._finished: OrderedDict[str, None] = OrderedDict()
         self._remember = int(remember_trials)
         self.counters = Counters()
 
@@ -147,7 +155,7 @@ class InferenceEngine:
 
     # -- stream input ----------------------------------------------------------------------
 
-    def add_block(self, msg) -> List[WindowResult]:
+    def add_block(self, msg) -> list[WindowResult]:
         """One SensorBlock (bending). A malformed block is dropped, counted and remembered."""
         self.counters.blocks_received += 1
         done = ingest_block(self.rings[BENDING], msg)
@@ -157,7 +165,7 @@ class InferenceEngine:
                       f"({int(msg.num_samples)} samples): {done.dropped}")
         return self._after_ingest(BENDING, done)
 
-    def add_frame(self, msg) -> List[WindowResult]:
+    def add_frame(self, msg) -> list[WindowResult]:
         """One MarkerFrame (camera, one sample). Invisible markers are stored as NaN."""
         self.counters.frames_received += 1
         done = ingest_frame(self.rings[CAMERA], msg, self.camera_rate_hz)
@@ -166,7 +174,7 @@ class InferenceEngine:
             self.warn(f"dropped MarkerFrame {int(msg.frame_index)}: {done.dropped}")
         return self._after_ingest(CAMERA, done)
 
-    def _after_ingest(self, sensing: str, done) -> List[WindowResult]:
+    def _after_ingest(self, sensing: str, done) -> list[WindowResult]:
         if not done.advanced:
             return []
         if done.note:
@@ -181,7 +189,7 @@ class InferenceEngine:
 
     # -- trial events ----------------------------------------------------------------------
 
-    def event(self, msg) -> List[WindowResult]:
+    def event(self, msg) -> list[WindowResult]:
         """One TrialEvent: SHAKE_END opens the trial's window, ABORTED cancels it."""
         kind, tid = int(msg.kind), str(msg.trial_id)
         if kind == SHAKE_END:
@@ -190,7 +198,7 @@ class InferenceEngine:
             return self.abort(tid, str(msg.detail), stamp_to_ns(msg.header.stamp))
         return []  # SHAKE_START / WINDOW_END: completion is decided by sample index
 
-    def shake_end(self, trial_id: str, t: int) -> List[WindowResult]:
+    def shake_end(self, trial_id: str, t: int) -> list[WindowResult]:
         """Open the window of ``trial_id`` whose shake ended at ``t`` [ns]."""
         if trial_id in self.open or trial_id in self._finished:
             self.warn(f"trial {trial_id!r}: repeated SHAKE_END ignored")
@@ -216,7 +224,7 @@ class InferenceEngine:
                 old.readout.sensing, old.readout.representation))
         return done + self._poll(None)
 
-    def abort(self, trial_id: str, detail: str, t: int) -> List[WindowResult]:
+    def abort(self, trial_id: str, detail: str, t: int) -> list[WindowResult]:
         """ABORTED cancels the trial's open window and answers with status "aborted: ..."
         (so whoever waits for the estimate is never left waiting)."""
         w = self.open.pop(trial_id, None)
@@ -235,7 +243,7 @@ class InferenceEngine:
 
     # -- windows ---------------------------------------------------------------------------
 
-    def _poll(self, sensing: Optional[str]) -> List[WindowResult]:
+    def _poll(self, sensing: str | None) -> list[WindowResult]:
         done = []
         for w in list(self.open.values()):
             if sensing is not None and sensing not in w.readout.sensings:
@@ -273,7 +281,7 @@ class InferenceEngine:
             return WindowResult(status="; ".join(problems), **base)
         return self._decode(ar, windows, base)
 
-    def _decode(self, ar: ActiveReadout, windows: Tuple[Window, ...], base: dict) -> WindowResult:
+    def _decode(self, ar: ActiveReadout, windows: tuple[Window, ...], base: dict) -> WindowResult:
         ro = ar.readout
         t0 = time.perf_counter()
         try:

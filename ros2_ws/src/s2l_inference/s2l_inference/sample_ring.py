@@ -11,7 +11,7 @@ from __future__ import annotations
 import bisect
 import math
 from collections import OrderedDict
-from typing import List, Optional, Sequence, Tuple
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,23 +38,23 @@ class SampleRing:
     the same acquisition.
     """
 
-    def __init__(self, sensing: str, capacity_s: float = 0.0, capacity: Optional[int] = None):
+    def __init__(self, sensing: str, capacity_s: float = 0.0, capacity: int | None = None):
         self.sensing = sensing
         self.capacity_s = float(capacity_s)
         self._fixed_capacity = capacity
-        self.channels: Tuple[str, ...] = ()
+        self.channels: tuple[str, ...] = ()
         self.rate = 0.0
         self.capacity = 0
         self.data = np.zeros((0, 0), np.float32)
         self.state = np.zeros(0, np.uint8)
-        self.next_index: Optional[int] = None  # one past the newest index received
+        self.next_index: int | None = None  # one past the newest index received
         self.oldest = 0                         # oldest index still held
         # Block index for time <-> sample index: first index, stamp, count (sorted by index).
-        self._firsts: List[int] = []
-        self._stamps: List[int] = []
-        self._counts: List[int] = []
+        self._firsts: list[int] = []
+        self._stamps: list[int] = []
+        self._counts: list[int] = []
         # first -> (n, reason, kind): blocks dropped, kind "nan" or "malformed"
-        self._dropped: "OrderedDict[int, Tuple[int, str, str]]" = OrderedDict()
+        self._dropped: OrderedDict[int, tuple[int, str, str]] = OrderedDict()
         self.gaps = 0
         self.samples_lost = 0
         self.resets = 0
@@ -65,7 +65,7 @@ class SampleRing:
     def empty(self) -> bool:
         return self.next_index is None
 
-    def _reset(self, channels: Tuple[str, ...], rate: float) -> None:
+    def _reset(self, channels: tuple[str, ...], rate: float) -> None:
         self.channels, self.rate = channels, rate
         self.capacity = self._fixed_capacity or max(1, int(math.ceil(self.capacity_s * rate)))
         self.data = np.zeros((self.capacity, len(channels)), np.float32)
@@ -75,7 +75,7 @@ class SampleRing:
         self._firsts, self._stamps, self._counts = [], [], []
         self._dropped.clear()
 
-    def prepare(self, first: int, channels: Sequence[str], rate: float) -> Optional[str]:
+    def prepare(self, first: int, channels: Sequence[str], rate: float) -> str | None:
         """Make the ring ready for samples starting at ``first``; returns a note if it was reset."""
         channels = tuple(channels)
         note = None
@@ -93,7 +93,7 @@ class SampleRing:
             self.resets += 1
         return note
 
-    def add(self, first: int, stamp: int, samples: Optional[np.ndarray], n: int,
+    def add(self, first: int, stamp: int, samples: np.ndarray | None, n: int,
             dropped_reason: str = "", dropped_kind: str = "nan") -> None:
         """Store ``n`` samples from index ``first`` (block stamp = time of sample ``first``).
 
@@ -166,11 +166,11 @@ class SampleRing:
     # -- queries ---------------------------------------------------------------------------
 
     @property
-    def first_stamp_ns(self) -> Optional[int]:
+    def first_stamp_ns(self) -> int | None:
         """Stamp of the oldest block still indexed (None while empty)."""
         return self._stamps[0] if self._stamps else None
 
-    def index_at_or_after(self, t: int) -> Optional[int]:
+    def index_at_or_after(self, t: int) -> int | None:
         """Index of the first sample taken at or after time ``t`` [ns]; None until known.
 
         Known once a block containing ``t`` or a block after it has arrived. When ``t`` falls
@@ -205,7 +205,7 @@ class SampleRing:
     def reached(self, index: int) -> bool:
         return self.next_index is not None and self.next_index > index
 
-    def window(self, start: int, n: int) -> Tuple[np.ndarray, np.ndarray]:
+    def window(self, start: int, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Copies of (samples (n, C) float32, per-sample state (n,)) of indices start..start+n-1."""
         cap = self.capacity
         pos = start % cap
@@ -215,7 +215,7 @@ class SampleRing:
         return (np.concatenate([self.data[pos:], self.data[:n - head]]),
                 np.concatenate([self.state[pos:], self.state[:n - head]]))
 
-    def dropped_in(self, start: int, end: int) -> List[Tuple[int, int, str, str]]:
+    def dropped_in(self, start: int, end: int) -> list[tuple[int, int, str, str]]:
         """Dropped blocks overlapping indices [start, end): (first, n, reason, kind)."""
         return [(f, n, r, k) for f, (n, r, k) in self._dropped.items() if f < end and f + n > start]
 

@@ -26,8 +26,9 @@ messages alike): ``header.stamp.sec/nanosec``, ``channel_names``, ``sample_rate_
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ SENSINGS = (BENDING, CAMERA)
 SATURATION_V = 9.99
 
 
-def marker_channel_names(marker_ids: Sequence[str]) -> List[str]:
+def marker_channel_names(marker_ids: Sequence[str]) -> list[str]:
     """Channel names of a MarkerFrame's interleaved ``xy``: ``m00_x, m00_y, m01_x, ...``.
 
     A camera readout must be trained with these names (the column order of ``xy``), exactly as a
@@ -70,7 +71,7 @@ class Ingested:
     """What one message did to its ring."""
 
     dropped: str = ""              # why the message was dropped ("" when its samples are stored)
-    note: Optional[str] = None     # the ring was cleared first (layout change, index went back)
+    note: str | None = None     # the ring was cleared first (layout change, index went back)
     advanced: bool = True          # the stream moved on (samples stored or marked dropped)
 
 
@@ -157,7 +158,7 @@ class Problem:
 
     kind: str        # "before_buffer", "gap", "nan", "malformed", "layout", "markers", "saturated"
     text: str        # the ComEstimate status text
-    offset: Optional[int] = None   # first affected sample, counted from the window start
+    offset: int | None = None   # first affected sample, counted from the window start
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,12 +168,12 @@ class Window:
     sensing: str
     start: int                      # sample index of its first sample
     n: int
-    data: Optional[np.ndarray]      # (n, C) float32; None when the ring no longer holds them
-    state: Optional[np.ndarray]     # (n,) MISSING / PRESENT / DROPPED per sample
-    channels: Tuple[str, ...]
+    data: np.ndarray | None      # (n, C) float32; None when the ring no longer holds them
+    state: np.ndarray | None     # (n,) MISSING / PRESENT / DROPPED per sample
+    channels: tuple[str, ...]
     rate: float
     last_ns: int                    # acquisition time of its last sample
-    problems: Tuple[Problem, ...]
+    problems: tuple[Problem, ...]
 
     @property
     def ok(self) -> bool:
@@ -184,7 +185,7 @@ class Window:
         return "; ".join(p.text for p in self.problems) or "ok"
 
 
-def layout_problem(layout: Any, ring: SampleRing) -> Optional[str]:
+def layout_problem(layout: Any, ring: SampleRing) -> str | None:
     """Why a stream does not fit a readout's stream layout, or None.
 
     Args:
@@ -213,7 +214,7 @@ def layout_problem(layout: Any, ring: SampleRing) -> Optional[str]:
     return None
 
 
-def _runs(mask: np.ndarray) -> List[Tuple[int, int]]:
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(offset, length) of the runs of True in a 1-D bool array."""
     if not mask.any():
         return []
@@ -246,7 +247,7 @@ def cut_window(ring: SampleRing, start: int, n: int, *, saturation_v: float = SA
             "before_buffer", f"window starts before the oldest buffered {ring.sensing} sample (needs "
             f"index {start}, oldest buffered {ring.oldest}{note})"),), **base)
     data, state = ring.window(start, n)
-    problems: List[Problem] = []
+    problems: list[Problem] = []
     unit = "samples" if ring.sensing == BENDING else "frames"
     tag = "gap" if ring.sensing == BENDING else "camera gap"
     for off, length in _runs(state == MISSING):

@@ -25,9 +25,9 @@ import itertools
 import json
 import os
 import re
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Optional, Sequence
 
 import numpy as np
 
@@ -96,13 +96,13 @@ class ExportResult:
     n_trials: int
     n_samples: int
     channels: list
-    parquet: Optional[Path] = None
-    bag: Optional[Path] = None
+    parquet: Path | None = None
+    bag: Path | None = None
     skipped: list = field(default_factory=list)
     bag_counts: dict = field(default_factory=dict)
 
 
-def _check_outputs(parquet: Optional[Path], bag: Optional[Path]) -> None:
+def _check_outputs(parquet: Path | None, bag: Path | None) -> None:
     if parquet is None and bag is None:
         raise ExportError("nothing to write: give a Parquet file and/or a bag folder")
     for what, p in (("Parquet file", parquet), ("bag folder", bag)):
@@ -119,7 +119,7 @@ def _times(trial) -> np.ndarray:
     return trial.meta["first_sample_ns"] + np.round(k * (1e9 / trial.sample_rate)).astype(np.int64)
 
 
-def _label_text(label) -> Optional[str]:
+def _label_text(label) -> str | None:
     return None if label is None else label_key(label)
 
 
@@ -146,7 +146,7 @@ def trial_table(trial, record: dict):
     return pa.table(cols)
 
 
-def _write_parquet(path: Path, ex, meta: dict, progress: Optional[ProgressFn]) -> int:
+def _write_parquet(path: Path, ex, meta: dict, progress: ProgressFn | None) -> int:
     import pyarrow.parquet as pq
 
     tmp = path.with_name(path.name + ".part")
@@ -182,7 +182,7 @@ def _sample_messages(trial, topics: list[str]) -> Iterator[tuple[int, int, str, 
             yield t, 1, topic, per_channel[c][k]
 
 
-def _write_bag(path: Path, ex, sensing: str, progress: Optional[ProgressFn]) -> dict:
+def _write_bag(path: Path, ex, sensing: str, progress: ProgressFn | None) -> dict:
     channels = list(ex.trials[0].channels)
     topics = [channel_topic(sensing, c) for c in channels]
     copied = []
@@ -202,11 +202,11 @@ def _write_bag(path: Path, ex, sensing: str, progress: Optional[ProgressFn]) -> 
     return counts
 
 
-def export_trials(bags: Sequence[str | os.PathLike], parquet: Optional[str | os.PathLike] = None,
-                  bag: Optional[str | os.PathLike] = None, sensing: str = "bending",
-                  window_s: Optional[float] = None, delay_s: float = 0.0,
-                  label_file: Optional[str | os.PathLike] = None, skip_bad: bool = False,
-                  progress: Optional[ProgressFn] = None) -> ExportResult:
+def export_trials(bags: Sequence[str | os.PathLike], parquet: str | os.PathLike | None = None,
+                  bag: str | os.PathLike | None = None, sensing: str = "bending",
+                  window_s: float | None = None, delay_s: float = 0.0,
+                  label_file: str | os.PathLike | None = None, skip_bad: bool = False,
+                  progress: ProgressFn | None = None) -> ExportResult:
     """Export the trials of ``bags`` to a Parquet table and/or a per-channel bag.
 
     Args:

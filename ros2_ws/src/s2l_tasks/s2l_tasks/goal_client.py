@@ -6,8 +6,9 @@ Used by the shell commands (s2l-collect, s2l-regrasp) and by LiveSession (the de
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from contextlib import contextmanager
-from typing import Any, Callable, Optional
+from typing import Any
 
 #: What to start when a server does not answer (the sequencer serves both actions).
 START_HINT = ("start the graph first (s2l-graph rig_graph readout:=... on the rig, s2l-graph sim_graph in "
@@ -20,7 +21,7 @@ class GoalError(RuntimeError):
 
 
 @contextmanager
-def client_node(name: str, args: Optional[list] = None):
+def client_node(name: str, args: list | None = None):
     """A node for a shell command on its own context and executor: ``with client_node("x") as
     (node, executor): ...``; shut down on exit (also after Ctrl-C).
 
@@ -45,7 +46,7 @@ def client_node(name: str, args: Optional[list] = None):
 
 
 def spin_until(executor, predicate: Callable[[], bool], timeout: float,
-               check: Optional[Callable[[], None]] = None) -> bool:
+               check: Callable[[], None] | None = None) -> bool:
     """Spin ``executor`` until ``predicate()`` holds or ``timeout`` [s] passes (``check`` runs in
     between and may raise)."""
     deadline = time.monotonic() + timeout
@@ -59,8 +60,8 @@ def spin_until(executor, predicate: Callable[[], bool], timeout: float,
 
 
 def send_goal(node, executor, action_type, name: str, goal, result_timeout: float,
-              server_timeout: float = 15.0, on_feedback: Optional[Callable[[Any], None]] = None,
-              check: Optional[Callable[[], None]] = None):
+              server_timeout: float = 15.0, on_feedback: Callable[[Any], None] | None = None,
+              check: Callable[[], None] | None = None):
     """Send ``goal`` to the action server ``name`` and return ``(status, result)``.
 
     Args:

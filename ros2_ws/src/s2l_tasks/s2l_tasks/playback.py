@@ -17,8 +17,8 @@ from __future__ import annotations
 import importlib
 import os
 import time
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Optional
 
 from s2l_common.bags.reading import BagReadError, BagTopic, bag_summary, raw_messages
 
@@ -28,12 +28,31 @@ class PlaybackError(ValueError):
 
 
 def message_class(type_name: str):
-    """The generated (rclpy) message class of a ROS type name, e.g. 's2l_msgs/msg/SensorBlock'."""
+    """The generated (rclpy) message class of a ROS type name.
+
+    Args:
+        type_name: e.g. ``"s2l_msgs/msg/SensorBlock"``, or a message of an action such as
+            ``"s2l_msgs/action/Regrasp_FeedbackMessage"`` (what its ``_action/feedback`` topic
+            carries).
+
+    Returns:
+        The class.
+
+    Raises:
+        ValueError: not a ROS type name.
+        ImportError, AttributeError: the package or the type is not installed.
+    """
     try:
         pkg, kind, name = type_name.split("/")
     except ValueError:
         raise ValueError(f"{type_name!r} is not a ROS type name like pkg/msg/Type") from None
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+    module = importlib.import_module(f"{pkg}.{kind}")
+    if kind == "action" and "_" in name and not hasattr(module, name):
+        # the messages of an action (Regrasp_Goal, Regrasp_FeedbackMessage, ...) live in the
+        # generated module of the action (s2l_msgs.action._regrasp), not in the package's namespace
+        action = getattr(module, name.split("_", 1)[0])
+        module = importlib.import_module(action.__module__)
+    return getattr(module, name)
 
 
 class BagReplay:
@@ -49,7 +68,7 @@ class BagReplay:
         PlaybackError: not a readable bag, unknown topics, or the offset is past its end.
     """
 
-    def __init__(self, path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
+    def __init__(self, path: str | os.PathLike, topics: Iterable[str] | None = None,
                  start_offset_s: float = 0.0):
         self.path = Path(path)
         if start_offset_s < 0:
@@ -77,7 +96,7 @@ class BagReplay:
 
 
 def play(replay: BagReplay, publish: Callable[[str, int, bytes], None],
-         publish_clock: Optional[Callable[[int], None]] = None, rate: float = 1.0,
+         publish_clock: Callable[[int], None] | None = None, rate: float = 1.0,
          loop: bool = False, clock_period_s: float = 0.01,
          now: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep,
          should_stop: Callable[[], bool] = lambda: False) -> int:

@@ -21,6 +21,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+
 from s2l_common.bags.qos import profile_from_offered
 from s2l_common.contract import set_stamp
 from s2l_common.node_main import StartupError, run_node

@@ -30,8 +30,8 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Optional
 
 from s2l_common.bags.metadata import FileSummary, TopicInfo, bag_information, write_metadata
 from s2l_common.bags.writing import McapFile
@@ -88,7 +88,7 @@ class Recording:
     def flush(self) -> None:
         self.current.flush()
 
-    def split(self) -> Optional[Path]:
+    def split(self) -> Path | None:
         """Close the current file and continue in the next one; no-op on an empty file."""
         if self.current.summary.message_count == 0:
             return None
@@ -122,12 +122,12 @@ class BackgroundWriter:
     stays a recoverable bag."""
 
     def __init__(self, recording: Recording, flush_period_s: float = 0.25,
-                 on_error: Optional[Callable[[str], None]] = None):
+                 on_error: Callable[[str], None] | None = None):
         if not 0 < flush_period_s <= MAX_FLUSH_PERIOD_S:
             raise ValueError(f"flush_period_s must be in (0, {MAX_FLUSH_PERIOD_S}], got {flush_period_s}")
         self.recording = recording
         self.flush_period_s = flush_period_s
-        self.error: Optional[str] = None
+        self.error: str | None = None
         self.dropped = 0
         self.written = 0
         self.max_queue = 0
@@ -180,7 +180,7 @@ class BackgroundWriter:
                 try:
                     self.recording.write(*item)
                     self.written += 1
-                except Exception as exc:  # noqa: BLE001 - any write failure stops the writer
+                except Exception as exc:
                     self._fail(exc)
             else:
                 self.dropped += 1
@@ -191,7 +191,7 @@ class BackgroundWriter:
         elif kind == "split" and self.error is None:
             try:
                 self.recording.split()
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 self._fail(exc)
         elif kind == "close":
             done, result = item[2], item[3]
@@ -200,7 +200,7 @@ class BackgroundWriter:
                     result.extend(self.recording.close())
                 else:
                     self.recording.flush()
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 self._fail(exc)
             finally:
                 done.set()
@@ -222,7 +222,7 @@ class BackgroundWriter:
                 if self.error is None:
                     try:
                         self.recording.flush()
-                    except Exception as exc:  # noqa: BLE001
+                    except Exception as exc:
                         self._fail(exc)
                 next_flush = time.monotonic() + self.flush_period_s
 

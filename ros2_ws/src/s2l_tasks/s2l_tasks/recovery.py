@@ -84,7 +84,7 @@ def _complete_summary(path: Path):
     try:
         with open(path, "rb") as f:
             return make_reader(f).get_summary()
-    except Exception:  # noqa: BLE001 - any failure means "not complete"
+    except Exception:
         return None
 
 
@@ -126,7 +126,7 @@ def _rewrite(src: Path, dst: Path) -> tuple[FileSummary, dict[str, TopicInfo], i
                 # the stream position after a record is the end of the last complete one (chunks
                 # are read whole before their records are yielded)
                 good_end = f.tell()
-        except Exception as exc:  # noqa: BLE001 - EndOfFile, truncated record, bad CRC, ...
+        except Exception as exc:
             error = f"{type(exc).__name__}: {exc}".strip(": ") or type(exc).__name__
     size = src.stat().st_size
     topics = {t.name: t for t in topics_by_channel.values()}

@@ -53,6 +53,7 @@ def _deg(x: float) -> str:
 def main(argv=None) -> int:
     a = build_parser().parse_args(argv)
     from action_msgs.msg import GoalStatus
+
     from s2l_common.topics import qos_profile
     from s2l_msgs.action import Regrasp
     from s2l_msgs.msg import ComEstimate

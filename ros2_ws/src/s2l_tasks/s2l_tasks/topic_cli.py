@@ -88,6 +88,7 @@ def _types(node) -> dict:
 def _qos_for(node, topic: str):
     """The topic table's QoS, else one compatible with every publisher's offer."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
     from s2l_common.topics import CLOCK, DIAGNOSTICS, TOPICS, qos_profile
 
     if topic in TOPICS or topic in (DIAGNOSTICS.name, CLOCK.name):

@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -211,7 +212,7 @@ class Throttle:
 
     def __init__(self, rate_hz: float):
         self.period = math.inf if rate_hz <= 0 else 1.0 / rate_hz
-        self._next: Optional[float] = None
+        self._next: float | None = None
 
     def allow(self, now: float) -> bool:
         if self.period == math.inf:

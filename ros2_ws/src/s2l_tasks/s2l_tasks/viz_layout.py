@@ -18,8 +18,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .bag_export import channel_topic
 from .viz import DECISION_TOPIC, DEFAULT_CHANNELS, MARKER_POINTS_TOPIC, channel_names

@@ -29,15 +29,28 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, TOPICS
 from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock
 
-from .playback import message_class
 from .bag_export import channel_topic
-from .viz import (DECISION_SCHEMA, DECISION_TOPIC, DEFAULT_CHANNELS, IMAGE_MARKER, MARKER_POINTS_TOPIC, GaugeDecimator,
-                  Throttle, block_samples, channel_names, decision_json, marker_points, ros_schema)
+from .playback import message_class
+from .viz import (
+    DECISION_SCHEMA,
+    DECISION_TOPIC,
+    DEFAULT_CHANNELS,
+    IMAGE_MARKER,
+    MARKER_POINTS_TOPIC,
+    GaugeDecimator,
+    Throttle,
+    block_samples,
+    channel_names,
+    decision_json,
+    marker_points,
+    ros_schema,
+)
 
 BENDING, MARKERS, ESTIMATE, IMAGE = "/s2l/bending/raw", "/s2l/camera/markers", "/s2l/com/estimate", "/s2l/camera/image_raw"
 _HOSTNAME = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$")
@@ -97,7 +110,9 @@ class VizNode(Node):
                 continue
             self.channels[topic.name] = self._ros_channel(topic.name, topic.type)
             qos = LATCHED_QOS if topic.qos == "latched" else STREAM_QOS
-            self.create_subscription(message_class(topic.type), topic.name,
+            # subscribed in the node's namespace (relative names: a second rig's viewer sees its
+            # rig); served to Foxglove under the table's names, which the shipped layout uses
+            self.create_subscription(message_class(topic.type), topic.relative,
                                      lambda data, name=topic.name: self.on_raw(name, data), qos, raw=True)
         self.decision_channel = foxglove.Channel(DECISION_TOPIC, schema=foxglove.Schema(
             name="s2l.viz.Decision", encoding="jsonschema", data=_json(DECISION_SCHEMA)), message_encoding="json")
@@ -109,7 +124,7 @@ class VizNode(Node):
         # channel the server does not know yet for it ("subscribe to unknown channel")
         try:
             self.server = foxglove.start_server(name="shake2learn", host=self.p.host, port=self.p.port)
-        except Exception as exc:  # noqa: BLE001 - the SDK raises its own error types
+        except Exception as exc:
             raise StartupError(f"cannot serve Foxglove on {self.p.host}:{self.p.port} ({exc}); another s2l_viz or "
                                "foxglove_bridge may hold the port: choose another with -p port:=N "
                                "(s2l-graph ... viz_port:=N)") from None

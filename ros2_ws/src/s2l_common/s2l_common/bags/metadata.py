@@ -6,10 +6,11 @@ YAML is written with ruamel.yaml, the library rosbags uses, so the files look li
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from io import StringIO
 from pathlib import Path
-from typing import Any, Iterable, Optional
+from typing import Any
 
 from ..topics import DIAGNOSTICS, TOPICS
 from .definitions import type_definition
@@ -45,7 +46,8 @@ def load_yaml(text: str) -> Any:
 class TopicInfo:
     """One topic of a bag: name, type, offered QoS profiles (``qos.qos_dict`` form), the message
     definition and RIHS01 hash (looked up from the type when not given; KeyError for a type
-    outside the typestore)."""
+    outside the typestore).
+    """
 
     name: str
     type: str
@@ -64,8 +66,8 @@ class FileSummary:
 
     path: str                       # relative to the bag folder
     counts: dict = field(default_factory=dict)   # topic -> messages
-    start_ns: Optional[int] = None
-    end_ns: Optional[int] = None
+    start_ns: int | None = None
+    end_ns: int | None = None
 
     @property
     def message_count(self) -> int:

@@ -7,7 +7,8 @@ are duck-typed on the enum names, and import rclpy only when a profile is built.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from ..topics import qos_policies
 

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator, Optional
 
 from .metadata import METADATA_FILE
 from .qos import qos_dict
@@ -63,7 +63,7 @@ def open_bag(path: str | os.PathLike):
     reader = AnyReader([p], default_typestore=typestore())
     try:
         reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises several unrelated error types
+    except Exception as exc:
         raise BagReadError(f"cannot read bag {p} ({type(exc).__name__}: {exc}); give a complete "
                            "rosbag2 folder (a killed recording needs `s2l-bag recover` first)") from None
     try:
@@ -123,7 +123,7 @@ def bag_summary(path: str | os.PathLike) -> BagSummary:
         return BagSummary(Path(path), topics, n, start, end)
 
 
-def _messages(path, topics: Optional[Iterable[str]], start_ns: Optional[int]):
+def _messages(path, topics: Iterable[str] | None, start_ns: int | None):
     """(reader, connection, log time, raw) of the selected topics, in log-time order."""
     wanted = None if topics is None else set(topics)
     with open_bag(path) as reader:
@@ -132,7 +132,7 @@ def _messages(path, topics: Optional[Iterable[str]], start_ns: Optional[int]):
             yield reader, conn, t, raw
 
 
-def read_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None
+def read_messages(path: str | os.PathLike, topics: Iterable[str] | None = None
                   ) -> Iterator[tuple[str, str, int, object]]:
     """The messages of a bag, deserialised, in log-time order.
 
@@ -150,8 +150,8 @@ def read_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = Non
         yield conn.topic, conn.msgtype, t, reader.deserialize(raw, conn.msgtype)
 
 
-def raw_messages(path: str | os.PathLike, topics: Optional[Iterable[str]] = None,
-                 start_ns: Optional[int] = None) -> Iterator[tuple[str, int, bytes]]:
+def raw_messages(path: str | os.PathLike, topics: Iterable[str] | None = None,
+                 start_ns: int | None = None) -> Iterator[tuple[str, int, bytes]]:
     """The messages of a bag as the CDR bytes that were recorded, in log-time order.
 
     Args:

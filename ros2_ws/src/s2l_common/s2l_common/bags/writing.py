@@ -15,11 +15,11 @@ re-indexed. Chunks are uncompressed; ``flush()`` closes the open one (crash safe
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping, Optional
 
-from .metadata import S2L_TOPICS, FileSummary, TopicInfo, bag_information, dump_yaml, write_metadata
 from ..topics import qos_policies
+from .metadata import S2L_TOPICS, FileSummary, TopicInfo, bag_information, dump_yaml, write_metadata
 from .qos import offered_qos, qos_dict
 from .typestore import serialize
 
@@ -90,7 +90,7 @@ class McapFile:
         self._writer.flush()
         self._pending = 0
 
-    def close(self, info: Optional[dict] = None) -> FileSummary:
+    def close(self, info: dict | None = None) -> FileSummary:
         """Finish the file (summary, footer), fsync it and return its summary.
 
         Args:
@@ -124,8 +124,8 @@ class BagWriter:
         ValueError: an unknown QoS kind.
     """
 
-    def __init__(self, path: str | os.PathLike, topics: Optional[Mapping[str, str]] = None,
-                 qos: Optional[Mapping[str, str]] = None):
+    def __init__(self, path: str | os.PathLike, topics: Mapping[str, str] | None = None,
+                 qos: Mapping[str, str] | None = None):
         self._qos = {t: [qos_dict(*qos_policies(kind))] for t, kind in (qos or {}).items()}
         self.path = Path(path)
         if self.path.exists():
@@ -133,7 +133,7 @@ class BagWriter:
         self.path.mkdir(parents=True)
         self.topics = dict(S2L_TOPICS if topics is None else topics)
         self._infos: dict[str, TopicInfo] = {}
-        self._file: Optional[McapFile] = McapFile(self.path / f"{self.path.name}_0.mcap")
+        self._file: McapFile | None = McapFile(self.path / f"{self.path.name}_0.mcap")
         self.summary: FileSummary = self._file.summary   # the same object after close
 
     @property
@@ -141,7 +141,7 @@ class BagWriter:
         """Messages written per topic so far."""
         return dict(self.summary.counts)
 
-    def _topic(self, topic: str, msgtype: Optional[str]) -> TopicInfo:
+    def _topic(self, topic: str, msgtype: str | None) -> TopicInfo:
         info = self._infos.get(topic)
         if info is None:
             msgtype = msgtype or self.topics.get(topic)
@@ -150,7 +150,7 @@ class BagWriter:
             info = self._infos[topic] = TopicInfo(topic, msgtype, self._qos.get(topic) or offered_qos(topic))
         return info
 
-    def write(self, topic: str, msg, log_time_ns: int, msgtype: Optional[str] = None) -> None:
+    def write(self, topic: str, msg, log_time_ns: int, msgtype: str | None = None) -> None:
         """Serialise a typestore message and append it.
 
         Args:
@@ -162,7 +162,7 @@ class BagWriter:
         info = self._topic(topic, msgtype)
         self._file.write(info, int(log_time_ns), serialize(msg, info.type))
 
-    def write_raw(self, topic: str, data: bytes, log_time_ns: int, msgtype: Optional[str] = None) -> None:
+    def write_raw(self, topic: str, data: bytes, log_time_ns: int, msgtype: str | None = None) -> None:
         """Append already serialised CDR bytes (e.g. rclpy's) unchanged; arguments as :meth:`write`."""
         self._file.write(self._topic(topic, msgtype), int(log_time_ns), data)
 
@@ -174,7 +174,7 @@ class BagWriter:
         self._file = None
         write_metadata(self.path, [self.summary], self._infos)
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc) -> None:

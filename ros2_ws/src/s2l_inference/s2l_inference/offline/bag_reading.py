@@ -6,9 +6,10 @@ the window cutter's checks into sample rings (``bag_streams``); nothing is cut h
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Sequence
+from typing import Any
 
 from s2l_common.bags.digest import bag_digest
 from s2l_common.bags.reading import BagReadError, bag_summary, read_messages
@@ -30,7 +31,7 @@ class BagInfo:
     name: str
     sha256: str
     size_bytes: int
-    topics: Dict[str, int]
+    topics: dict[str, int]
     n_trials: int = 0
 
 
@@ -40,9 +41,9 @@ class EventTrial:
 
     trial_id: str
     order: int                                   # position of its first event in the bag
-    events: Dict[str, int] = field(default_factory=dict)    # kind name -> first stamp [ns]
+    events: dict[str, int] = field(default_factory=dict)    # kind name -> first stamp [ns]
     container: str = ""
-    payload_mass_g: Optional[float] = None
+    payload_mass_g: float | None = None
     label: Any = None
     detail: str = ""
 
@@ -65,19 +66,19 @@ class BagContent:
     """What :func:`read_bag` found: the bag, its trials in event order, its streams."""
 
     info: BagInfo
-    trials: List[EventTrial]
-    streams: Dict[str, Stream]
+    trials: list[EventTrial]
+    streams: dict[str, Stream]
 
 
-def _topic_counts(path: Path) -> Dict[str, int]:
+def _topic_counts(path: Path) -> dict[str, int]:
     try:
         return {name: t.count for name, t in bag_summary(path).topics.items()}
     except BagReadError as exc:
         raise BagContentError(str(exc)) from None
 
 
-def read_bag(path: Path, sensings: Sequence[str], camera_rate: Optional[float],
-             progress: Optional[Callable[[int], None]] = None) -> BagContent:
+def read_bag(path: Path, sensings: Sequence[str], camera_rate: float | None,
+             progress: Callable[[int], None] | None = None) -> BagContent:
     """Read a bag's trial events and the streams of ``sensings``.
 
     Args:
@@ -107,7 +108,7 @@ def read_bag(path: Path, sensings: Sequence[str], camera_rate: Optional[float],
             f"bag {path} has no messages on {', '.join(missing)} (it has: "
             f"{', '.join(f'{t} ({n})' for t, n in sorted(topics.items())) or 'nothing'}); {hint}")
     collectors = {SENSING_TOPICS[s]: StreamCollector(s, SENSING_TOPICS[s], path) for s in sensings}
-    trials: Dict[str, EventTrial] = {}
+    trials: dict[str, EventTrial] = {}
     done = 0
     try:
         for topic, _type, _t, msg in read_messages(path, needed):

@@ -15,9 +15,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, List, Optional, Tuple
+from typing import Any
 
 import numpy as np
+
 from s2l_common.contract import stamp_to_ns
 
 from ..sample_ring import SampleRing
@@ -34,10 +35,10 @@ class Stream:
     ring: SampleRing
     unit: str = ""
     #: per dropped message: its first sample index and why (the window cutter names it too)
-    dropped: List[Tuple[int, str]] = field(default_factory=list)
+    dropped: list[tuple[int, str]] = field(default_factory=list)
 
     @property
-    def channels(self) -> Tuple[str, ...]:
+    def channels(self) -> tuple[str, ...]:
         return self.ring.channels
 
     @property
@@ -85,9 +86,9 @@ class StreamCollector:
 
     def __init__(self, sensing: str, topic: str, bag: Path):
         self.sensing, self.topic, self.bag = sensing, topic, bag
-        self.layout: Optional[tuple] = None     # channel names and rate (or marker ids)
+        self.layout: tuple | None = None     # channel names and rate (or marker ids)
         self.unit = ""
-        self.msgs: List[Any] = []
+        self.msgs: list[Any] = []
 
     def add(self, msg: Any) -> None:
         """One SensorBlock / MarkerFrame, in log order.
@@ -127,7 +128,7 @@ class StreamCollector:
         ids = len(msg.marker_ids)
         return 1 if ids and len(msg.xy) == 2 * ids and len(msg.visible) == ids else 0
 
-    def _capacity(self, msgs: List[Any], firsts: np.ndarray, camera_rate: Optional[float]) -> int:
+    def _capacity(self, msgs: list[Any], firsts: np.ndarray, camera_rate: float | None) -> int:
         """A ring size that holds the whole stream: the index span of its storable messages."""
         rows = np.fromiter((self._rows(m) for m in msgs), np.int64, len(msgs))
         used = rows > 0
@@ -145,7 +146,7 @@ class StreamCollector:
                 "the counter is corrupt, re-record or split the bag")
         return max(1, span)
 
-    def finish(self, camera_rate: Optional[float]) -> Stream:
+    def finish(self, camera_rate: float | None) -> Stream:
         """The stream, every message fed through the window cutter's checks into one ring.
 
         Args:

@@ -25,11 +25,13 @@ cutter's rings), ``trial_windows`` (one trial's window), ``label_files`` (overri
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Set, Union
+from typing import Any
 
 import numpy as np
+
 from s2l_common.labels import label_key
 
 from ..core.errors import S2LConfigError, S2LDataError
@@ -50,26 +52,26 @@ ProgressFn = Callable[[int, int], None]   # (messages done, messages total)
 class Extraction:
     """What :func:`load_trials` found: the trials, one record per trial, skipped trials, bags."""
 
-    trials: List[Any]                 # Trial, or (camera Trial, bending Trial) for "both"
-    records: List[Dict[str, Any]]
-    skipped: List[Dict[str, str]]
-    bags: List[BagInfo]
+    trials: list[Any]                 # Trial, or (camera Trial, bending Trial) for "both"
+    records: list[dict[str, Any]]
+    skipped: list[dict[str, str]]
+    bags: list[BagInfo]
     sensing: str
-    window: Optional[WindowSpec]
+    window: WindowSpec | None
     delay_s: float
 
     @property
-    def labels(self) -> List[Any]:
+    def labels(self) -> list[Any]:
         return [r["label"] for r in self.records]
 
     @property
-    def trial_ids(self) -> List[str]:
+    def trial_ids(self) -> list[str]:
         return [r["trial_id"] for r in self.records]
 
-    def containers(self) -> List[str]:
+    def containers(self) -> list[str]:
         return sorted({r["container"] for r in self.records})
 
-    def streams(self) -> Dict[str, Dict[str, Any]]:
+    def streams(self) -> dict[str, dict[str, Any]]:
         """Channel layout per sensing stream (from the first trial)."""
         if not self.trials:
             return {}
@@ -84,17 +86,17 @@ class _Labels:
 
     label: Any
     container: str
-    mass: Optional[float]
+    mass: float | None
     source: str                     # "file" or "events"
 
 
 class _Overrides:
     """The label override file's entries, resolved per trial, remembering which were used."""
 
-    def __init__(self, entries: Mapping[str, Mapping[str, Any]], shared_ids: Set[str]):
+    def __init__(self, entries: Mapping[str, Mapping[str, Any]], shared_ids: set[str]):
         self.entries = dict(entries)
         self.shared_ids = shared_ids
-        self.used: Set[str] = set()
+        self.used: set[str] = set()
 
     def resolve(self, et: EventTrial, tid: str) -> _Labels:
         key = tid if tid in self.entries else (et.trial_id if et.trial_id in self.entries else None)
@@ -109,13 +111,13 @@ class _Overrides:
                        entry.get("payload_mass_g", et.payload_mass_g),
                        "file" if "label" in entry else "events")
 
-    def unused(self) -> List[str]:
+    def unused(self) -> list[str]:
         return sorted(set(self.entries) - self.used)
 
 
-def _shared_ids(contents: Sequence[BagContent]) -> Set[str]:
+def _shared_ids(contents: Sequence[BagContent]) -> set[str]:
     """Trial ids present in more than one bag (they get qualified by the bag folder's name)."""
-    seen: Dict[str, int] = {}
+    seen: dict[str, int] = {}
     for c in contents:
         for t in c.trials:
             seen[t.trial_id] = seen.get(t.trial_id, 0) + 1
@@ -127,7 +129,7 @@ def _shared_ids(contents: Sequence[BagContent]) -> Set[str]:
     return shared
 
 
-def _skip_reason(et: EventTrial) -> Optional[str]:
+def _skip_reason(et: EventTrial) -> str | None:
     """Why a trial's events give no usable trial, or None."""
     if "ABORTED" in et.events:
         return f"ABORTED ({et.detail or 'no reason given'})"
@@ -136,8 +138,8 @@ def _skip_reason(et: EventTrial) -> Optional[str]:
     return None
 
 
-def _selected(lab: _Labels, masses_g: Optional[Sequence[float]],
-              select_labels: Optional[Sequence[Any]]) -> bool:
+def _selected(lab: _Labels, masses_g: Sequence[float] | None,
+              select_labels: Sequence[Any] | None) -> bool:
     if masses_g is not None and (lab.mass is None or not np.isclose(masses_g, lab.mass, atol=1e-3).any()):
         return False
     if select_labels is not None and (lab.label is None or
@@ -146,7 +148,7 @@ def _selected(lab: _Labels, masses_g: Optional[Sequence[float]],
     return True
 
 
-def _recording_end(trials: Sequence[EventTrial], k: int) -> Optional[int]:
+def _recording_end(trials: Sequence[EventTrial], k: int) -> int | None:
     """Where trial k's recorded ringdown ends: its WINDOW_END, else the next trial's SHAKE_START."""
     limit = trials[k].events.get("WINDOW_END")
     if limit is None and k + 1 < len(trials):
@@ -154,13 +156,13 @@ def _recording_end(trials: Sequence[EventTrial], k: int) -> Optional[int]:
     return limit
 
 
-def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
-                window_s: Optional[float] = 3.0, delay_s: float = 0.0,
-                label_file: Union[None, str, Path, Mapping[str, Mapping[str, Any]]] = None,
-                masses_g: Optional[Sequence[float]] = None,
-                select_labels: Optional[Sequence[Any]] = None,
-                camera_rate: Optional[float] = None, skip_bad: bool = False,
-                progress: Optional[ProgressFn] = None,
+def load_trials(bag_paths: Sequence[str | Path], sensing: str = "bending",
+                window_s: float | None = 3.0, delay_s: float = 0.0,
+                label_file: None | str | Path | Mapping[str, Mapping[str, Any]] = None,
+                masses_g: Sequence[float] | None = None,
+                select_labels: Sequence[Any] | None = None,
+                camera_rate: float | None = None, skip_bad: bool = False,
+                progress: ProgressFn | None = None,
                 saturation_v: float = SATURATION_V, allow_unlabelled: bool = False) -> Extraction:
     """Cut the trials of ``bag_paths`` into readout :class:`Trial` s (rules in the module doc).
 
@@ -210,10 +212,10 @@ def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
     _check_same_channels(contents, sensings)
     overrides = _Overrides(entries, _shared_ids(contents))
 
-    trials: List[Any] = []
-    records: List[Dict[str, Any]] = []
-    skipped: List[Dict[str, str]] = []
-    unlabelled: List[str] = []
+    trials: list[Any] = []
+    records: list[dict[str, Any]] = []
+    skipped: list[dict[str, str]] = []
+    unlabelled: list[str] = []
     for c in contents:
         bag = c.info
         for k, et in enumerate(c.trials):
@@ -256,8 +258,8 @@ def load_trials(bag_paths: Sequence[Union[str, Path]], sensing: str = "bending",
                       float(delay_s))
 
 
-def _read_bags(paths: Sequence[Path], sensings: Sequence[str], camera_rate: Optional[float],
-               progress: Optional[ProgressFn]) -> List[BagContent]:
+def _read_bags(paths: Sequence[Path], sensings: Sequence[str], camera_rate: float | None,
+               progress: ProgressFn | None) -> list[BagContent]:
     if progress is None:
         return [read_bag(p, sensings, camera_rate) for p in paths]
     total = count_messages(paths, sensings)
@@ -270,7 +272,7 @@ def _read_bags(paths: Sequence[Path], sensings: Sequence[str], camera_rate: Opti
     return [read_bag(p, sensings, camera_rate, tick) for p in paths]
 
 
-def _check_outcome(trials: Sequence[Any], skipped: Sequence[Dict[str, str]], unlabelled: Sequence[str],
+def _check_outcome(trials: Sequence[Any], skipped: Sequence[dict[str, str]], unlabelled: Sequence[str],
                    unused: Sequence[str], paths: Sequence[Path], selecting: bool) -> None:
     """The errors that concern the whole extraction, after every trial was looked at."""
     if unlabelled:

@@ -5,16 +5,18 @@ An override file replaces what a trial's events say; fields given win, others st
 from __future__ import annotations
 
 import csv
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Dict, Mapping, Union
+from typing import Any
 
 import yaml
+
 from s2l_common.labels import label_value
 
 from .errors import LabelFileError
 
 
-def read_label_file(path: Union[str, Path]) -> Dict[str, Dict[str, Any]]:
+def read_label_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a label override file: ``{trial_id: {"label": ..., ["container"], ["payload_mass_g"]}}``.
 
     CSV (``.csv``): a header row with ``trial_id`` and ``label`` and optionally ``container``
@@ -37,7 +39,7 @@ def read_label_file(path: Union[str, Path]) -> Dict[str, Dict[str, Any]]:
     if not p.is_file():
         raise LabelFileError(f"label file {p} does not exist; give the path of a CSV or YAML file")
     allowed = {"label", "container", "payload_mass_g"}
-    out: Dict[str, Dict[str, Any]] = {}
+    out: dict[str, dict[str, Any]] = {}
 
     def add(tid: Any, row: Mapping[str, Any], where: str) -> None:
         tid = str(tid).strip()
@@ -49,7 +51,7 @@ def read_label_file(path: Union[str, Path]) -> Dict[str, Dict[str, Any]]:
         if unknown:
             raise LabelFileError(f"{p}{where}: unknown field(s) {unknown}; allowed: trial_id, "
                                  f"{', '.join(sorted(allowed))}")
-        entry: Dict[str, Any] = {}
+        entry: dict[str, Any] = {}
         if row.get("label") not in (None, ""):
             entry["label"] = label_value(row["label"])
         if row.get("container") not in (None, ""):

@@ -20,15 +20,22 @@ import json
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any
 
 from s2l_common.bags.digest import sha256_file
 from s2l_common.labels import label_value
 from s2l_common.plain import jsonable
 
 from ..core import (
-    Readout, S2LError, ValidationResult, as_scheme, balanced_loo, kfold, leave_one_out,
+    Readout,
+    S2LError,
+    ValidationResult,
+    as_scheme,
+    balanced_loo,
+    kfold,
+    leave_one_out,
     train_test_by_label,
 )
 from ..core._version import __version__
@@ -54,10 +61,10 @@ def default_protocol(scheme_name: str) -> str:
 
 
 def run_protocol(trials: Sequence[Any], labels: Sequence[Any], scheme: Any, protocol: str, *,
-                 representation: str = "summary", candidates: Optional[Sequence[Any]] = None,
-                 ridge: float = 0.0, k: int = 5, kfold_seed: Optional[int] = None,
-                 train_labels: Optional[Sequence[Any]] = None,
-                 test_labels: Optional[Sequence[Any]] = None) -> ValidationResult:
+                 representation: str = "summary", candidates: Sequence[Any] | None = None,
+                 ridge: float = 0.0, k: int = 5, kfold_seed: int | None = None,
+                 train_labels: Sequence[Any] | None = None,
+                 test_labels: Sequence[Any] | None = None) -> ValidationResult:
     """One of the paper's protocols, by its CLI name, on already cut trials."""
     kw = dict(representation=representation, candidates=candidates, ridge=ridge)
     if protocol == "balanced-loo":
@@ -73,7 +80,7 @@ def run_protocol(trials: Sequence[Any], labels: Sequence[Any], scheme: Any, prot
     raise S2LConfigError(f"unknown protocol {protocol!r}; choose one of {', '.join(PROTOCOLS)}")
 
 
-def result_report(res: ValidationResult, extraction: Optional[Extraction] = None) -> Dict[str, Any]:
+def result_report(res: ValidationResult, extraction: Extraction | None = None) -> dict[str, Any]:
     """ValidationResult.to_dict() plus regression statistics (and exact-cell accuracy for
     numeric targets), with each per-trial row joined to its bag record."""
     d = res.to_dict()
@@ -157,11 +164,11 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def _labels_arg(vals: Optional[Sequence[str]]) -> Optional[List[Any]]:
+def _labels_arg(vals: Sequence[str] | None) -> list[Any] | None:
     return None if vals is None else [label_value(v) for v in vals]
 
 
-def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[str, Any]:
+def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Run s2l-train for parsed arguments; returns the report (also written to disk)."""
     t_start = time.perf_counter()
     prog = _Progress(not a.no_progress)
@@ -247,7 +254,7 @@ def train(a: argparse.Namespace, argv: Optional[Sequence[str]] = None) -> Dict[s
     return report
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
     try:

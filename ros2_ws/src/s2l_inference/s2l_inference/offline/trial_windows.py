@@ -12,7 +12,7 @@ the live engine uses) plus the rules only a recorded trial has.
 """
 from __future__ import annotations
 
-from typing import Any, Dict, Optional
+from typing import Any
 
 from ..core.errors import S2LDataError, WindowError
 from ..core.trials import Trial, WindowSpec
@@ -38,9 +38,9 @@ def _refuse(w: Window, tid: str, bag: str) -> S2LDataError:
     return BadWindowError(f"{where}: {w.status}; re-record the trial, or {SKIP_HINT}")
 
 
-def cut_trial(stream: Stream, tid: str, bag: str, t0: int, limit: Optional[int],
-              window: Optional[WindowSpec], label: Any, container: str, mass: Optional[float],
-              meta: Dict[str, Any], saturation_v: float = SATURATION_V) -> Trial:
+def cut_trial(stream: Stream, tid: str, bag: str, t0: int, limit: int | None,
+              window: WindowSpec | None, label: Any, container: str, mass: float | None,
+              meta: dict[str, Any], saturation_v: float = SATURATION_V) -> Trial:
     """The window (or the whole ringdown) of one stream of one trial, as a core Trial.
 
     Args:
