@@ -29,7 +29,7 @@ os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 130)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 
 def bench_tracker(seconds: float):
@@ -58,10 +58,10 @@ def bench_tracker(seconds: float):
 
 
 def bench_rig_sim(ros, seconds: float):
-    from s2l_msgs.msg import SensorBlock
     from sensor_msgs.msg import Image
 
     from s2l_common.topics import qos_profile
+    from s2l_msgs.msg import SensorBlock
 
     blocks = []
     ros.node.create_subscription(SensorBlock, "/s2l/bending/raw",

@@ -142,6 +142,7 @@ except KeyboardInterrupt:
 def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
     import rclpy
     from ament_index_python.packages import get_package_prefix
+
     from s2l_common.topics import qos_profile
     from s2l_msgs.msg import ComEstimate, SensorBlock, TrialEvent
 

@@ -47,10 +47,11 @@ class LiveRig:
     def __init__(self, node, images: bool):
         import numpy as np
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from sensor_msgs.msg import Image, JointState
+
         from s2l_common.blocks import pack
         from s2l_common.topics import qos_profile
         from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
-        from sensor_msgs.msg import Image, JointState
 
         block = SensorBlock(channel_names=[f"gauge_m{m}_{s}" for m in range(1, 5) for s in "abc"],
                             sample_rate_hz=1000.0, num_samples=20, unit="V")
@@ -162,10 +163,9 @@ def soak(node, seconds: float, images: bool, work: Path) -> bool:
 
 
 def kill_window(node, kills: int, work: Path) -> bool:
+    from s2l_common.bags import read_messages
     from s2l_common.topics import qos_profile
     from s2l_msgs.msg import SensorBlock
-
-    from s2l_common.bags import read_messages
 
     recover = [os.path.join(os.path.dirname(recorder_cmd(work, "x")[0]), "s2l-bag"), "recover"]
     pub = node.create_publisher(SensorBlock, "/s2l/bending/raw", qos_profile("/s2l/bending/raw"))

@@ -21,11 +21,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "s2l_drivers"))
 
-from s2l_drivers.sim.batch import BatchSimulator  # noqa: E402
-from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec  # noqa: E402
-from s2l_drivers.sim.sensors import rendering_available  # noqa: E402
-from s2l_drivers.sim.stepper import RigSim  # noqa: E402
-
+from s2l_drivers.sim.batch import BatchSimulator
+from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec
+from s2l_drivers.sim.sensors import rendering_available
+from s2l_drivers.sim.stepper import RigSim
 
 BATCH_TARGET = 100   #: trials/s on this project's 2-core reference machine
 

@@ -174,10 +174,10 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
 def test_chord_equilibrium_matches_newton(bend_params):
     """BatchSimulator solves each trial's rest pose by chord Newton with the nominal rig's
     Jacobian; it must land on the same equilibrium as the full Newton solve."""
-    import mujoco
-
     from s2l_drivers.sim.model import equilibrium_jacobian, static_equilibrium, static_equilibrium_chord
     from s2l_drivers.sim.variability import build_draws, trial_draws
+
+    import mujoco
 
     rig = RigModel(bend_params, "bar")
     spec = TrialSpec.make("bar", 60, "+3")

@@ -29,23 +29,21 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
 from . import _gl  # noqa: F401
-import mujoco
-from mujoco import rollout as mj_rollout
-
-from .model import (RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium,
-                    static_equilibrium_chord)
+from .model import RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium, static_equilibrium_chord
 from .params import SimParams, TrialSpec, _check
 from .resample import hermite, linear, step_position
 from .sensors import GaugeModel, PinholeCamera, marker_order
 from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
 
+import mujoco
+from mujoco import rollout as mj_rollout
 
 #: trials of this many chunks are rolled out in the order of their grasp-to-shake times
 SORT_CHUNKS = 4
@@ -142,7 +140,7 @@ class BatchSimulator:
             self._pool.close()
             self._pool = None
 
-    def __enter__(self) -> "BatchSimulator":
+    def __enter__(self) -> BatchSimulator:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -151,7 +149,7 @@ class BatchSimulator:
     def __del__(self):  # pragma: no cover
         try:
             self.close()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
     # ------------------------------------------------------------------ helpers
@@ -177,7 +175,8 @@ class BatchSimulator:
         rest pose for this spec (cached; a deterministic function of the spec), so a trial's
         result never depends on which trials were simulated before it. m (a trial model holding
         its container) is released for the solve and given back holding: the two
-        set_holding_masses calls are exact inverses, cheaper than a model copy."""
+        set_holding_masses calls are exact inverses, cheaper than a model copy.
+        """
         key = (holding, spec.payload_mass_g if holding else 0.0, spec.label, spec.grasp_cell, spec.radius)
         d = self._prep_data
         hit = self._eq_cache.get(key)
@@ -201,7 +200,8 @@ class BatchSimulator:
     def _lift(self, models: list, states: np.ndarray) -> tuple[np.ndarray, int]:
         """Roll the trials through the lift stages in which the table still carries part of the
         container's weight (gravity compensation = TimingParams.lift_support). Returns the states
-        after them and how many physics steps they took (every trial the same)."""
+        after them and how many physics steps they took (every trial the same).
+        """
         t = self.params.timing
         n = int(round(t.lift_s / t.physics_dt))
         support = t.lift_support(np.arange(n) * t.samples_per_step)
@@ -222,7 +222,8 @@ class BatchSimulator:
 
     def grasp_steps(self, dr: TrialDraws) -> int:
         """Steps from the grasp (the payload's weight comes on the arm) to the trial's first
-        sample: the grasp-to-shake time of the primitives (timing.load_age_s, the draw's)."""
+        sample: the grasp-to-shake time of the primitives (timing.load_age_s, the draw's).
+        """
         t = self.params.timing
         age = t.load_age_s if dr.load_age_s is None else dr.load_age_s
         return int(round(min(age, self.max_load_age_s) / t.timestep))
@@ -345,7 +346,8 @@ class BatchSimulator:
     def _physics(self, prep: dict, slot: int) -> dict:
         """The lift, then every trial to the physics step after its last sample (the one with
         the longest grasp-to-shake time sets the length); physics step `lifted + k` applies
-        the control of its first sample. Runs in the worker thread; writes output buffer slot."""
+        the control of its first sample. Runs in the worker thread; writes output buffer slot.
+        """
         t = self.params.timing
         r = t.samples_per_step
         models = prep["models"]
@@ -362,7 +364,8 @@ class BatchSimulator:
 
     def _buffer(self, slot: int, which: int, shape: tuple) -> np.ndarray:
         """A C-contiguous view of the reusable output buffer (fresh arrays of ~100 MB per chunk
-        cost more in page faults than a good part of the physics)."""
+        cost more in page faults than a good part of the physics).
+        """
         size = int(np.prod(shape))
         key = (slot, which)
         if key not in self._bufs or self._bufs[key].size < size:
@@ -407,7 +410,8 @@ class BatchSimulator:
                      aux: np.ndarray, frames: np.ndarray, fsteps: np.ndarray, pts: np.ndarray,
                      s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
         """The sensors' view of one trial: q (nstep, 3 n_modules) gauge coordinates, aux
-        (nstep, 8) the _aux_cols, pts (frames, 3 n_markers) marker positions at the frames."""
+        (nstep, 8) the _aux_cols, pts (frames, 3 n_markers) marker positions at the frames.
+        """
         p = self.params
         t = p.timing
         nstep = q.shape[0]

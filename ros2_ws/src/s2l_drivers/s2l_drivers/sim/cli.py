@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Optional, Sequence
 
 from .params import ARM_VARIANTS, CONTAINERS, SimParamError, SimParams
 
@@ -81,13 +81,9 @@ def cmd_generate(a) -> int:
 
 
 def cmd_info(a) -> int:
-    import math
-
-    import numpy as np
-
     from .model import RigModel
-    from .physics import linear_modes, rest_state
     from .params import TrialSpec
+    from .physics import linear_modes, rest_state
 
     p = load_params(a.arm, a.params)
     rig = RigModel(p, a.container)
@@ -148,7 +144,7 @@ def cmd_regrasp_table(a) -> int:
     return 0
 
 
-def build_parser(handed_off: Optional[Mapping[str, str]] = None) -> argparse.ArgumentParser:
+def build_parser(handed_off: Mapping[str, str] | None = None) -> argparse.ArgumentParser:
     """The ``s2l-sim`` argument parser.
 
     Args:
@@ -212,7 +208,7 @@ def build_parser(handed_off: Optional[Mapping[str, str]] = None) -> argparse.Arg
     return ap
 
 
-def main(argv: Optional[Sequence[str]] = None, handed_off: Optional[Mapping[str, str]] = None) -> int:
+def main(argv: Sequence[str] | None = None, handed_off: Mapping[str, str] | None = None) -> int:
     """Run one ``s2l-sim`` subcommand.
 
     Args:

@@ -17,10 +17,9 @@ Topics (types in s2l_common.bags.S2L_TOPICS), all stamped on one sim clock that 
 from __future__ import annotations
 
 import datetime as _dt
-import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -28,7 +27,7 @@ from s2l_common import bags
 from s2l_common.contract import TRIAL_EVENT_KINDS
 from s2l_common.plain import plain
 
-from .params import CROSS_LABELS, BAR_LABELS, SimParams, TrialSpec, _check, format_bar_label
+from .params import BAR_LABELS, CROSS_LABELS, SimParams, TrialSpec, _check
 
 BLOCK_SAMPLES = 20
 SERVO_RATE_HZ = 50.0

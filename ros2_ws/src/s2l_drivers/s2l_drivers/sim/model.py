@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-import mujoco
-
 from .params import SimParams, TrialSpec, _check
+
+import mujoco
 
 MARKER_RGBA = "0.1 1 0.1 1"  # bright green, emissive: found by an HSV threshold
 
@@ -314,7 +314,8 @@ class RigModel:
     def gauge_coordinates(self, qpos: np.ndarray) -> np.ndarray:
         """(..., 3 n_modules) bend_x, bend_y, twist of each module (what the gauges see: the
         total bending, elastic + creep hinge) from (..., nq) joint positions; the same values
-        as the sensors layout.joints, but at any (interpolated) state."""
+        as the sensors layout.joints, but at any (interpolated) state.
+        """
         return qpos @ self.gauge_qpos_map.T
 
     # ------------------------------------------------------------------ servo -> ctrl
@@ -388,7 +389,7 @@ def _composite(m1, c1, I1, m2, c2, I2):
     return M, c, w, q
 
 
-def _load_object(rig: "RigModel", m: mujoco.MjModel, payload_kg: float, payload_pos, holding: bool):
+def _load_object(rig: RigModel, m: mujoco.MjModel, payload_kg: float, payload_pos, holding: bool):
     """Put the container (+ payload) mass into model m.
 
     The payload is rigidly inside the container, so MuJoCo treats the two as one composite body
@@ -427,7 +428,8 @@ def set_holding_masses(rig: RigModel, m: mujoco.MjModel, holding: bool, spec: Tr
 
 def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
     """(n, nq) matrix G with sensordata[sensors] = G @ qpos for jointpos sensors and tendonpos
-    sensors of fixed tendons (linear in qpos)."""
+    sensors of fixed tendons (linear in qpos).
+    """
     ids = range(sensors.start, sensors.stop)
     g = np.zeros((len(ids), m.nq))
     for row, sid in enumerate(ids):
@@ -503,7 +505,8 @@ def static_equilibrium_chord(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0, j
                              iters: int = 40, tol: float = 1e-9) -> np.ndarray:
     """Rest qpos near qpos0 by the chord method: Newton steps with a fixed Jacobian ``jac``
     (of a nearby model, e.g. the nominal rig's), one mj_forward per step. Falls back to the full
-    Newton solve (static_equilibrium) if it does not converge."""
+    Newton solve (static_equilibrium) if it does not converge.
+    """
     q = np.array(qpos0, float)
     d.ctrl[:] = ctrl
     d.qvel[:] = 0

@@ -133,7 +133,8 @@ class ArmParams:
         no-load speed the stalled drive's torque is spent on it (stall torque / no-load speed).
         It acts whatever the drive does (the drive's torque limit clips the P term only), and it
         is joint damping, which the Euler integrator treats implicitly (no explicit servo
-        velocity gain: that one chattered at 500 Hz on the servo's small effective inertia)."""
+        velocity gain: that one chattered at 500 Hz on the servo's small effective inertia).
+        """
         return self.shake_torque / self.shake_speed
 
     @property
@@ -270,7 +271,8 @@ class TimingParams:
 
     def lift_support(self, steps_since_grasp):
         """Share of the container's weight the table still carries, steps_since_grasp after the
-        grasp (LIFT_STAGES equal steps down to 0 over lift_s; the same in batch and live)."""
+        grasp (LIFT_STAGES equal steps down to 0 over lift_s; the same in batch and live).
+        """
         import numpy as np
         n = max(1, int(round(self.lift_s / self.timestep)))
         stage = np.floor(np.asarray(steps_since_grasp, float) * LIFT_STAGES / n)
@@ -340,7 +342,7 @@ class VariabilityParams:
             v = getattr(self, f.name)
             _check(math.isfinite(v) and v >= 0, f"variability.{f.name} must be >= 0, got {v!r}")
 
-    def scaled(self, factor: float) -> "VariabilityParams":
+    def scaled(self, factor: float) -> VariabilityParams:
         """All variability scaled by ``factor`` (0 gives the ideal, noise-free rig)."""
         return VariabilityParams(**{f.name: getattr(self, f.name) * factor
                                     for f in dataclasses.fields(self)})
@@ -366,7 +368,7 @@ class SimParams:
     rig_seed: int = 20261201
 
     @classmethod
-    def default(cls, arm_variant: str = "bending", calibrated: bool = True) -> "SimParams":
+    def default(cls, arm_variant: str = "bending", calibrated: bool = True) -> SimParams:
         """Calibrated defaults of one arm variant ("bending": 4 modules, "camera": 3 modules).
 
         The dataclass defaults overlaid with the calibrated parameter file
@@ -383,7 +385,7 @@ class SimParams:
         p.arm.n_modules = 4 if arm_variant == "bending" else 3
         return p
 
-    def validate(self) -> "SimParams":
+    def validate(self) -> SimParams:
         _check(self.arm_variant in ARM_VARIANTS,
                f"unknown arm variant {self.arm_variant!r}; expected one of {ARM_VARIANTS}")
         self.arm.validate()
@@ -401,7 +403,7 @@ class SimParams:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "SimParams":
+    def from_dict(cls, d: dict[str, Any]) -> SimParams:
         d = dict(d)
         sub = {"arm": ArmParams, "container": ContainerParams, "gauges": GaugeParams,
                "camera": CameraParams, "timing": TimingParams, "variability": VariabilityParams}
@@ -418,7 +420,7 @@ class SimParams:
                 kw[k] = v
         return cls(**kw)
 
-    def copy(self) -> "SimParams":
+    def copy(self) -> SimParams:
         return SimParams.from_dict(self.to_dict())
 
     @property
@@ -437,7 +439,8 @@ class SimParams:
 
 def calibrated_file():
     """The calibrated default parameter file: share/s2l_drivers/config/sim_calibrated.yaml when
-    installed, else the source tree's config/sim_calibrated.yaml."""
+    installed, else the source tree's config/sim_calibrated.yaml.
+    """
     import pathlib
     source_root = pathlib.Path(__file__).resolve().parents[2]
     try:
@@ -488,7 +491,7 @@ class TrialSpec:
 
     @staticmethod
     def make(container: str, payload_mass_g: float, label: Any, grasp_cell: float = 0.0,
-             radius: str = "outer", params: SimParams | None = None) -> "TrialSpec":
+             radius: str = "outer", params: SimParams | None = None) -> TrialSpec:
         _check(container in CONTAINERS,
                f"unknown container {container!r}; expected one of {CONTAINERS}")
         if container == "bar":

@@ -7,10 +7,10 @@ import math
 import numpy as np
 
 from . import _gl  # noqa: F401
-import mujoco
-
 from .model import RigModel, static_equilibrium
 from .params import TrialSpec
+
+import mujoco
 
 
 def rest_state(rig: RigModel, spec: TrialSpec, **trial_kw):

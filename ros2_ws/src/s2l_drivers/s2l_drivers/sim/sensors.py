@@ -31,10 +31,10 @@ import math
 import numpy as np
 
 from . import _gl
-import mujoco
-
 from .model import look_at_axes
 from .params import SimParams
+
+import mujoco
 
 
 # --------------------------------------------------------------------------------------------
@@ -138,7 +138,7 @@ class Renderer:
         h = height or model.vis.global_.offheight
         try:
             self._r = mujoco.Renderer(model, h, w)
-        except Exception as exc:  # noqa: BLE001 - any GL failure means "unavailable"
+        except Exception as exc:  # any GL failure means "unavailable"
             raise RenderUnavailable(f"offscreen rendering unavailable ({_gl.GL_BACKEND}): {exc}") from exc
         self._opt = mujoco.MjvOption()
         self._opt.sitegroup[:] = 1
@@ -154,7 +154,7 @@ class Renderer:
         if r is not None:
             r.close()
 
-    def __enter__(self) -> "Renderer":
+    def __enter__(self) -> Renderer:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -163,7 +163,7 @@ class Renderer:
     def __del__(self):  # pragma: no cover - best effort
         try:
             self.close()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
 
@@ -181,7 +181,7 @@ def rendering_available() -> tuple[bool, str]:
         r.render()
         r.close()
         return True, f"MUJOCO_GL={_gl.GL_BACKEND}"
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         return False, f"MUJOCO_GL={_gl.GL_BACKEND}: {exc}"
 
 

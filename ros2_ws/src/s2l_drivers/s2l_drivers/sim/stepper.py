@@ -43,8 +43,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _gl  # noqa: F401
-import mujoco
-
 from .batch import BatchSimulator  # noqa: F401  (re-exported convenience)
 from .model import RigModel, set_holding_masses, static_equilibrium
 from .params import SERVO_NAMES, SimParams, TrialSpec, _check
@@ -52,6 +50,7 @@ from .resample import hermite, linear
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, trial_draws
 
+import mujoco
 
 
 @dataclass
@@ -86,7 +85,8 @@ class RigSim:
                  noise: bool = True, spec: TrialSpec | None = None, render_samples: int = 0):
         """render_samples: multisample anti-aliasing of render(); 0 (off) renders ~4x faster
         in software GL (llvmpipe) than the MJCF's default 4, with the same marker centroids
-        (bench/bench_drivers.py: 0.71 px median error either way)."""
+        (bench/bench_drivers.py: 0.71 px median error either way).
+        """
         self.params = (params or SimParams.default("bending")).validate()
         p = self.params
         self.container = container
@@ -243,7 +243,8 @@ class RigSim:
         """Grasp-point x of the arm at rest without the container's weight, at the current servo
         angles: setting the bar down means lowering it onto a support that takes its weight
         before the fingers open, so the bar lies where the unloaded arm's gripper is (not where
-        the loaded, leaning arm had it)."""
+        the loaded, leaning arm had it).
+        """
         d = mujoco.MjData(self.m)
         q = static_equilibrium(self.m, d, self._ctrl(), self.d.qpos.copy())
         d.qpos[:] = q
@@ -271,7 +272,8 @@ class RigSim:
         its two ends (resample.py), as batch trials are.
 
         render=True also renders each camera frame at its exposure (CameraFrame.image), in the
-        calling thread (raises sensors.RenderUnavailable without EGL/OSMesa)."""
+        calling thread (raises sensors.RenderUnavailable without EGL/OSMesa).
+        """
         _check(int(n) >= 1, "step(n) needs n >= 1")
         n = int(n)
         m, d, lay = self.m, self.d, self.rig.layout
@@ -323,7 +325,8 @@ class RigSim:
     def _data_at(self, u: float) -> mujoco.MjData:
         """The rig's data at the fraction u of the physics step in progress: the live data itself
         when that step is complete (u >= 1) or none was taken, else a scratch copy at the
-        interpolated joint state."""
+        interpolated joint state.
+        """
         if self._q0 is None or u >= 1.0:
             return self.d
         q0, v0 = self._q0
@@ -345,7 +348,8 @@ class RigSim:
 
     def _marker_points_after(self) -> np.ndarray:
         """Marker positions at the state after the current physics step (computed on demand:
-        MuJoCo's sensors of a step are those of the state it starts from)."""
+        MuJoCo's sensors of a step are those of the state it starts from).
+        """
         if self._mk1 is None:
             mujoco.mj_fwdPosition(self.m, self.d)
             mujoco.mj_sensorPos(self.m, self.d)
@@ -402,7 +406,8 @@ class RigSim:
 
     def render(self, width: int | None = None, height: int | None = None) -> np.ndarray:
         """RGB image of the tracker camera at the current sample (raises
-        sensors.RenderUnavailable without EGL/OSMesa)."""
+        sensors.RenderUnavailable without EGL/OSMesa).
+        """
         return self._render_data(self._data_at(self._now_u()), width, height)
 
     def _render_data(self, d: mujoco.MjData, width: int | None = None,
@@ -423,7 +428,8 @@ class RigSim:
 def rendered_shake_clip(seconds: float = 2.0) -> list:
     """Rendered camera frames (with their projected marker truth) of the camera arm holding the
     cross with 100 g at coor1: grasp, then the fixed shake. For checking the tracker on real
-    renderings (tests, benchmark); needs offscreen rendering."""
+    renderings (tests, benchmark); needs offscreen rendering.
+    """
     sim = RigSim(SimParams.default("camera"), "cross", seed=0, noise=False)
     sim.set_object(100, "coor1")
     sim.set_targets(gripper=sim.gripper_closed)
@@ -461,7 +467,8 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
 
     def dx(servo: str, angle: float) -> float:
         """Grasp-point displacement at rest with the servo at angle; inf where the pull bends the
-        (creeping, long-term compliant) arm so far that no rest pose is found: beyond any cell."""
+        (creeping, long-term compliant) arm so far that no rest pose is found: beyond any cell.
+        """
         servos = {"shake": 0.0, "bend_left": 0.0, "bend_right": 0.0, "gripper": 0.0, servo: angle}
         try:
             q = static_equilibrium(sim.m, d, sim.rig.ctrl_from_servo(*(servos[n] for n in SERVO_NAMES)),

@@ -67,7 +67,8 @@ def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: 
                 container: str = "bar") -> TrialDraws:
     """Everything random about trial ``index`` of dataset ``dataset_seed`` on a rig holding
     ``container`` (the grasp-point scatter is the container's: the bar has grasp adapters, the
-    cross has none; the same random numbers are drawn either way)."""
+    cross has none; the same random numbers are drawn either way).
+    """
     v, t = params.variability, params.timing
     n = params.arm.n_modules
     nch = params.n_gauges
