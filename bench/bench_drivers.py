@@ -54,7 +54,8 @@ def bench_tracker(seconds: float):
         tracked.append(xy.astype(float))
     err = tracking_errors(np.array(tracked), np.array([f.xy.reshape(-1, 2) for f in frames], float))
     return dict(frames=len(frames), within=float(np.mean(err <= 3.0)), median_px=float(np.median(err)),
-                ms_mean=1e3 * float(np.mean(times)), ms_p50=1e3 * float(np.median(times)), ms_p99=1e3 * float(np.percentile(times, 99))), why
+                ms_mean=1e3 * float(np.mean(times)), ms_p50=1e3 * float(np.median(times)),
+                ms_p99=1e3 * float(np.percentile(times, 99))), why
 
 
 def bench_rig_sim(ros, seconds: float):
@@ -112,7 +113,7 @@ def bench_servo_latency(ros, n: int):
             t0 = time.monotonic()
             pub.publish(traj)
 
-            def arrived():
+            def arrived(q=q, mark=mark):   # called right here, in this iteration
                 return any(c[0] == SET_TARGET and c[1] == shake.channel and (c[2] | c[3] << 7) == q
                            for c in board.received[mark:])
             if not ros.spin_until(arrived, timeout=2.0):

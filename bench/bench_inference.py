@@ -195,7 +195,7 @@ def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
             spin_until(lambda: False, DRAIN_S)
             t0 = time.perf_counter()
             blocks_pub.publish(blocks[last])
-            if not spin_until(lambda: ev.trial_id in received, 5.0):
+            if not spin_until(lambda ev=ev: ev.trial_id in received, 5.0):
                 raise RuntimeError(f"no ComEstimate for {ev.trial_id}")
             t1, est = received[ev.trial_id]
             latencies.append((t1 - t0) * 1e3)

@@ -12,6 +12,7 @@ times single-trial prediction (the live-node path). Exit status 1 if any target 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import platform
 import statistics
@@ -71,19 +72,22 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     trials, labels = make_trials(args.trials, args.frames, args.channels, args.fs, args.seed, args.noise)
-    threads = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS") if k in os.environ}
+    threads = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+               if k in os.environ}
     print(f"s2l_inference.core {__version__} | numpy {np.__version__} | Python {platform.python_version()} | "
           f"{os.cpu_count()} CPUs | BLAS thread env: {threads or 'default'}")
     print(f"balanced LOO: {args.trials} trials x {args.frames} frames x {args.channels} channels, "
           f"4 classes -> {args.trials // 4} folds; fast = median of {args.repeats} runs, "
           f"naive = median of {args.naive_repeats}\n")
 
+    def run(rep, engine):
+        return balanced_loo(trials, labels, cross_scheme(), representation=rep, engine=engine)
+
     rows, ok = [], True
     for rep in ("summary", "raw"):
-        run = lambda e: balanced_loo(trials, labels, cross_scheme(), representation=rep, engine=e)
-        run("fast")  # warm-up (page faults of the first large allocations, lazy imports)
-        fast, ft = timed(lambda: run("fast"), args.repeats)
-        naive, nt = timed(lambda: run("naive"), args.naive_repeats)
+        run(rep, "fast")  # warm-up (page faults of the first large allocations, lazy imports)
+        fast, ft = timed(functools.partial(run, rep, "fast"), args.repeats)
+        naive, nt = timed(functools.partial(run, rep, "naive"), args.naive_repeats)
         diff = float(np.abs(fast.outputs - naive.outputs).max())
         same = fast.predicted == naive.predicted
         f_med, n_med = statistics.median(ft), statistics.median(nt)
@@ -95,7 +99,10 @@ def main(argv=None) -> int:
 
     head = ("repr", "fast ms", "fast min", "naive ms", "speed-up", "max|diff|", "correct fast/naive", "target", "")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
-    line = lambda r: "  ".join(str(v).rjust(w) for v, w in zip(r, widths))
+
+    def line(r):
+        return "  ".join(str(v).rjust(w) for v, w in zip(r, widths))
+
     print(line(head))
     print("  ".join("-" * w for w in widths))
     for r in rows:

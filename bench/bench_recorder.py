@@ -202,7 +202,8 @@ def kill_window(node, kills: int, work: Path) -> bool:
         print(f"{i:>4} {k:>6} {len(got):>7} {lost:>9.3f}")
         shutil.rmtree(bag, ignore_errors=True)
     ok &= worst < 1.0
-    print(f"{'PASS' if ok else 'FAIL'}  SIGKILL loses < 1 s (worst {worst:.3f} s), recovered bags complete up to the break")
+    print(f"{'PASS' if ok else 'FAIL'}  SIGKILL loses < 1 s (worst {worst:.3f} s), "
+          "recovered bags complete up to the break")
     return ok
 
 
