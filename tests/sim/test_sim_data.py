@@ -88,7 +88,7 @@ def test_bag_reads_back_with_anyreader(small_bag, bend):
                      "/s2l/trial/events", "/s2l/sim/truth")   # what the rig's sensors + sequencer record
         assert topics == {k: bags.S2L_TOPICS[k] for k in generated}
         blocks, events, frames, joints = [], [], [], []
-        for c, t, raw in r.messages():
+        for c, _t, raw in r.messages():
             msg = r.deserialize(raw, c.msgtype)
             if c.topic == "/s2l/bending/raw":
                 blocks.append(msg)

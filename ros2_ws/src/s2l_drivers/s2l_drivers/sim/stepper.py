@@ -276,7 +276,7 @@ class RigSim:
         """
         _check(int(n) >= 1, "step(n) needs n >= 1")
         n = int(n)
-        m, d, lay = self.m, self.d, self.rig.layout
+        lay = self.rig.layout
         r = self.params.timing.samples_per_step
         q = np.empty((n, lay.joints.stop))
         first = self.sample
