@@ -75,6 +75,7 @@ class TrialData:
 
     @property
     def window(self) -> slice:
+        """The readout window's steps within the trial (window_start_step:window_end_step)."""
         return slice(self.window_start_step, self.window_end_step)
 
     def window_gauges(self) -> np.ndarray:
@@ -136,6 +137,7 @@ class BatchSimulator:
         self.marker_perm = self._reference_marker_order()
 
     def close(self) -> None:
+        """Shut the rollout thread pool down (leaving a ``with`` block does); again does nothing."""
         if self._pool is not None:
             self._pool.close()
             self._pool = None
@@ -154,6 +156,7 @@ class BatchSimulator:
 
     # ------------------------------------------------------------------ helpers
     def rest_ctrl(self) -> np.ndarray:
+        """Actuator controls of the rig at rest: shake and side servos at 0, gripper closed."""
         return self.rig.ctrl_from_servo(0.0, 0.0, 0.0, self.params.arm.gripper_closed_angle)
 
     def _reference_marker_order(self) -> np.ndarray:
@@ -170,12 +173,22 @@ class BatchSimulator:
         return marker_order(self.camera, pts)
 
     def rest_pose(self, m: mujoco.MjModel, spec: TrialSpec, holding: bool = True) -> np.ndarray:
-        """Rest qpos of trial model m, holding the container's weight or (holding=False) before the
-        grasp, the container weightless in the open fingers. Chord Newton from the nominal rig's
-        rest pose for this spec (cached; a deterministic function of the spec), so a trial's
-        result never depends on which trials were simulated before it. m (a trial model holding
-        its container) is released for the solve and given back holding: the two
-        set_holding_masses calls are exact inverses, cheaper than a model copy.
+        """Rest qpos of a trial model, holding the container's weight or before the grasp.
+
+        Chord Newton from the nominal rig's rest pose for this spec (cached; a deterministic
+        function of the spec), so a trial's result never depends on which trials were simulated
+        before it.
+
+        Args:
+            m: the trial model (RigModel.trial_model), holding its container. For holding=False
+                it is released for the solve and given back holding: the two set_holding_masses
+                calls are exact inverses, cheaper than a model copy.
+            spec: the trial.
+            holding: True: the arm carries the container; False: before the grasp, the
+                container weightless in the open fingers.
+
+        Returns:
+            The rest qpos (nq,).
         """
         key = (holding, spec.payload_mass_g if holding else 0.0, spec.label, spec.grasp_cell, spec.radius)
         d = self._prep_data
@@ -198,9 +211,11 @@ class BatchSimulator:
             set_holding_masses(self.rig, m, True, spec)
 
     def _lift(self, models: list, states: np.ndarray) -> tuple[np.ndarray, int]:
-        """Roll the trials through the lift stages in which the table still carries part of the
-        container's weight (gravity compensation = TimingParams.lift_support). Returns the states
-        after them and how many physics steps they took (every trial the same).
+        """Roll the trials through the lift stages in which the table carries part of the weight.
+
+        The table's share is gravity compensation of the container (TimingParams.lift_support).
+        Returns the states after them and how many physics steps they took (every trial the
+        same).
         """
         t = self.params.timing
         n = int(round(t.lift_s / t.physics_dt))
@@ -221,8 +236,15 @@ class BatchSimulator:
         return states, done
 
     def grasp_steps(self, dr: TrialDraws) -> int:
-        """Steps from the grasp (the payload's weight comes on the arm) to the trial's first
-        sample: the grasp-to-shake time of the primitives (timing.load_age_s, the draw's).
+        """Steps from the grasp (the payload's weight comes on the arm) to the trial's first sample.
+
+        That is the grasp-to-shake time of the primitives (timing.load_age_s, the draw's).
+
+        Args:
+            dr: the trial's draws (its load_age_s; None means timing.load_age_s).
+
+        Returns:
+            The time in gauge samples (the age capped at max_load_age_s).
         """
         t = self.params.timing
         age = t.load_age_s if dr.load_age_s is None else dr.load_age_s
@@ -344,9 +366,11 @@ class BatchSimulator:
         return {"models": models, "states": np.asarray(states), "ctrls": ctrls, "npre": npre}
 
     def _physics(self, prep: dict, slot: int) -> dict:
-        """The lift, then every trial to the physics step after its last sample (the one with
-        the longest grasp-to-shake time sets the length); physics step `lifted + k` applies
-        the control of its first sample. Runs in the worker thread; writes output buffer slot.
+        """The lift, then every trial to the physics step after its last sample.
+
+        The trial with the longest grasp-to-shake time sets the length; physics step
+        `lifted + k` applies the control of its first sample. Runs in the worker thread; writes
+        output buffer slot.
         """
         t = self.params.timing
         r = t.samples_per_step
@@ -363,8 +387,10 @@ class BatchSimulator:
         return {"lifted": lifted, "state": state_out, "sens": sens}
 
     def _buffer(self, slot: int, which: int, shape: tuple) -> np.ndarray:
-        """A C-contiguous view of the reusable output buffer (fresh arrays of ~100 MB per chunk
-        cost more in page faults than a good part of the physics).
+        """A C-contiguous view of the reusable output buffer.
+
+        Fresh arrays of ~100 MB per chunk cost more in page faults than a good part of the
+        physics.
         """
         size = int(np.prod(shape))
         key = (slot, which)
@@ -401,7 +427,7 @@ class BatchSimulator:
     # ------------------------------------------------------------------ sensors
     @property
     def _aux_cols(self) -> np.ndarray:
-        """sensordata columns read at every sample: shake, jaw, container x axis, object COM."""
+        """The sensordata columns read at every sample: shake, jaw, container x axis, object COM."""
         lay = self.rig.layout
         return np.r_[lay.shake, lay.jaw, np.arange(lay.container_x.start, lay.container_x.stop),
                      np.arange(lay.com.start, lay.com.stop)]
@@ -409,8 +435,10 @@ class BatchSimulator:
     def _postprocess(self, index: int, spec: TrialSpec, dr: TrialDraws, q: np.ndarray,
                      aux: np.ndarray, frames: np.ndarray, fsteps: np.ndarray, pts: np.ndarray,
                      s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
-        """The sensors' view of one trial: q (nstep, 3 n_modules) gauge coordinates, aux
-        (nstep, 8) the _aux_cols, pts (frames, 3 n_markers) marker positions at the frames.
+        """The sensors' view of one trial.
+
+        q (nstep, 3 n_modules) gauge coordinates, aux (nstep, 8) the _aux_cols, pts (frames,
+        3 n_markers) marker positions at the frames.
         """
         p = self.params
         t = p.timing

@@ -26,6 +26,20 @@ from .params import ARM_VARIANTS, CONTAINERS, SimParamError, SimParams
 
 
 def load_params(arm: str, path: str | None) -> SimParams:
+    """The parameter set that ``--arm`` and ``--params`` select.
+
+    Args:
+        arm: the arm variant ("bending" or "camera"): its calibrated defaults when there is no
+            file; with a file, the file's arm_variant must be this one (unless arm is empty).
+        path: a parameter YAML file (``s2l-sim params`` output, or a dataset's sim_params.yaml,
+            whose ``params`` section is read), or None.
+
+    Returns:
+        The parameter set (validated when read from a file).
+
+    Raises:
+        SimParamError: if the file is for another arm variant or holds an invalid parameter.
+    """
     if path is None:
         return SimParams.default(arm)
     import yaml
@@ -49,6 +63,17 @@ def _positions(container: str, vals):
 
 
 def cmd_generate(a) -> int:
+    """``s2l-sim generate``: simulate a dataset's trials and write them as a new bag.
+
+    Args:
+        a: the parsed arguments (build_parser).
+
+    Returns:
+        0.
+
+    Raises:
+        SimParamError: if the output folder exists or a parameter is invalid.
+    """
     from .dataset import dataset_specs, generate_bag
 
     p = load_params(a.arm, a.params)
@@ -81,6 +106,14 @@ def cmd_generate(a) -> int:
 
 
 def cmd_info(a) -> int:
+    """``s2l-sim info``: print the model's size, the trial timing, the static tilt and the modes.
+
+    Args:
+        a: the parsed arguments (build_parser).
+
+    Returns:
+        0.
+    """
     from .model import RigModel
     from .params import TrialSpec
     from .physics import linear_modes, rest_state
@@ -106,12 +139,29 @@ def cmd_info(a) -> int:
 
 
 def rig_tilt(rig, d) -> float:
+    """Tilt of the container's long axis [deg] in a state, positive when its +x end is lower.
+
+    Args:
+        rig: the RigModel whose sensor layout d follows.
+        d: the MjData of the state, its sensors computed (mj_forward).
+
+    Returns:
+        The tilt [deg].
+    """
     import math
     cx = d.sensordata[rig.layout.container_x]
     return math.degrees(math.asin(max(-1.0, min(1.0, -cx[2]))))
 
 
 def cmd_params(a) -> int:
+    """``s2l-sim params``: print the parameter set as YAML (what ``--params`` reads).
+
+    Args:
+        a: the parsed arguments (build_parser).
+
+    Returns:
+        0.
+    """
     import yaml
 
     from s2l_common.plain import plain
@@ -121,12 +171,28 @@ def cmd_params(a) -> int:
 
 
 def cmd_mjcf(a) -> int:
+    """``s2l-sim mjcf``: print the generated MJCF model of the rig holding ``--container``.
+
+    Args:
+        a: the parsed arguments (build_parser).
+
+    Returns:
+        0.
+    """
     from .model import build_mjcf
     sys.stdout.write(build_mjcf(load_params(a.arm, a.params), a.container))
     return 0
 
 
 def cmd_regrasp_table(a) -> int:
+    """``s2l-sim regrasp-table``: print the side-servo angle of each regrasp cell as YAML.
+
+    Args:
+        a: the parsed arguments (build_parser).
+
+    Returns:
+        0.
+    """
     import yaml
 
     from .stepper import side_servo_table
@@ -162,7 +228,8 @@ def build_parser(handed_off: Mapping[str, str] | None = None) -> argparse.Argume
                         help="bending: 4 modules + 12 gauges; camera: 3 modules + 19 markers")
         if container:
             sp.add_argument("--container", choices=CONTAINERS, default="cross")
-        sp.add_argument("--params", help="parameter file (YAML from `s2l-sim params` or a dataset's sim_params.yaml)")
+        sp.add_argument("--params",
+                        help="parameter file (YAML from `s2l-sim params` or a dataset's sim_params.yaml)")
 
     g = sub.add_parser("generate", help="simulate trials and write a rosbag2 MCAP bag")
     common(g)

@@ -70,6 +70,15 @@ def dataset_specs(params: SimParams, container: str, masses_g: Sequence[float],
 
 
 def trial_id(params: SimParams, index: int) -> str:
+    """The id of a dataset's trial: the sim clock's epoch (UTC) and the trial's index.
+
+    Args:
+        params: the rig (its epoch_ns).
+        index: the trial's index in the dataset.
+
+    Returns:
+        ``<YYYYmmddTHHMMSS>-<index:04d>``, e.g. ``20261201T000000-0007``.
+    """
     t0 = _dt.datetime.fromtimestamp(params.epoch_ns / 1e9, tz=_dt.timezone.utc)
     return f"{t0.strftime('%Y%m%dT%H%M%S')}-{index:04d}"
 
@@ -95,9 +104,30 @@ class BagStreamWriter:
         self.Point = ts.types["geometry_msgs/msg/Point"]
 
     def stamp(self, sample: int) -> int:
+        """The sim-clock stamp of a sample.
+
+        Args:
+            sample: the global sample index.
+
+        Returns:
+            epoch_ns + sample * timestep [ns].
+        """
         return self.p.epoch_ns + sample * self.dt_ns
 
     def write_trial(self, tr, container: str) -> None:
+        """Write one trial's messages to the bag, in the order of their log times.
+
+        The gauge samples are buffered and written as complete 20-sample blocks on the global
+        sample grid (a block can span two trials); the camera frames, the servo states (50 Hz),
+        the truth (10 Hz) and the trial's three events are written with the trial.
+
+        Args:
+            tr: the trial (batch.TrialData); it must start at the sample after the previous one.
+            container: "cross" or "bar" (for the truth and event messages).
+
+        Raises:
+            ValueError: if tr does not start where the previous trial ended.
+        """
         p = self.p
         if self.next_sample is not None and tr.start_sample != self.next_sample:
             raise ValueError(f"trial {tr.index} starts at sample {tr.start_sample}, expected "
@@ -178,6 +208,8 @@ class BagStreamWriter:
 
 @dataclass
 class GenerateResult:
+    """What generate_bag wrote: the bag folder, the trials, messages per topic, wall time [s]."""
+
     path: Path
     n_trials: int
     counts: dict

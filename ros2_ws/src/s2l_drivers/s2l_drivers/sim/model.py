@@ -15,12 +15,13 @@ Each origami module is one body with two bending hinges and one torsion hinge, e
 stiffness and a damping. With ``arm.creep_fraction > 0`` each bending hinge has a viscoelastic
 creep hinge in series (same axis, same body; stiffness bend_stiffness / creep_fraction, damping
 stiffness * creep_tau_s: a standard linear solid), and the bending sensors read the sum of both
-(fixed tendons ``bending_<x|y>_<k>``), i.e. the module's total, creeping bending. Two spatial tendons (Kevlar) run from the side servos on the frame to
-the sides of the lowest module. The hidden payload enters the physics only as a mass at the
-``payload`` body's position in the container (Delta M = m J^T J, Delta V = m g h arise from it in
-MuJoCo's own dynamics); nothing label-dependent is anywhere else. Because the payload is rigidly
-inside the container, its mass and inertia are folded into the container body as one composite
-rigid body (exactly what MuJoCo does with welded bodies), so that it gets no drag of its own.
+(fixed tendons ``bending_<x|y>_<k>``), i.e. the module's total, creeping bending. Two spatial
+tendons (Kevlar) run from the side servos on the frame to the sides of the lowest module. The
+hidden payload enters the physics only as a mass at the ``payload`` body's position in the
+container (Delta M = m J^T J, Delta V = m g h arise from it in MuJoCo's own dynamics); nothing
+label-dependent is anywhere else. Because the payload is rigidly inside the container, its mass
+and inertia are folded into the container body as one composite rigid body (exactly what MuJoCo
+does with welded bodies), so that it gets no drag of its own.
 
 Contacts are disabled (the arm never touches anything in a trial); the integrator is Euler
 at ``timing.physics_dt`` (2 ms) with implicit joint damping (``eulerdamp``); the gauge samples at
@@ -131,23 +132,28 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     w(f'      <joint name="shake" type="hinge" axis="{_f(math.cos(ax), math.sin(ax), 0)}"'
       f' armature="{a.shake_armature:.6g}" range="-1.2 1.2" damping="{a.shake_back_emf_damping:.6g}"/>')
     w('      ' + inertial(a.mount_mass, (0, 0, -a.mount_length / 2), (0.04, 0.04, a.mount_length)))
-    w(f'      <geom type="cylinder" pos="{_f(0, 0, -a.mount_length / 2)}" size="{_f(R * 0.9, a.mount_length / 2)}" material="alu"/>')
+    w(f'      <geom type="cylinder" pos="{_f(0, 0, -a.mount_length / 2)}"'
+      f' size="{_f(R * 0.9, a.mount_length / 2)}" material="alu"/>')
     indent = "      "
     z0 = -a.mount_length
     for i in range(a.n_modules):
         k = i + 1
         w(f'{indent}<body name="module_{k}" pos="{_f(0, 0, z0)}">')
         ind = indent + "  "
-        w(f'{ind}<joint name="bend_x_{k}" type="hinge" axis="1 0 0" stiffness="{a.bend_stiffness:.6g}" damping="{a.bend_damping:.6g}"/>')
-        w(f'{ind}<joint name="bend_y_{k}" type="hinge" axis="0 1 0" stiffness="{a.bend_stiffness:.6g}" damping="{a.bend_damping:.6g}"/>')
-        w(f'{ind}<joint name="twist_{k}" type="hinge" axis="0 0 1" stiffness="{a.torsion_stiffness:.6g}" damping="{a.torsion_damping:.6g}"/>')
+        w(f'{ind}<joint name="bend_x_{k}" type="hinge" axis="1 0 0" stiffness="{a.bend_stiffness:.6g}"'
+          f' damping="{a.bend_damping:.6g}"/>')
+        w(f'{ind}<joint name="bend_y_{k}" type="hinge" axis="0 1 0" stiffness="{a.bend_stiffness:.6g}"'
+          f' damping="{a.bend_damping:.6g}"/>')
+        w(f'{ind}<joint name="twist_{k}" type="hinge" axis="0 0 1" stiffness="{a.torsion_stiffness:.6g}"'
+          f' damping="{a.torsion_damping:.6g}"/>')
         if k <= a.n_creep_modules:  # viscoelastic creep hinges in series with the bending hinges
             kc = a.bend_stiffness / a.creep_fraction
             for c, axis in (("x", "1 0 0"), ("y", "0 1 0")):
                 w(f'{ind}<joint name="creep_{c}_{k}" type="hinge" axis="{axis}" stiffness="{kc:.6g}"'
                   f' damping="{kc * a.creep_tau_s:.6g}" armature="{a.creep_armature:.6g}"/>')
         w(ind + inertial(a.module_mass, (0, 0, -L / 2), (1.6 * R, 1.6 * R, L)))
-        w(f'{ind}<geom type="cylinder" pos="{_f(0, 0, -L / 2)}" size="{_f(R * 0.92, L / 2 * 0.96)}" material="origami"/>')
+        w(f'{ind}<geom type="cylinder" pos="{_f(0, 0, -L / 2)}" size="{_f(R * 0.92, L / 2 * 0.96)}"'
+          ' material="origami"/>')
         for j, ang in enumerate(g.angles_deg):
             t = math.radians(ang)
             w(f'{ind}<site name="gauge_{k}_{j}" type="box" pos="{_f(R * math.cos(t), R * math.sin(t), -L / 2)}"'
@@ -169,7 +175,8 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     w(f'{ind}<geom type="box" pos="{_f(0, 0, -gl * 0.3)}" size="{_f(0.018, 0.014, gl * 0.3)}" material="dark"/>')
     w(f'{ind}<geom type="box" pos="{_f(0, 0.014, -gl * 0.8)}" size="{_f(0.01, 0.003, gl * 0.2)}" material="dark"/>')
     mk = len(markers) - 1
-    w(f'{ind}<site name="marker_{mk}" type="sphere" pos="{_f(0.019 * math.cos(markers[-1][2]), 0.019 * math.sin(markers[-1][2]), -gl * 0.3)}"'
+    w(f'{ind}<site name="marker_{mk}" type="sphere"'
+      f' pos="{_f(0.019 * math.cos(markers[-1][2]), 0.019 * math.sin(markers[-1][2]), -gl * 0.3)}"'
       f' size="{cam.marker_radius:.6g}" material="marker"/>')
     w(f'{ind}<body name="jaw" pos="{_f(0, -0.014 - a.jaw_travel, -gl * 0.8)}">')
     w(f'{ind}  <joint name="jaw" type="slide" axis="0 1 0" range="0 {a.jaw_travel * 1.05:.6g}" damping="0.5"/>')
@@ -179,8 +186,10 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
     # compliant grasp + container + payload
     w(f'{ind}<body name="grasp" pos="{_f(0, 0, -gl)}">')
     i2 = ind + "  "
-    w(f'{i2}<joint name="grasp_pitch" type="hinge" axis="0 1 0" stiffness="{a.grasp_pitch_stiffness:.6g}" damping="{a.grasp_damping:.6g}"/>')
-    w(f'{i2}<joint name="grasp_roll" type="hinge" axis="1 0 0" stiffness="{a.grasp_roll_stiffness:.6g}" damping="{a.grasp_damping:.6g}"/>')
+    w(f'{i2}<joint name="grasp_pitch" type="hinge" axis="0 1 0" stiffness="{a.grasp_pitch_stiffness:.6g}"'
+      f' damping="{a.grasp_damping:.6g}"/>')
+    w(f'{i2}<joint name="grasp_roll" type="hinge" axis="1 0 0" stiffness="{a.grasp_roll_stiffness:.6g}"'
+      f' damping="{a.grasp_damping:.6g}"/>')
     w(f'{i2}<body name="container" pos="{_f(0, 0, -a.grasp_drop)}">')
     i3 = i2 + "  "
     if container == "bar":
@@ -223,10 +232,13 @@ def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> st
                   f'<joint joint="creep_{c}_{k}" coef="1"/></fixed>')
     w('  </tendon>')
     w('  <actuator>')
-    w(f'    <position name="shake" joint="shake" kp="{a.shake_kp:.6g}" forcerange="{_f(-a.shake_torque, a.shake_torque)}" ctrlrange="-1.2 1.2"/>')
+    w(f'    <position name="shake" joint="shake" kp="{a.shake_kp:.6g}"'
+      f' forcerange="{_f(-a.shake_torque, a.shake_torque)}" ctrlrange="-1.2 1.2"/>')
     for side in ("left", "right"):
-        w(f'    <position name="bend_{side}" tendon="kevlar_{side}" kp="{a.tendon_kp:.6g}" forcerange="{_f(-a.tendon_force, 0)}" ctrlrange="0 1"/>')
-    w(f'    <position name="gripper" joint="jaw" kp="{a.jaw_kp:.6g}" dampratio="1" ctrlrange="0 {a.jaw_travel * 1.05:.6g}"/>')
+        w(f'    <position name="bend_{side}" tendon="kevlar_{side}" kp="{a.tendon_kp:.6g}"'
+          f' forcerange="{_f(-a.tendon_force, 0)}" ctrlrange="0 1"/>')
+    w(f'    <position name="gripper" joint="jaw" kp="{a.jaw_kp:.6g}" dampratio="1"'
+      f' ctrlrange="0 {a.jaw_travel * 1.05:.6g}"/>')
     w('  </actuator>')
     w('  <sensor>')
     for i in range(a.n_modules):
@@ -312,14 +324,29 @@ class RigModel:
         self.gauge_qpos_map = _sensor_qpos_map(m, self.layout.joints)
 
     def gauge_coordinates(self, qpos: np.ndarray) -> np.ndarray:
-        """(..., 3 n_modules) bend_x, bend_y, twist of each module (what the gauges see: the
-        total bending, elastic + creep hinge) from (..., nq) joint positions; the same values
+        """The gauge coordinates of joint positions: bend_x, bend_y, twist of each module.
+
+        That is what the gauges see: the total bending, elastic + creep hinge; the same values
         as the sensors layout.joints, but at any (interpolated) state.
+
+        Args:
+            qpos: (..., nq) joint positions.
+
+        Returns:
+            (..., 3 n_modules) gauge coordinates [rad].
         """
         return qpos @ self.gauge_qpos_map.T
 
     # ------------------------------------------------------------------ servo -> ctrl
     def load_object(self, m: mujoco.MjModel, payload_kg: float, payload_pos, holding: bool = True):
+        """Put the container (+ payload) mass into a model of this rig, in place.
+
+        Args:
+            m: a model of this rig (e.g. a trial model).
+            payload_kg: payload mass [kg].
+            payload_pos: payload centre (x, y, z) in the container frame [m].
+            holding: False: no payload, and the container gravity-compensated (set down).
+        """
         _load_object(self, m, payload_kg, payload_pos, holding)
 
     def ctrl_from_servo(self, shake, bend_left, bend_right, gripper):
@@ -427,8 +454,9 @@ def set_holding_masses(rig: RigModel, m: mujoco.MjModel, holding: bool, spec: Tr
 
 
 def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
-    """(n, nq) matrix G with sensordata[sensors] = G @ qpos for jointpos sensors and tendonpos
-    sensors of fixed tendons (linear in qpos).
+    """The (n, nq) matrix G with sensordata[sensors] = G @ qpos.
+
+    For jointpos sensors and tendonpos sensors of fixed tendons (linear in qpos).
     """
     ids = range(sensors.start, sensors.stop)
     g = np.zeros((len(ids), m.nq))
@@ -448,7 +476,23 @@ def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
 
 def static_equilibrium(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0=None,
                        iters: int = 60, tol: float = 1e-9, max_step: float = 0.1) -> np.ndarray:
-    """qpos at rest (qvel = 0, qacc = 0) under gravity and the given controls (Newton's method)."""
+    """Joint positions at rest (qvel = 0, qacc = 0) under gravity and the controls (Newton's method).
+
+    Args:
+        m: the model (hinge and slide joints only: nq == nv).
+        d: scratch data of m; its qpos, qvel, ctrl (and act) are overwritten.
+        ctrl: the actuator controls (nu,).
+        qpos0: the starting point (default m.qpos0).
+        iters: Newton iterations at most.
+        tol: convergence threshold on max |qacc|.
+        max_step: largest joint change of one iteration (damped Newton) [rad or m].
+
+    Returns:
+        The rest qpos (nq,).
+
+    Raises:
+        RuntimeError: if it has not converged after ``iters`` iterations.
+    """
     nv = m.nv
     assert m.nq == nv, "only hinge/slide joints are expected"
     q = np.array(m.qpos0 if qpos0 is None else qpos0, float)
@@ -482,7 +526,18 @@ def static_equilibrium(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0=None,
 
 
 def equilibrium_jacobian(m: mujoco.MjModel, d: mujoco.MjData, ctrl, q, eps: float = 1e-6) -> np.ndarray:
-    """d qacc / d qpos at q (qvel = 0), by forward differences (as in static_equilibrium)."""
+    """The Jacobian d qacc / d qpos at q (qvel = 0), by forward differences (as static_equilibrium).
+
+    Args:
+        m: the model.
+        d: scratch data of m; its qpos, qvel and ctrl are overwritten.
+        ctrl: the actuator controls (nu,).
+        q: the joint positions (nq,).
+        eps: the finite-difference step.
+
+    Returns:
+        The (nv, nv) Jacobian.
+    """
     nv = m.nv
     d.ctrl[:] = ctrl
     d.qvel[:] = 0
@@ -503,9 +558,26 @@ def equilibrium_jacobian(m: mujoco.MjModel, d: mujoco.MjData, ctrl, q, eps: floa
 
 def static_equilibrium_chord(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0, jac,
                              iters: int = 40, tol: float = 1e-9) -> np.ndarray:
-    """Rest qpos near qpos0 by the chord method: Newton steps with a fixed Jacobian ``jac``
-    (of a nearby model, e.g. the nominal rig's), one mj_forward per step. Falls back to the full
-    Newton solve (static_equilibrium) if it does not converge.
+    """Rest qpos near qpos0 by the chord method: Newton steps with a fixed Jacobian ``jac``.
+
+    One mj_forward per step. Falls back to the full Newton solve (static_equilibrium) if it does
+    not converge.
+
+    Args:
+        m: the model.
+        d: scratch data of m; its qpos, qvel and ctrl are overwritten.
+        ctrl: the actuator controls (nu,).
+        qpos0: the starting point, e.g. the nominal rig's rest pose.
+        jac: the (nv, nv) Jacobian of a nearby model (equilibrium_jacobian), e.g. the nominal
+            rig's at qpos0.
+        iters: chord steps at most.
+        tol: convergence threshold on max |qacc|.
+
+    Returns:
+        The rest qpos (nq,).
+
+    Raises:
+        RuntimeError: if the fallback Newton solve does not converge either.
     """
     q = np.array(qpos0, float)
     d.ctrl[:] = ctrl

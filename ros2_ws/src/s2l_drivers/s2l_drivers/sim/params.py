@@ -108,6 +108,14 @@ class ArmParams:
     creep_armature: float = 8.0e-3
 
     def validate(self) -> None:
+        """Check the range of every arm parameter.
+
+        Raises:
+            SimParamError: n_modules is not an integer in 1..8 or creep_modules not one >= -1,
+                a size, mass, stiffness, gain, speed, force, inertia or time constant is not
+                finite and > 0, or a damping, drag_rate, grasp_drop, tendon_slack or
+                creep_fraction is not finite and >= 0.
+        """
         _check(isinstance(self.n_modules, int) and 1 <= self.n_modules <= 8,
                f"arm.n_modules must be an integer in 1..8, got {self.n_modules!r}")
         _check(isinstance(self.creep_modules, int) and self.creep_modules >= -1,
@@ -129,9 +137,10 @@ class ArmParams:
 
     @property
     def shake_back_emf_damping(self) -> float:
-        """The shake motor's back-EMF as viscous damping of the shaft [N*m*s/rad]: at the
-        no-load speed the stalled drive's torque is spent on it (stall torque / no-load speed).
-        It acts whatever the drive does (the drive's torque limit clips the P term only), and it
+        """The shake motor's back-EMF as viscous damping of the shaft [N*m*s/rad].
+
+        At the no-load speed the stalled drive's torque is spent on it (stall torque / no-load
+        speed). It acts whatever the drive does (the drive's torque limit clips the P term only), and it
         is joint damping, which the Euler integrator treats implicitly (no explicit servo
         velocity gain: that one chattered at 500 Hz on the servo's small effective inertia).
         """
@@ -161,6 +170,12 @@ class ContainerParams:
     payload_radius: float = 0.008       #: payload modelled as a sphere of this radius [m]
 
     def validate(self) -> None:
+        """Check the container geometry and masses.
+
+        Raises:
+            SimParamError: a mass or length is not finite and > 0, the cross radii are not
+                near < outer <= arm length, or bar_cells is not an odd integer >= 3.
+        """
         for name in ("cross_mass", "cross_arm_length", "cross_outer_radius", "cross_near_radius",
                      "bar_mass", "bar_cell_pitch", "payload_radius"):
             v = getattr(self, name)
@@ -172,10 +187,12 @@ class ContainerParams:
 
     @property
     def bar_half_cells(self) -> int:
+        """Cells on either side of the bar's centre cell (4 for 9 cells: cells -4..+4)."""
         return self.bar_cells // 2
 
     @property
     def bar_length(self) -> float:
+        """Length of the bar [m]: bar_cells * bar_cell_pitch."""
         return self.bar_cells * self.bar_cell_pitch
 
 
@@ -198,6 +215,12 @@ class GaugeParams:
     noise_v: float = 0.004              #: white noise (std) per sample [V]
 
     def validate(self) -> None:
+        """Check the gauge and acquisition parameters.
+
+        Raises:
+            SimParamError: rate_hz is not > 0, angles_deg is empty, range_v is not > 0, bits is
+                not in 2..24, or a spread, the noise or nonlin_ref is negative.
+        """
         _check(self.rate_hz > 0, f"gauges.rate_hz must be > 0, got {self.rate_hz!r}")
         _check(len(self.angles_deg) >= 1, "gauges.angles_deg must not be empty")
         _check(self.range_v > 0 and 2 <= int(self.bits) <= 24,
@@ -221,6 +244,12 @@ class CameraParams:
     pixel_noise_px: float = 0.25        #: tracker jitter per coordinate (std) [px]
 
     def validate(self) -> None:
+        """Check the camera parameters.
+
+        Raises:
+            SimParamError: rate_hz, width or height is not > 0, fovy_deg is not in (0, 170),
+                n_markers is not an integer >= 1, or pixel_noise_px is negative.
+        """
         _check(self.rate_hz > 0 and self.width > 0 and self.height > 0,
                "camera: rate_hz, width and height must be > 0")
         _check(0 < self.fovy_deg < 170, "camera.fovy_deg must be in (0, 170)")
@@ -254,6 +283,14 @@ class TimingParams:
     lift_s: float = 0.4
 
     def validate(self) -> None:
+        """Check the trial timing.
+
+        Raises:
+            SimParamError: timestep is not > 0, physics_dt is not a whole number (>= 1) of
+                timesteps, rest_s or window_delay_s is negative, impulse_s or window_s is not
+                > 0, the ringdown does not cover the window, impulse_out_fraction is not in
+                (0, 1), load_age_s is negative or lift_s is not in 0..load_age_s.
+        """
         _check(self.timestep > 0, "timing.timestep must be > 0")
         r = self.physics_dt / self.timestep if self.physics_dt > 0 else 0.0
         _check(r >= 1 - 1e-9 and abs(r - round(r)) < 1e-6,
@@ -270,8 +307,17 @@ class TimingParams:
                f"timing.lift_s must be in 0..load_age_s ({self.load_age_s}), got {self.lift_s!r}")
 
     def lift_support(self, steps_since_grasp):
-        """Share of the container's weight the table still carries, steps_since_grasp after the
-        grasp (LIFT_STAGES equal steps down to 0 over lift_s; the same in batch and live).
+        """Share of the container's weight the table still carries, some samples after the grasp.
+
+        The share falls in LIFT_STAGES equal steps down to 0 over lift_s; the same in batch and
+        live.
+
+        Args:
+            steps_since_grasp: gauge samples (timesteps) since the grasp, a number or an array.
+
+        Returns:
+            The share in [0, 1], shaped like ``steps_since_grasp``: 1 - (k + 1) / LIFT_STAGES in
+            lift stage k (k = 0 at the grasp), 0 once the lift is over.
         """
         import numpy as np
         n = max(1, int(round(self.lift_s / self.timestep)))
@@ -285,10 +331,12 @@ class TimingParams:
 
     @property
     def trial_s(self) -> float:
+        """Length of one trial [s]: rest + impulse + ringdown + tail."""
         return self.rest_s + self.impulse_s + self.ringdown_s + self.tail_s
 
     @property
     def nstep(self) -> int:
+        """Gauge samples in one trial (trial_s / timestep)."""
         return int(round(self.trial_s / self.timestep))
 
 
@@ -338,6 +386,11 @@ class VariabilityParams:
     load_age_jitter_s: float = 0.15         #: std of timing.load_age_s (grasp-to-shake time) [s]
 
     def validate(self) -> None:
+        """Check that every variability parameter is finite and >= 0.
+
+        Raises:
+            SimParamError: naming the first one that is not.
+        """
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             _check(math.isfinite(v) and v >= 0, f"variability.{f.name} must be >= 0, got {v!r}")
@@ -386,6 +439,15 @@ class SimParams:
         return p
 
     def validate(self) -> SimParams:
+        """Check the whole parameter set, section by section.
+
+        Returns:
+            The parameter set itself, so that ``p = SimParams(...).validate()`` works.
+
+        Raises:
+            SimParamError: for an unknown arm variant, a parameter out of its range (the
+                sections' validate) or a gauges.rate_hz other than 1 / timing.timestep.
+        """
         _check(self.arm_variant in ARM_VARIANTS,
                f"unknown arm variant {self.arm_variant!r}; expected one of {ARM_VARIANTS}")
         self.arm.validate()
@@ -400,10 +462,25 @@ class SimParams:
 
     # ---------------------------------------------------------------- (de)serialisation
     def to_dict(self) -> dict[str, Any]:
+        """The parameter set as nested dicts ({section: {field: value}}), the inverse of from_dict."""
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SimParams:
+        """A parameter set from nested dicts such as to_dict's or a parameter YAML file's.
+
+        Args:
+            d: {section: {field: value}} for the sections (arm, container, gauges, camera,
+                timing, variability) and {field: value} for the top-level fields (arm_variant,
+                epoch_ns, ...). A field not given keeps its dataclass default (not the calibrated
+                one); lists become tuples.
+
+        Returns:
+            The parameter set (not validated).
+
+        Raises:
+            SimParamError: for a field that no section or SimParams has.
+        """
         d = dict(d)
         sub = {"arm": ArmParams, "container": ContainerParams, "gauges": GaugeParams,
                "camera": CameraParams, "timing": TimingParams, "variability": VariabilityParams}
@@ -421,10 +498,12 @@ class SimParams:
         return cls(**kw)
 
     def copy(self) -> SimParams:
+        """An independent deep copy (through to_dict and from_dict)."""
         return SimParams.from_dict(self.to_dict())
 
     @property
     def n_gauges(self) -> int:
+        """Gauge channels of the arm: n_modules times the gauges per module."""
         return self.arm.n_modules * len(self.gauges.angles_deg)
 
     def gauge_channel_names(self) -> list[str]:
@@ -434,12 +513,15 @@ class SimParams:
                 for j in range(len(self.gauges.angles_deg))]
 
     def marker_ids(self) -> list[str]:
+        """Marker ids ``m00``, ``m01``, ... of the camera's n_markers markers."""
         return [f"m{j:02d}" for j in range(self.camera.n_markers)]
 
 
 def calibrated_file():
-    """The calibrated default parameter file: share/s2l_drivers/config/sim_calibrated.yaml when
-    installed, else the source tree's config/sim_calibrated.yaml.
+    """The path of the calibrated default parameter file, sim_calibrated.yaml.
+
+    That is share/s2l_drivers/config/sim_calibrated.yaml when installed, else the source tree's
+    config/sim_calibrated.yaml.
     """
     import pathlib
     source_root = pathlib.Path(__file__).resolve().parents[2]
@@ -492,6 +574,24 @@ class TrialSpec:
     @staticmethod
     def make(container: str, payload_mass_g: float, label: Any, grasp_cell: float = 0.0,
              radius: str = "outer", params: SimParams | None = None) -> TrialSpec:
+        """A validated trial spec, its bar label normalised.
+
+        Args:
+            container: "cross" or "bar".
+            payload_mass_g: payload mass [g], 0..1000.
+            label: cross: "coor1".."coor4"; bar: the offset o in cells, as "+3", "3", 3 or 3.0
+                (normalised by format_bar_label).
+            grasp_cell: bar only: where the gripper closes, in cells from the bar's centre.
+            radius: cross only: "outer" or "near".
+            params: the rig whose bar the cells must lie on (default: ContainerParams()).
+
+        Returns:
+            The spec.
+
+        Raises:
+            SimParamError: for an unknown container, label or radius, a mass out of range, or
+                a grasp or payload cell off the bar.
+        """
         _check(container in CONTAINERS,
                f"unknown container {container!r}; expected one of {CONTAINERS}")
         if container == "bar":
@@ -501,6 +601,16 @@ class TrialSpec:
         return spec
 
     def validate(self, params: SimParams | None = None) -> None:
+        """Check the spec against a rig's containers.
+
+        Args:
+            params: the rig whose bar the grasp and payload cells must lie on (default:
+                ContainerParams()).
+
+        Raises:
+            SimParamError: for an unknown container, label or radius, a mass outside 0..1000 g,
+                a grasp_cell on the cross, or a grasp or payload cell off the bar.
+        """
         cp = params.container if params is not None else ContainerParams()
         _check(self.container in CONTAINERS,
                f"unknown container {self.container!r}; expected one of {CONTAINERS}")
@@ -530,6 +640,7 @@ class TrialSpec:
 
     @property
     def payload_cell(self) -> float:
+        """Bar: the payload's cell from the bar's centre (grasp_cell + o). Cross: NaN."""
         return self.grasp_cell + self.offset
 
     def payload_position(self, cp: ContainerParams) -> tuple[float, float]:
@@ -553,5 +664,16 @@ def format_bar_label(o: Any) -> str:
 
 
 def parse_bar_label(label: str) -> int:
+    """The offset o of a bar label.
+
+    Args:
+        label: the offset in any form format_bar_label accepts ("+3", "3", 3, 3.0).
+
+    Returns:
+        o in cells.
+
+    Raises:
+        SimParamError: if label is not a whole number.
+    """
     s = format_bar_label(label)
     return int(s)

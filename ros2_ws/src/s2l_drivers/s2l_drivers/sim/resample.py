@@ -40,8 +40,10 @@ def hermite(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray, v1: np.ndarray, h: f
     """Cubic Hermite interpolation between two states h seconds apart.
 
     Args:
-        p0, v0: positions and velocities at the start of the step, (..., k).
-        p1, v1: positions and velocities at its end, (..., k).
+        p0: positions at the start of the step, (..., k).
+        v0: velocities at the start of the step, (..., k).
+        p1: positions at its end, (..., k).
+        v1: velocities at its end, (..., k).
         h: the step [s].
         u: fraction of the step, broadcast against the leading axes (..., 1) or scalar.
 

@@ -72,7 +72,19 @@ class GaugeModel:
 
     def volts(self, strain: np.ndarray, t: np.ndarray, trial_offset: np.ndarray,
               drift: np.ndarray, gain_factor: np.ndarray, noise: np.ndarray) -> np.ndarray:
-        """strain (T, nch), t (T,) [s] -> quantised volts (T, nch) float32."""
+        """The NI 9205's quantised volts of a strain-proxy signal.
+
+        Args:
+            strain: (T, nch) strain proxy (strain()).
+            t: (T,) time of each sample [s], counted from the grasp (the drift's clock).
+            trial_offset: (nch,) the trial's offset per channel [V].
+            drift: (nch,) the trial's drift rate per channel [V/s].
+            gain_factor: (nch,) the trial's gain multiplier per channel.
+            noise: (T, nch) white noise [V], or 0.
+
+        Returns:
+            (T, nch) float32 volts, clipped to the input range and quantised (quantise()).
+        """
         g = self.p.gauges
         e = strain
         v = self.bias + self.gain * gain_factor * (e + g.nonlinearity * e * e / g.nonlin_ref)
@@ -97,7 +109,15 @@ class PinholeCamera:
         self.cx, self.cy = self.width / 2.0, self.height / 2.0
 
     def project(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """pts (..., 3) world [m] -> (uv (..., 2) [px], in_front (...,) bool)."""
+        """Project world points to pixels.
+
+        Args:
+            pts: (..., 3) points in the world [m].
+
+        Returns:
+            (uv, in_front): (..., 2) pixel coordinates [px] (x right, y down, origin top-left)
+            and a (...,) bool mask of the points in front of the camera.
+        """
         pc = (pts - self.pos) @ self.R
         depth = -pc[..., 2]
         ok = depth > 1e-6
@@ -107,6 +127,15 @@ class PinholeCamera:
         return np.stack([u, v], axis=-1), ok
 
     def visible(self, uv: np.ndarray, in_front: np.ndarray) -> np.ndarray:
+        """Which projected points the camera sees.
+
+        Args:
+            uv: (..., 2) pixel coordinates [px] (project()).
+            in_front: (...,) bool, project()'s in-front mask.
+
+        Returns:
+            (...,) bool: in front of the camera and inside the image.
+        """
         return (in_front & (uv[..., 0] >= 0) & (uv[..., 0] < self.width)
                 & (uv[..., 1] >= 0) & (uv[..., 1] < self.height))
 
@@ -150,6 +179,7 @@ class Renderer:
         return self._r.render()
 
     def close(self) -> None:
+        """Free the GL renderer; closing it again does nothing."""
         r, self._r = getattr(self, "_r", None), None
         if r is not None:
             r.close()

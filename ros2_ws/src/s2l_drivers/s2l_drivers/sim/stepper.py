@@ -20,16 +20,18 @@ Servo commands are angles [rad]; each hobby servo slews toward its command at it
 (the JointState reports the servo angle). Closing the gripper beyond 90 % of its closed angle
 grasps the container at ``grasp_cell`` (the bar's cell under the gripper; o = payload cell -
 grasp cell); opening it below that sets the container down (its weight is then carried by the
-table: the arm no longer carries its weight). The set-down bar stays where it was released (on a support
-under the unloaded arm's gripper): when the gripper closes again, ``grasp_cell`` moves by the gripper's sideways displacement since the
-release (the world x of the grasp point, e.g. from bending the arm with a side servo), snapped to
-whole cells (the bar has a grasp adapter per cell) and clamped to the bar. ``side_servo_table()``
-tabulates the side-servo angle that displaces the gripper by n cells.
+table: the arm no longer carries its weight). The set-down bar stays where it was released (on a
+support under the unloaded arm's gripper): when the gripper closes again, ``grasp_cell`` moves by
+the gripper's sideways displacement since the release (the world x of the grasp point, e.g. from
+bending the arm with a side servo), snapped to whole cells (the bar has a grasp adapter per cell)
+and clamped to the bar. ``side_servo_table()`` tabulates the side-servo angle that displaces the
+gripper by n cells.
 (Simplification: the released container stays attached to the gripper in the MuJoCo model,
 gravity-compensated, so it moves with the arm on rendered images while it is "set down".)
-Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as the batch trials,
-and uses all of it as a batch trial does: the shake servo's throw is scaled by the draw's impulse_gain, and the
-grasp adds the draw's residual sway dq0/dv0 (a batch trial starts at its grasp too: batch.py).
+Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as
+the batch trials, and uses all of it as a batch trial does: the shake servo's throw is scaled by
+the draw's impulse_gain, and the grasp adds the draw's residual sway dq0/dv0 (a batch trial starts
+at its grasp too: batch.py).
 One sample = 1 ms = one gauge sample; the physics steps every 2 ms (timing.physics_dt) on the global
 sample grid and the samples in between are interpolated as in batch.py; the camera samples the
 global 30 Hz grid.
@@ -55,6 +57,8 @@ import mujoco
 
 @dataclass
 class CameraFrame:
+    """One camera frame of the live rig: the projected markers (MarkerFrame content), an image."""
+
     frame_index: int
     sample_index: int       # exposure at this sample (stamp = epoch + sample * dt)
     stamp_ns: int
@@ -65,6 +69,8 @@ class CameraFrame:
 
 @dataclass
 class StepOutput:
+    """What RigSim.step returns: the steps' gauge samples and camera frames, the servo angles."""
+
     first_sample_index: int
     gauges: np.ndarray      # (n, n_gauges) float32 [V]
     frames: list = field(default_factory=list)   # CameraFrame
@@ -73,20 +79,32 @@ class StepOutput:
 
 @dataclass
 class ImpulseEvents:
+    """Samples of a shake's trial events (RigSim.start_impulse): SHAKE_START, SHAKE_END, WINDOW_END."""
+
     shake_start_sample: int
     shake_end_sample: int
     window_end_sample: int
 
 
 class RigSim:
-    """The simulated rig advanced step by step (1 ms), with servos, gauges and the camera."""
+    """The simulated rig advanced step by step (1 ms), with servos, gauges and the camera.
+
+    It starts at rest, the gripper open and the container set down under the straight arm.
+
+    Args:
+        params: the rig (default: the bending arm's calibrated defaults).
+        container: "cross" or "bar".
+        seed: seeds each grasp's variability (trial draws of (seed, 10000 + grasp count)) and
+            the sensor noise.
+        noise: False: nominal draws at every grasp and noise-free sensors.
+        spec: the container's initial contents (default: empty, at "coor1" or o = 0).
+        render_samples: multisample anti-aliasing of render(); 0 (off) renders ~4x faster
+            in software GL (llvmpipe) than the MJCF's default 4, with the same marker centroids
+            (bench/bench_drivers.py: 0.71 px median error either way).
+    """
 
     def __init__(self, params: SimParams | None = None, container: str = "bar", seed: int = 0,
                  noise: bool = True, spec: TrialSpec | None = None, render_samples: int = 0):
-        """render_samples: multisample anti-aliasing of render(); 0 (off) renders ~4x faster
-        in software GL (llvmpipe) than the MJCF's default 4, with the same marker centroids
-        (bench/bench_drivers.py: 0.71 px median error either way).
-        """
         self.params = (params or SimParams.default("bending")).validate()
         p = self.params
         self.container = container
@@ -177,10 +195,12 @@ class RigSim:
 
     @property
     def stamp_ns(self) -> int:
+        """Sim-clock stamp of the current sample [ns since the Unix epoch]."""
         return self.params.epoch_ns + self.sample * self.dt_ns
 
     @property
     def time_s(self) -> float:
+        """Sim time of the current sample [s] (sample 0 at 0)."""
         return self.sample * self.dt
 
     # ------------------------------------------------------------------ grasp logic
@@ -240,10 +260,11 @@ class RigSim:
         self._release_x = self._unloaded_grasp_x()
 
     def _unloaded_grasp_x(self) -> float:
-        """Grasp-point x of the arm at rest without the container's weight, at the current servo
-        angles: setting the bar down means lowering it onto a support that takes its weight
-        before the fingers open, so the bar lies where the unloaded arm's gripper is (not where
-        the loaded, leaning arm had it).
+        """Grasp-point x of the arm at rest without the container's weight, at the current servos.
+
+        Setting the bar down means lowering it onto a support that takes its weight before the
+        fingers open, so the bar lies where the unloaded arm's gripper is (not where the loaded,
+        leaning arm had it).
         """
         d = mujoco.MjData(self.m)
         q = static_equilibrium(self.m, d, self._ctrl(), self.d.qpos.copy())
@@ -323,9 +344,10 @@ class RigSim:
         self._g1 = self._gauge_state()
 
     def _data_at(self, u: float) -> mujoco.MjData:
-        """The rig's data at the fraction u of the physics step in progress: the live data itself
-        when that step is complete (u >= 1) or none was taken, else a scratch copy at the
-        interpolated joint state.
+        """The rig's data at the fraction u of the physics step in progress.
+
+        That is the live data itself when that step is complete (u >= 1) or none was taken, else
+        a scratch copy at the interpolated joint state.
         """
         if self._q0 is None or u >= 1.0:
             return self.d
@@ -347,8 +369,9 @@ class RigSim:
         return g @ self.d.qpos, g @ self.d.qvel
 
     def _marker_points_after(self) -> np.ndarray:
-        """Marker positions at the state after the current physics step (computed on demand:
-        MuJoCo's sensors of a step are those of the state it starts from).
+        """Marker positions at the state after the current physics step.
+
+        Computed on demand: MuJoCo's sensors of a step are those of the state it starts from.
         """
         if self._mk1 is None:
             mujoco.mj_fwdPosition(self.m, self.d)
@@ -383,6 +406,7 @@ class RigSim:
 
     # ------------------------------------------------------------------ readouts
     def servo_positions(self) -> dict:
+        """The servo angles now [rad] by name: shake, bend_left, bend_right, gripper."""
         return dict(zip(SERVO_NAMES, (float(x) for x in self.servo)))
 
     def truth(self) -> dict:
@@ -405,8 +429,18 @@ class RigSim:
         }
 
     def render(self, width: int | None = None, height: int | None = None) -> np.ndarray:
-        """RGB image of the tracker camera at the current sample (raises
-        sensors.RenderUnavailable without EGL/OSMesa).
+        """RGB image of the tracker camera at the current sample.
+
+        Args:
+            width: image width [px] (default: the camera's).
+            height: image height [px] (default: the camera's). The renderer is made at the first
+                render, so only the first call's size counts.
+
+        Returns:
+            (height, width, 3) uint8 RGB.
+
+        Raises:
+            sensors.RenderUnavailable: without EGL/OSMesa.
         """
         return self._render_data(self._data_at(self._now_u()), width, height)
 
@@ -419,6 +453,7 @@ class RigSim:
         return self._renderer.render(d)
 
     def close(self) -> None:
+        """Free the renderer, if rendering made one (a later render makes a new one)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -426,9 +461,19 @@ class RigSim:
 
 # ------------------------------------------------------------------------------ regrasp table
 def rendered_shake_clip(seconds: float = 2.0) -> list:
-    """Rendered camera frames (with their projected marker truth) of the camera arm holding the
-    cross with 100 g at coor1: grasp, then the fixed shake. For checking the tracker on real
-    renderings (tests, benchmark); needs offscreen rendering.
+    """Rendered camera frames of the camera arm shaking the cross with 100 g at coor1.
+
+    Grasp, then the fixed shake; each frame carries its projected marker truth. For checking
+    the tracker on real renderings (tests, benchmark); needs offscreen rendering.
+
+    Args:
+        seconds: length of the rendered clip from the start of the shake [s].
+
+    Returns:
+        The CameraFrames, their images set.
+
+    Raises:
+        sensors.RenderUnavailable: without EGL/OSMesa.
     """
     sim = RigSim(SimParams.default("camera"), "cross", seed=0, noise=False)
     sim.set_object(100, "coor1")
@@ -444,15 +489,28 @@ def rendered_shake_clip(seconds: float = 2.0) -> list:
 
 def side_servo_table(params: SimParams | None = None, container: str = "bar",
                      cells=range(-4, 5), max_angle: float = math.pi / 2, tol_m: float = 2e-4) -> dict:
-    """Side-servo angle that displaces the gripper (grasp point) by n bar cells, for the rig as
-    the live sim builds it (rig seed build asymmetries included), container set down; the arm's
-    elastic response (creep hinges held: the reposition is much faster than the creep).
+    """Side-servo angle that displaces the gripper (grasp point) by n bar cells.
 
-    n < 0 moves the gripper toward -x (bend_left pulls the left tendon), n > 0 toward +x
+    For the rig as the live sim builds it (rig seed build asymmetries included), container set
+    down; the arm's elastic response (creep hinges held: the reposition is much faster than the
+    creep). n < 0 moves the gripper toward -x (bend_left pulls the left tendon), n > 0 toward +x
     (bend_right). Static equilibrium, the other side servo at 0, shake at 0, gripper open.
-    Returns {n: {"servo": name or None, "angle": rad or None, "x_m": reached displacement}};
-    angle None means the displacement is beyond max_angle (the servo map's limit), or beyond the
-    last rest pose the long-term (crept) arm has under the pull (then x_m is None too).
+
+    Args:
+        params: the rig (default: the bending arm's calibrated defaults).
+        container: the container the rig holds.
+        cells: the displacements n to tabulate [cells].
+        max_angle: the side servos' limit [rad] (the servo map's max_angle).
+        tol_m: how close a found angle must bring the gripper to n cells [m] (at least 1 mm is
+            accepted).
+
+    Returns:
+        {n: {"servo": name or None, "angle": rad or None, "x_m": reached displacement [m]}};
+        angle None means the displacement is beyond max_angle, or beyond the last rest pose the
+        long-term (crept) arm has under the pull (then x_m is None too).
+
+    Raises:
+        SimParamError: if the search does not reach a cell within that tolerance.
     """
     sim = RigSim(params, container, seed=0, noise=False)
     p = sim.params
@@ -466,8 +524,10 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
     q_rest = sim.d.qpos.copy()
 
     def dx(servo: str, angle: float) -> float:
-        """Grasp-point displacement at rest with the servo at angle; inf where the pull bends the
-        (creeping, long-term compliant) arm so far that no rest pose is found: beyond any cell.
+        """Grasp-point displacement at rest with the servo at angle.
+
+        inf where the pull bends the (creeping, long-term compliant) arm so far that no rest
+        pose is found: beyond any cell.
         """
         servos = {"shake": 0.0, "bend_left": 0.0, "bend_right": 0.0, "gripper": 0.0, servo: angle}
         try:

@@ -24,6 +24,8 @@ from .params import SimParams
 
 @dataclass
 class BuildDraws:
+    """The rig's build asymmetries (build_draws): module and grasp stiffness multipliers."""
+
     stiffness_scale: np.ndarray   # (n_modules, 3) on (bend_x, bend_y, twist)
     grasp_scale: float
 
@@ -52,6 +54,14 @@ class TrialDraws:
 
 
 def build_draws(params: SimParams) -> BuildDraws:
+    """Draw the rig's build asymmetries from ``params.rig_seed``.
+
+    Args:
+        params: the rig (its rig_seed, the build spreads and n_modules).
+
+    Returns:
+        The module and grasp stiffness multipliers, clipped to [0.5, 1.5].
+    """
     v = params.variability
     rng = np.random.default_rng(np.random.SeedSequence(params.rig_seed, spawn_key=(0,)))
     s = 1.0 + v.build_stiffness_spread * rng.standard_normal((params.arm.n_modules, 3))
@@ -60,14 +70,34 @@ def build_draws(params: SimParams) -> BuildDraws:
 
 
 def trial_rng(dataset_seed: int, index: int) -> np.random.Generator:
+    """The random generator of one trial, independent of every other trial's.
+
+    Args:
+        dataset_seed: the dataset's seed.
+        index: the trial's index in the dataset.
+
+    Returns:
+        A Generator seeded from ``SeedSequence(dataset_seed, spawn_key=(2, index))``.
+    """
     return np.random.default_rng(np.random.SeedSequence(int(dataset_seed), spawn_key=(2, int(index))))
 
 
 def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: int,
                 container: str = "bar") -> TrialDraws:
-    """Everything random about trial ``index`` of dataset ``dataset_seed`` on a rig holding
-    ``container`` (the grasp-point scatter is the container's: the bar has grasp adapters, the
-    cross has none; the same random numbers are drawn either way).
+    """Everything random about trial ``index`` of dataset ``dataset_seed``.
+
+    The grasp-point scatter is the container's: the bar has grasp adapters, the cross has none;
+    the same random numbers are drawn either way.
+
+    Args:
+        params: the rig (its variability, timing, module, gauge and marker counts).
+        build: the rig's build asymmetries (build_draws), scaled by the trial's own changes.
+        dataset_seed: the dataset's seed.
+        index: the trial's index in the dataset.
+        container: "bar" or "cross", the container the rig holds.
+
+    Returns:
+        The trial's draws, from trial_rng(dataset_seed, index) in a fixed order.
     """
     v, t = params.variability, params.timing
     n = params.arm.n_modules
