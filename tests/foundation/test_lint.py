@@ -18,6 +18,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 #: layer, window cutter, simulator). Once the tree-wide pass lands, this list becomes everything:
 #: LINTED = ("ros2_ws/src", "tests", "bench", "tools"), what tools/lint.sh checks.
 LINTED = (
+    "bench/bench_drivers.py",
+    "bench/bench_inference.py",
+    "bench/bench_offline.py",
+    "bench/bench_readout.py",
+    "bench/bench_recorder.py",
+    "bench/bench_sim.py",
+    "bench/run_all.py",
     "ros2_ws/src/s2l_common/s2l_common/__init__.py",
     "ros2_ws/src/s2l_common/s2l_common/blocks.py",
     "ros2_ws/src/s2l_common/s2l_common/contract.py",
@@ -37,6 +44,18 @@ LINTED = (
     "ros2_ws/src/s2l_drivers/s2l_drivers/servo_bus.py",
     "ros2_ws/src/s2l_drivers/s2l_drivers/servo_driver_node.py",
     "ros2_ws/src/s2l_drivers/s2l_drivers/servo_map.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/__init__.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/_gl.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/batch.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/cli.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/dataset.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/model.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/params.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/physics.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/resample.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/sensors.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/stepper.py",
+    "ros2_ws/src/s2l_drivers/s2l_drivers/sim/variability.py",
     "ros2_ws/src/s2l_drivers/s2l_drivers/track_video.py",
     "ros2_ws/src/s2l_drivers/s2l_drivers/tracker.py",
     "ros2_ws/src/s2l_inference/s2l_inference/core/__init__.py",
@@ -92,6 +111,10 @@ LINTED = (
     "tests/paper/test_judging.py",
     "tests/paper/test_report_quick.py",
     "tests/paper/test_seed_sets.py",
+    "tests/sim/test_live_matches_batch.py",
+    "tests/sim/test_resample.py",
+    "tests/sim/test_sim_data.py",
+    "tests/sim/test_sim_physics.py",
 )
 
 
