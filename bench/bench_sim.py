@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of the simulated rig (issue 4 targets).
 
-    PYTHONPATH=ros2_ws/src/s2l_drivers python bench/bench_sim.py [--trials 200]
+    python bench/bench_sim.py [--trials 200]
 
 1. batch generation of gauge + marker data with mujoco.rollout (3.3 s trials, each simulated from
    its grasp: + the lift and the ~1 s to the shake): >= 100 trials/s (issue 10, item 5)
@@ -19,10 +19,12 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "s2l_drivers"))
+for _pkg in ("s2l_drivers", "s2l_common"):   # the simulator and the labels it uses, from the source tree
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / _pkg))
 
+from s2l_common.labels import CROSS_LABELS
 from s2l_drivers.sim.batch import BatchSimulator
-from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec
+from s2l_drivers.sim.params import SimParams, TrialSpec
 from s2l_drivers.sim.sensors import rendering_available
 from s2l_drivers.sim.stepper import RigSim
 

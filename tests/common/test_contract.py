@@ -91,11 +91,8 @@ def test_no_module_defines_a_contract_fact_again():
     names = r"(SHAKE_START|SHAKE_END|WINDOW_END|ABORTED|STAMP_TOLERANCE_NS|TRIAL_EVENT_KINDS|" \
             r"EVENT_KINDS|CROSS_LABELS|BAR_LABELS)"
     pattern = re.compile(rf"^\s*(?:[A-Z_]+\s*,\s*)*{names}\s*(?:,\s*[A-Z_]+\s*)*=(?!=)", re.M)
-    # The simulator's parameter module (its own label tables) is changed elsewhere; everything
-    # else imports the contract.
     common = SRC / "s2l_common" / "s2l_common"
-    allowed = {common / "contract.py", common / "labels.py",
-               SRC / "s2l_drivers" / "s2l_drivers" / "sim" / "params.py"}
+    allowed = {common / "contract.py", common / "labels.py"}
     offenders = [f"{p.relative_to(SRC)}:{m.group(0).strip()}" for p in SRC.rglob("*.py")
                  if p not in allowed and "build" not in p.parts
                  for m in pattern.finditer(p.read_text())]

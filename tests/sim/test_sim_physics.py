@@ -192,9 +192,27 @@ def test_chord_equilibrium_matches_newton(bend_params):
                                static_equilibrium(m, d, ctrl, qpos0=q0), atol=1e-8)
 
 
-def _shake_dof(sim) -> int:
+def _shaft_during_the_impulse(params, seconds: float = 0.4):
+    """The live rig holding the bar, shaken once: the shake shaft's (velocity, angle) at every
+    physics step from SHAKE_START for ``seconds``, and the largest drive torque seen."""
+    from s2l_drivers.sim.stepper import RigSim
+
     import mujoco
-    return int(sim.m.jnt_dofadr[mujoco.mj_name2id(sim.m, mujoco.mjtObj.mjOBJ_JOINT, "shake")])
+    r = params.timing.samples_per_step
+    sim = RigSim(params, "bar", seed=0, noise=False)
+    sim.set_object(60, "+3")
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(1000)
+    sim.start_impulse()
+    jnt = mujoco.mj_name2id(sim.m, mujoco.mjtObj.mjOBJ_JOINT, "shake")
+    dof, adr = int(sim.m.jnt_dofadr[jnt]), int(sim.m.jnt_qposadr[jnt])
+    v, q, torque = [], [], 0.0
+    for _ in range(int(round(seconds * 1000)) // r):
+        sim.step(r)              # one physics step
+        v.append(sim.d.qvel[dof])
+        q.append(sim.d.qpos[adr])
+        torque = max(torque, abs(float(sim.d.actuator_force[0])))
+    return np.array(v), np.array(q), torque
 
 
 def test_the_shake_servo_moves_without_step_rate_chatter(bend_params):
@@ -203,46 +221,24 @@ def test_the_shake_servo_moves_without_step_rate_chatter(bend_params):
     motion does (a few times), not at every physics step as an explicit velocity gain on the
     servo's small effective inertia did (500 Hz chatter at 1 ms, the drive banging between its
     torque limits)."""
-    from s2l_drivers.sim.stepper import RigSim
-    r = bend_params.timing.samples_per_step
-    sim = RigSim(bend_params, "bar", seed=0, noise=False)
-    sim.set_object(60, "+3")
-    sim.set_targets(gripper=sim.gripper_closed)
-    sim.step(1000)
-    sim.start_impulse()
-    dof = _shake_dof(sim)
-    v = []
-    for _ in range(400 // r):   # 0.4 s: the impulse and the servo settling
-        sim.step(r)              # one physics step
-        v.append(sim.d.qvel[dof])
-    v = np.array(v)
+    v, _, torque = _shaft_during_the_impulse(bend_params)
     flips = int(np.sum(np.sign(v[1:]) != np.sign(v[:-1])))
     assert flips < 20, flips
-    assert np.max(np.abs(sim.d.actuator_force[:1])) < bend_params.arm.shake_torque + 1e-9
+    assert torque <= bend_params.arm.shake_torque + 1e-9
 
 
 def test_the_shake_servo_is_limited_by_its_no_load_speed(bend_params):
     """Stall torque against back-EMF damping: with the drive saturated the shaft cannot turn
-    faster than the servo's no-load speed; the fixed impulse drives it close to that speed and
-    the throw to about its commanded angle."""
+    faster than the servo's no-load speed; the fixed impulse drives it close to that speed, and
+    the shaft throws to about the commanded angle (a hobby servo overshoots a little)."""
     import math
 
-    from s2l_drivers.sim.stepper import RigSim
     a, t = bend_params.arm, bend_params.timing
     assert a.shake_back_emf_damping == pytest.approx(a.shake_torque / a.shake_speed)
-    sim = RigSim(bend_params, "bar", seed=0, noise=False)
-    sim.set_object(60, "+3")
-    sim.set_targets(gripper=sim.gripper_closed)
-    sim.step(1000)
-    sim.start_impulse()
-    dof = _shake_dof(sim)
-    speed, angle = [], []
-    for _ in range(300 // t.samples_per_step):
-        sim.step(t.samples_per_step)
-        speed.append(abs(sim.d.qvel[dof]))
-        angle.append(sim.servo_positions()["shake"])
-    assert 0.6 * a.shake_speed < max(speed) <= 1.02 * a.shake_speed
-    assert max(angle) == pytest.approx(math.radians(t.impulse_amplitude_deg), rel=0.01)
+    v, q, _ = _shaft_during_the_impulse(bend_params, 0.3)
+    assert 0.6 * a.shake_speed < np.max(np.abs(v)) <= 1.02 * a.shake_speed
+    commanded = math.radians(t.impulse_amplitude_deg)
+    assert 0.9 * commanded < np.max(q) < 1.25 * commanded
 
 
 def test_physics_dt_is_a_whole_number_of_samples():

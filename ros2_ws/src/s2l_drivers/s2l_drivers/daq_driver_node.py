@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from s2l_common.blocks import pack
+from s2l_common.contract import NS_PER_S, set_stamp
 from s2l_common.diagnostics import RateMeter, diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
@@ -86,8 +87,7 @@ class DaqDriver(Node):
                               first_sample_index=block.first_sample_index,
                               num_samples=block.data.shape[0], unit="V")
             msg.header.frame_id = self.p.frame_id
-            sec = int(block.t0)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int((block.t0 - sec) * 1e9)
+            set_stamp(msg.header.stamp, round(block.t0 * NS_PER_S))
             msg.data = pack(block.data)
             self.pub.publish(msg)
             self.rate.tick()

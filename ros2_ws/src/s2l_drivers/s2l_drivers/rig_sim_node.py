@@ -45,7 +45,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Image
 
 from s2l_common.blocks import pack
+from s2l_common.contract import set_stamp
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
+from s2l_common.labels import CROSS_LABELS
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile, topic
@@ -54,7 +56,7 @@ from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 from .maestro import MaestroEmulator, decode_errors
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
 from .sim.cli import load_params
-from .sim.params import ARM_VARIANTS, CONTAINERS, CROSS_LABELS, SimParamError, TrialSpec, format_bar_label
+from .sim.params import ARM_VARIANTS, CONTAINERS, SimParamError, TrialSpec, format_bar_label
 from .sim.sensors import RenderUnavailable, rendering_available
 from .sim.stepper import RigSim
 
@@ -89,7 +91,10 @@ PARAMS = ParamSchema(
 
 
 def stamp(ns: int) -> Time:
-    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    """A builtin_interfaces Time of ``ns`` nanoseconds (the contract's conversion)."""
+    t = Time()
+    set_stamp(t, ns)
+    return t
 
 
 class RigSimNode(Node):

@@ -6,9 +6,11 @@ import pathlib
 
 import numpy as np
 
+from s2l_common.contract import NS_PER_S, stamp_to_ns
+
 
 def _t(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+    return stamp_to_ns(stamp) / NS_PER_S
 
 
 def ringdown_figure(bag: pathlib.Path, trial_id: str, png: pathlib.Path, truth_label: str = "") -> pathlib.Path:

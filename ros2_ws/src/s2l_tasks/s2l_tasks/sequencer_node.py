@@ -23,7 +23,7 @@ from rclpy.task import Future
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from s2l_common.contract import TRIAL_EVENT_KINDS
+from s2l_common.contract import NS_PER_S, TRIAL_EVENT_KINDS, set_stamp
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.plain import flow_yaml, message_plain
@@ -46,8 +46,9 @@ PARAMS = ParamSchema(
 def _to_time_msg(t: float):
     from builtin_interfaces.msg import Time
 
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    msg = Time()
+    set_stamp(msg, round(t * NS_PER_S))
+    return msg
 
 
 class SequencerNode(Node):
@@ -207,10 +208,9 @@ class SequencerNode(Node):
         msg = JointTrajectory(joint_names=list(motion.names))
         msg.header.stamp = _to_time_msg(motion.start)
         for t, positions in zip(motion.times, motion.points):
-            sec = math.floor(t)
-            msg.points.append(JointTrajectoryPoint(
-                positions=[float(p) for p in positions],
-                time_from_start=DurationMsg(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)))
+            point = JointTrajectoryPoint(positions=[float(p) for p in positions], time_from_start=DurationMsg())
+            set_stamp(point.time_from_start, round(t * NS_PER_S))
+            msg.points.append(point)
         return msg
 
     def _publish_event(self, ev: PublishEvent) -> None:

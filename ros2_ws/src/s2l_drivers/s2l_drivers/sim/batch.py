@@ -37,7 +37,7 @@ import numpy as np
 
 from . import _gl  # noqa: F401
 from .model import RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium, static_equilibrium_chord
-from .params import SimParams, TrialSpec, _check
+from .params import SimParams, TrialSpec, check
 from .resample import hermite, linear, step_position
 from .sensors import GaugeModel, PinholeCamera, marker_order
 from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
@@ -292,10 +292,10 @@ class BatchSimulator:
         worker thread while this one's sensors are computed (the rollout releases the GIL).
         """
         sensors = set(sensors)
-        _check(sensors <= {"gauges", "markers"}, f"unknown sensors {sensors - {'gauges', 'markers'}}")
+        check(sensors <= {"gauges", "markers"}, f"unknown sensors {sensors - {'gauges', 'markers'}}")
         specs = list(specs)
         for spec in specs:
-            _check(spec.container == self.container,
+            check(spec.container == self.container,
                    f"trial container {spec.container!r} != simulator's {self.container!r}")
         p = self.params
         chunk = max(1, int(chunk))
@@ -406,7 +406,7 @@ class BatchSimulator:
         nq = self.rig.model.nq
         k, u = step_position(pre + np.arange(nstep), r)
         k -= phys["lifted"]   # index into the rollout: its step k starts from state k
-        _check(k[0] >= 1, f"the grasp-to-shake time ({pre} samples) is shorter than the lift")
+        check(k[0] >= 1, f"the grasp-to-shake time ({pre} samples) is shorter than the lift")
         # the states the trial's samples lie between: state k + 1 is the rollout's state[k]
         k0, k1 = k[0], k[-1] + 1
         st = phys["state"][j, k0 - 1:k1]

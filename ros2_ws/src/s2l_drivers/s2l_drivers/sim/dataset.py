@@ -25,9 +25,10 @@ import numpy as np
 
 from s2l_common import bags
 from s2l_common.contract import TRIAL_EVENT_KINDS
+from s2l_common.labels import BAR_LABELS, CROSS_LABELS
 from s2l_common.plain import plain
 
-from .params import BAR_LABELS, CROSS_LABELS, SimParams, TrialSpec, _check
+from .params import SimParams, TrialSpec, check
 
 BLOCK_SAMPLES = 20
 SERVO_RATE_HZ = 50.0
@@ -45,9 +46,9 @@ def dataset_specs(params: SimParams, container: str, masses_g: Sequence[float],
     order: "interleaved" (for each mass: repetition r of every position, r = 0..n-1),
            "blocked" (all repetitions of a position, then the next) or "shuffled" (seeded).
     """
-    _check(container in ("cross", "bar"), f"unknown container {container!r}; expected cross or bar")
-    _check(int(trials_per_position) >= 1, "trials per position must be >= 1")
-    _check(len(masses_g) >= 1, "give at least one payload mass")
+    check(container in ("cross", "bar"), f"unknown container {container!r}; expected cross or bar")
+    check(int(trials_per_position) >= 1, "trials per position must be >= 1")
+    check(len(masses_g) >= 1, "give at least one payload mass")
     if positions is None or len(positions) == 0:
         positions = list(CROSS_LABELS if container == "cross" else BAR_LABELS)
         if container == "bar":  # only the offsets that fit on the bar for this grasp
@@ -230,9 +231,9 @@ def generate_bag(out: str | Path, params: SimParams, specs: Sequence[TrialSpec],
 
     from .batch import BatchSimulator
 
-    _check(len(specs) > 0, "no trials to generate")
+    check(len(specs) > 0, "no trials to generate")
     containers = {s.container for s in specs}
-    _check(len(containers) == 1, f"one container per bag, got {sorted(containers)}")
+    check(len(containers) == 1, f"one container per bag, got {sorted(containers)}")
     container = containers.pop()
     out = Path(out)
     t0 = time.perf_counter()

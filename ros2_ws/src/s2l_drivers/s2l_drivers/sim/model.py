@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from .params import SimParams, TrialSpec, _check
+from .params import SimParams, TrialSpec, check
 
 import mujoco
 
@@ -87,7 +87,7 @@ def marker_layout(p: SimParams) -> list[tuple[int, float, float]]:
 def build_mjcf(p: SimParams, container: str, payload_mass_g: float = 60.0) -> str:
     """The MJCF text of the rig holding ``container`` ("cross" or "bar")."""
     p.validate()
-    _check(container in ("cross", "bar"), f"unknown container {container!r}; expected cross or bar")
+    check(container in ("cross", "bar"), f"unknown container {container!r}; expected cross or bar")
     a, cp, cam, g = p.arm, p.container, p.camera, p.gauges
     L, R = a.module_length, a.module_radius
     ax = math.radians(a.shake_axis_deg)
@@ -368,7 +368,7 @@ class RigModel:
         grasp_offset:    (along, across) offset of the grasp point on the container [m]
         yaw_rad:         container yaw in the gripper [rad]
         """
-        _check(spec.container == self.container,
+        check(spec.container == self.container,
                f"trial container {spec.container!r} does not match the model's {self.container!r}")
         spec.validate(self.params)
         m = self.model.__copy__()
@@ -461,13 +461,13 @@ def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
     ids = range(sensors.start, sensors.stop)
     g = np.zeros((len(ids), m.nq))
     for row, sid in enumerate(ids):
-        _check(m.sensor_dim[sid] == 1 and m.sensor_adr[sid] == sid, "gauge sensors must be scalar, in order")
+        check(m.sensor_dim[sid] == 1 and m.sensor_adr[sid] == sid, "gauge sensors must be scalar, in order")
         typ, obj = m.sensor_type[sid], m.sensor_objid[sid]
         if typ == mujoco.mjtSensor.mjSENS_JOINTPOS:
             g[row, m.jnt_qposadr[obj]] = 1.0
         elif typ == mujoco.mjtSensor.mjSENS_TENDONPOS:
             for w in range(m.tendon_adr[obj], m.tendon_adr[obj] + m.tendon_num[obj]):
-                _check(m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT, "gauge tendons must be fixed tendons")
+                check(m.wrap_type[w] == mujoco.mjtWrap.mjWRAP_JOINT, "gauge tendons must be fixed tendons")
                 g[row, m.jnt_qposadr[m.wrap_objid[w]]] += m.wrap_prm[w]
         else:
             raise ValueError(f"gauge sensor {sid} has type {typ}: expected jointpos or tendonpos")

@@ -21,10 +21,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from s2l_common.labels import CROSS_LABELS, bar_label
+
 ARM_VARIANTS = ("bending", "camera")
 CONTAINERS = ("cross", "bar")
-CROSS_LABELS = ("coor1", "coor2", "coor3", "coor4")
-BAR_LABELS = ("-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4")
 #: c_k targets of the paper in the container frame (c1=[1,0], c2=[0,1], c3=[-1,0], c4=[0,-1]).
 CROSS_DIRECTIONS = {"coor1": (1.0, 0.0), "coor2": (0.0, 1.0), "coor3": (-1.0, 0.0), "coor4": (0.0, -1.0)}
 SERVO_NAMES = ("shake", "bend_left", "bend_right", "gripper")
@@ -35,7 +35,16 @@ class SimParamError(ValueError):
     """A simulation parameter or trial specification is invalid (message says which and why)."""
 
 
-def _check(cond: bool, msg: str) -> None:
+def check(cond: bool, msg: str) -> None:
+    """The simulator's one validation rule: a bad value is a SimParamError naming the fix.
+
+    Args:
+        cond: what must hold.
+        msg: what is wrong and what to do, for the user.
+
+    Raises:
+        SimParamError: when ``cond`` is false.
+    """
     if not cond:
         raise SimParamError(msg)
 
@@ -116,9 +125,9 @@ class ArmParams:
                 finite and > 0, or a damping, drag_rate, grasp_drop, tendon_slack or
                 creep_fraction is not finite and >= 0.
         """
-        _check(isinstance(self.n_modules, int) and 1 <= self.n_modules <= 8,
+        check(isinstance(self.n_modules, int) and 1 <= self.n_modules <= 8,
                f"arm.n_modules must be an integer in 1..8, got {self.n_modules!r}")
-        _check(isinstance(self.creep_modules, int) and self.creep_modules >= -1,
+        check(isinstance(self.creep_modules, int) and self.creep_modules >= -1,
                f"arm.creep_modules must be an integer >= -1, got {self.creep_modules!r}")
         for name in ("module_length", "module_radius", "module_mass", "bend_stiffness",
                      "torsion_stiffness", "mount_length", "mount_mass", "gripper_length",
@@ -128,11 +137,11 @@ class ArmParams:
                      "tendon_force", "tendon_anchor_x", "gripper_speed", "gripper_closed_angle",
                      "jaw_kp", "creep_tau_s", "creep_armature"):
             v = getattr(self, name)
-            _check(math.isfinite(v) and v > 0, f"arm.{name} must be > 0, got {v!r}")
+            check(math.isfinite(v) and v > 0, f"arm.{name} must be > 0, got {v!r}")
         for name in ("bend_damping", "torsion_damping", "drag_rate", "grasp_damping",
                      "grasp_drop", "tendon_slack", "creep_fraction"):
             v = getattr(self, name)
-            _check(math.isfinite(v) and v >= 0, f"arm.{name} must be >= 0, got {v!r}")
+            check(math.isfinite(v) and v >= 0, f"arm.{name} must be >= 0, got {v!r}")
 
 
     @property
@@ -179,10 +188,10 @@ class ContainerParams:
         for name in ("cross_mass", "cross_arm_length", "cross_outer_radius", "cross_near_radius",
                      "bar_mass", "bar_cell_pitch", "payload_radius"):
             v = getattr(self, name)
-            _check(math.isfinite(v) and v > 0, f"container.{name} must be > 0, got {v!r}")
-        _check(self.cross_near_radius < self.cross_outer_radius <= self.cross_arm_length,
+            check(math.isfinite(v) and v > 0, f"container.{name} must be > 0, got {v!r}")
+        check(self.cross_near_radius < self.cross_outer_radius <= self.cross_arm_length,
                "container: need cross_near_radius < cross_outer_radius <= cross_arm_length")
-        _check(isinstance(self.bar_cells, int) and self.bar_cells >= 3 and self.bar_cells % 2 == 1,
+        check(isinstance(self.bar_cells, int) and self.bar_cells >= 3 and self.bar_cells % 2 == 1,
                f"container.bar_cells must be an odd integer >= 3, got {self.bar_cells!r}")
 
     @property
@@ -221,12 +230,12 @@ class GaugeParams:
             SimParamError: rate_hz is not > 0, angles_deg is empty, range_v is not > 0, bits is
                 not in 2..24, or a spread, the noise or nonlin_ref is negative.
         """
-        _check(self.rate_hz > 0, f"gauges.rate_hz must be > 0, got {self.rate_hz!r}")
-        _check(len(self.angles_deg) >= 1, "gauges.angles_deg must not be empty")
-        _check(self.range_v > 0 and 2 <= int(self.bits) <= 24,
+        check(self.rate_hz > 0, f"gauges.rate_hz must be > 0, got {self.rate_hz!r}")
+        check(len(self.angles_deg) >= 1, "gauges.angles_deg must not be empty")
+        check(self.range_v > 0 and 2 <= int(self.bits) <= 24,
                "gauges: range_v must be > 0 and bits in 2..24")
         for name in ("gain_spread", "offset_spread_v", "noise_v", "nonlin_ref"):
-            _check(getattr(self, name) >= 0, f"gauges.{name} must be >= 0")
+            check(getattr(self, name) >= 0, f"gauges.{name} must be >= 0")
 
 
 @dataclass
@@ -250,11 +259,11 @@ class CameraParams:
             SimParamError: rate_hz, width or height is not > 0, fovy_deg is not in (0, 170),
                 n_markers is not an integer >= 1, or pixel_noise_px is negative.
         """
-        _check(self.rate_hz > 0 and self.width > 0 and self.height > 0,
+        check(self.rate_hz > 0 and self.width > 0 and self.height > 0,
                "camera: rate_hz, width and height must be > 0")
-        _check(0 < self.fovy_deg < 170, "camera.fovy_deg must be in (0, 170)")
-        _check(isinstance(self.n_markers, int) and self.n_markers >= 1, "camera.n_markers >= 1")
-        _check(self.pixel_noise_px >= 0, "camera.pixel_noise_px must be >= 0")
+        check(0 < self.fovy_deg < 170, "camera.fovy_deg must be in (0, 170)")
+        check(isinstance(self.n_markers, int) and self.n_markers >= 1, "camera.n_markers >= 1")
+        check(self.pixel_noise_px >= 0, "camera.pixel_noise_px must be >= 0")
 
 
 @dataclass
@@ -291,19 +300,19 @@ class TimingParams:
                 > 0, the ringdown does not cover the window, impulse_out_fraction is not in
                 (0, 1), load_age_s is negative or lift_s is not in 0..load_age_s.
         """
-        _check(self.timestep > 0, "timing.timestep must be > 0")
+        check(self.timestep > 0, "timing.timestep must be > 0")
         r = self.physics_dt / self.timestep if self.physics_dt > 0 else 0.0
-        _check(r >= 1 - 1e-9 and abs(r - round(r)) < 1e-6,
+        check(r >= 1 - 1e-9 and abs(r - round(r)) < 1e-6,
                f"timing.physics_dt ({self.physics_dt!r}) must be a whole number (>= 1) of "
                f"timing.timestep ({self.timestep!r})")
-        _check(self.rest_s >= 0 and self.impulse_s > 0, "timing: rest_s >= 0, impulse_s > 0")
-        _check(self.window_delay_s >= 0 and self.window_s > 0, "timing: window must be positive")
-        _check(self.ringdown_s + 1e-9 >= self.window_delay_s + self.window_s,
+        check(self.rest_s >= 0 and self.impulse_s > 0, "timing: rest_s >= 0, impulse_s > 0")
+        check(self.window_delay_s >= 0 and self.window_s > 0, "timing: window must be positive")
+        check(self.ringdown_s + 1e-9 >= self.window_delay_s + self.window_s,
                f"timing.ringdown_s ({self.ringdown_s}) must cover window_delay_s + window_s "
                f"({self.window_delay_s + self.window_s})")
-        _check(0 < self.impulse_out_fraction < 1, "timing.impulse_out_fraction must be in (0,1)")
-        _check(self.load_age_s >= 0, "timing.load_age_s must be >= 0")
-        _check(0 <= self.lift_s <= self.load_age_s,
+        check(0 < self.impulse_out_fraction < 1, "timing.impulse_out_fraction must be in (0,1)")
+        check(self.load_age_s >= 0, "timing.load_age_s must be >= 0")
+        check(0 <= self.lift_s <= self.load_age_s,
                f"timing.lift_s must be in 0..load_age_s ({self.load_age_s}), got {self.lift_s!r}")
 
     def lift_support(self, steps_since_grasp):
@@ -393,7 +402,7 @@ class VariabilityParams:
         """
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            _check(math.isfinite(v) and v >= 0, f"variability.{f.name} must be >= 0, got {v!r}")
+            check(math.isfinite(v) and v >= 0, f"variability.{f.name} must be >= 0, got {v!r}")
 
     def scaled(self, factor: float) -> VariabilityParams:
         """All variability scaled by ``factor`` (0 gives the ideal, noise-free rig)."""
@@ -428,7 +437,7 @@ class SimParams:
         (``config/sim_calibrated.yaml``, written by ``s2l-sim calibrate --fit --write``);
         ``calibrated=False`` gives the dataclass defaults alone.
         """
-        _check(arm_variant in ARM_VARIANTS,
+        check(arm_variant in ARM_VARIANTS,
                f"unknown arm variant {arm_variant!r}; expected one of {ARM_VARIANTS}")
         d = cls(arm_variant=arm_variant).to_dict()
         if calibrated:
@@ -448,7 +457,7 @@ class SimParams:
             SimParamError: for an unknown arm variant, a parameter out of its range (the
                 sections' validate) or a gauges.rate_hz other than 1 / timing.timestep.
         """
-        _check(self.arm_variant in ARM_VARIANTS,
+        check(self.arm_variant in ARM_VARIANTS,
                f"unknown arm variant {self.arm_variant!r}; expected one of {ARM_VARIANTS}")
         self.arm.validate()
         self.container.validate()
@@ -456,7 +465,7 @@ class SimParams:
         self.camera.validate()
         self.timing.validate()
         self.variability.validate()
-        _check(abs(self.gauges.rate_hz * self.timing.timestep - 1.0) < 1e-9,
+        check(abs(self.gauges.rate_hz * self.timing.timestep - 1.0) < 1e-9,
                "gauges.rate_hz must equal 1 / timing.timestep")
         return self
 
@@ -489,11 +498,11 @@ class SimParams:
             if k in sub:
                 known = {f.name for f in dataclasses.fields(sub[k])}
                 bad = set(v) - known
-                _check(not bad, f"unknown parameter(s) {sorted(bad)} in section {k!r}")
+                check(not bad, f"unknown parameter(s) {sorted(bad)} in section {k!r}")
                 vals = {kk: (tuple(vv) if isinstance(vv, list) else vv) for kk, vv in v.items()}
                 kw[k] = sub[k](**vals)
             else:
-                _check(k in {f.name for f in dataclasses.fields(cls)}, f"unknown parameter {k!r}")
+                check(k in {f.name for f in dataclasses.fields(cls)}, f"unknown parameter {k!r}")
                 kw[k] = v
         return cls(**kw)
 
@@ -543,7 +552,7 @@ def _calibrated_overlay() -> dict:
         path = calibrated_file()
         d = yaml.safe_load(path.read_text()) if path.exists() else None
         d = d or {}
-        _check(isinstance(d, dict) and all(isinstance(v, dict) for v in d.values()),
+        check(isinstance(d, dict) and all(isinstance(v, dict) for v in d.values()),
                f"{path}: expected a mapping of sections to {{parameter: value}}")
         _OVERLAY = d
     return _OVERLAY
@@ -592,7 +601,7 @@ class TrialSpec:
             SimParamError: for an unknown container, label or radius, a mass out of range, or
                 a grasp or payload cell off the bar.
         """
-        _check(container in CONTAINERS,
+        check(container in CONTAINERS,
                f"unknown container {container!r}; expected one of {CONTAINERS}")
         if container == "bar":
             label = format_bar_label(label)
@@ -612,24 +621,24 @@ class TrialSpec:
                 a grasp_cell on the cross, or a grasp or payload cell off the bar.
         """
         cp = params.container if params is not None else ContainerParams()
-        _check(self.container in CONTAINERS,
+        check(self.container in CONTAINERS,
                f"unknown container {self.container!r}; expected one of {CONTAINERS}")
-        _check(math.isfinite(self.payload_mass_g) and self.payload_mass_g >= 0,
+        check(math.isfinite(self.payload_mass_g) and self.payload_mass_g >= 0,
                f"payload mass must be >= 0 g, got {self.payload_mass_g!r}")
-        _check(self.payload_mass_g <= 1000, f"payload mass {self.payload_mass_g} g exceeds 1000 g")
+        check(self.payload_mass_g <= 1000, f"payload mass {self.payload_mass_g} g exceeds 1000 g")
         if self.container == "cross":
-            _check(self.label in CROSS_LABELS,
-                   f"position {self.label!r} is not on the cross; expected one of {CROSS_LABELS}")
-            _check(self.radius in ("outer", "near"),
+            check(self.label in CROSS_LABELS,
+                  f"position {self.label!r} is not on the cross; expected one of {CROSS_LABELS}")
+            check(self.radius in ("outer", "near"),
                    f"cross radius must be 'outer' or 'near', got {self.radius!r}")
-            _check(self.grasp_cell == 0.0, "grasp_cell applies to the bar only")
+            check(self.grasp_cell == 0.0, "grasp_cell applies to the bar only")
         else:
             o = parse_bar_label(self.label)
             h = cp.bar_half_cells
-            _check(math.isfinite(self.grasp_cell) and abs(self.grasp_cell) <= h,
+            check(math.isfinite(self.grasp_cell) and abs(self.grasp_cell) <= h,
                    f"grasp cell {self.grasp_cell} is outside the bar (cells -{h}..+{h})")
             cell = self.grasp_cell + o
-            _check(abs(cell) <= h + 1e-9,
+            check(abs(cell) <= h + 1e-9,
                    f"position o={self.label} with the grasp at cell {self.grasp_cell:+g} puts the "
                    f"payload at cell {cell:+g}, outside the bar (cells -{h}..+{h})")
 
@@ -658,9 +667,8 @@ def format_bar_label(o: Any) -> str:
         v = float(str(o).strip())
     except ValueError:
         raise SimParamError(f"bar position {o!r} is not an integer offset in -4..+4") from None
-    _check(v == int(v), f"bar position {o!r} must be a whole number of cells")
-    v = int(v)
-    return "0" if v == 0 else f"{v:+d}"
+    check(v == int(v), f"bar position {o!r} must be a whole number of cells")
+    return bar_label(int(v))
 
 
 def parse_bar_label(label: str) -> int:

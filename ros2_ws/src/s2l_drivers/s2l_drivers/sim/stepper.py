@@ -47,7 +47,7 @@ import numpy as np
 from . import _gl  # noqa: F401
 from .batch import BatchSimulator  # noqa: F401  (re-exported convenience)
 from .model import RigModel, set_holding_masses, static_equilibrium
-from .params import SERVO_NAMES, SimParams, TrialSpec, _check
+from .params import SERVO_NAMES, SimParams, TrialSpec, bar_label, check
 from .resample import hermite, linear
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, trial_draws
@@ -167,13 +167,13 @@ class RigSim:
         """Servo commands [rad] (None keeps a command)."""
         for i, v in enumerate((shake, bend_left, bend_right, gripper)):
             if v is not None:
-                _check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
+                check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
                 self.cmd[i] = float(v)
 
     def set_object(self, payload_mass_g: float, label, grasp_cell: float | None = None,
                    radius: str = "outer") -> None:
         """Put the hidden payload into the container (only while it is not held)."""
-        _check(not self.holding, "open the gripper (set the container down) before changing its contents")
+        check(not self.holding, "open the gripper (set the container down) before changing its contents")
         gc = self.grasp_cell if grasp_cell is None else grasp_cell
         self.spec = TrialSpec.make(self.container, payload_mass_g, label, grasp_cell=gc,
                                    radius=radius, params=self.params)
@@ -276,9 +276,9 @@ class RigSim:
         if self.container == "cross":
             return self.spec.label
         o = self.spec.payload_cell - self.grasp_cell
-        _check(abs(o - round(o)) < 1e-9, f"grasp cell {self.grasp_cell} is not a whole number of "
+        check(abs(o - round(o)) < 1e-9, f"grasp cell {self.grasp_cell} is not a whole number of "
                "cells from the payload; o must be an integer")
-        return f"{int(round(o)):+d}" if round(o) != 0 else "0"
+        return bar_label(round(o))
 
     # ------------------------------------------------------------------ stepping
     def _ctrl(self) -> np.ndarray:
@@ -295,7 +295,7 @@ class RigSim:
         render=True also renders each camera frame at its exposure (CameraFrame.image), in the
         calling thread (raises sensors.RenderUnavailable without EGL/OSMesa).
         """
-        _check(int(n) >= 1, "step(n) needs n >= 1")
+        check(int(n) >= 1, "step(n) needs n >= 1")
         n = int(n)
         lay = self.rig.layout
         r = self.params.timing.samples_per_step
@@ -563,7 +563,7 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
         if not math.isfinite(x):   # the rest pose is lost before this cell: no angle reaches it
             table[n] = {"servo": servo, "angle": None, "x_m": None}
             continue
-        _check(abs(abs(x) - want) < max(tol_m, 1e-3), f"side servo table: cell {n} not reached ({x:.4f} m)")
+        check(abs(abs(x) - want) < max(tol_m, 1e-3), f"side servo table: cell {n} not reached ({x:.4f} m)")
         table[n] = {"servo": servo, "angle": round(angle, 4), "x_m": round(x, 5)}
     sim.close()
     return table

@@ -36,8 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
+from s2l_common.labels import BAR_LABELS, CROSS_LABELS
 from s2l_drivers.sim.batch import BatchSimulator
-from s2l_drivers.sim.params import CROSS_LABELS, SimParams, TrialSpec
+from s2l_drivers.sim.params import SimParams, TrialSpec
 
 from .targets import (
     PAPER_TASK1,
@@ -148,7 +149,6 @@ def tune_tilt(params: SimParams | None = None) -> tuple[float, float, tuple[floa
 # --------------------------------------------------------------------------------------------
 # The whole target table on simulated trials (no bags: the same windows the bag path cuts)
 # --------------------------------------------------------------------------------------------
-BAR_LABELS_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
 TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 FIG6B_WINDOWS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 BAR_MASS_G = 60.0
@@ -216,7 +216,7 @@ def bar_metrics(sim: BatchSimulator, seed_set: int) -> dict:
     tr3 = _trials(sim, specs(["-3", "+3"], 14), seed(2))
     te3 = _trials(sim, specs(["+4"], 10), seed(3))
     res = train_test_by_label(tr3 + te3, None, "bar", ["-3", "+3"], ["+4"], representation="summary",
-                              candidates=BAR_LABELS_ALL)
+                              candidates=list(BAR_LABELS))
     yb = res.outputs[:, 0]
     out.update(t3_ybar=float(yb.mean()), t3_heavy=int((yb > 2.5).sum()),
                t3_exact=int(sum(x == "+4" for x in res.predicted)))
