@@ -55,7 +55,7 @@ class FoxgloveClient:
         import websockets
 
         try:
-            for attempt in range(100):      # the server may still be starting
+            for _ in range(100):            # the server may still be starting
                 try:
                     ws = await websockets.connect(self.url, subprotocols=["foxglove.sdk.v1"], max_size=None)
                     break

@@ -75,9 +75,12 @@ Recorded on {time.strftime('%Y-%m-%d')} with
 
 | file | what |
 |---|---|
-| `live_readout.npz` | the readout the live inference_node used: trained on generated trials (60 g, o = -3/+3, 14 each, seed 2) |
-| `bags/bar60_m3`, `bags/bar60_p3` | two live sessions, payload 60 g at o = -3 and +3 (rig seeds 21, 22): 2 labelled CollectTrials each, every /s2l topic, the live ComEstimates |
-| `estimates.json` | the live ComEstimates of the four trials (also in the bags) |
+"""
+        "| `live_readout.npz` | the readout the live inference_node used: trained on generated trials "
+        "(60 g, o = -3/+3, 14 each, seed 2) |\n"
+        "| `bags/bar60_m3`, `bags/bar60_p3` | two live sessions, payload 60 g at o = -3 and +3 (rig seeds 21, 22): "
+        "2 labelled CollectTrials each, every /s2l topic, the live ComEstimates |\n"
+        f"""| `estimates.json` | the live ComEstimates of the four trials (also in the bags) |
 | `retrained.npz`, `retrained.json` | `s2l-train bags/bar60_m3 bags/bar60_p3 --representation summary` |
 
 Total size: {size / 1e6:.2f} MB. `tests/fixtures/test_fixtures.py`: replaying the bags into a fresh

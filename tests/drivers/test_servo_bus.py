@@ -138,7 +138,8 @@ def test_trajectory_player_interpolates_and_finishes():
 
 def test_bad_servo_map_names_the_problem(tmp_path):
     bad = tmp_path / "map.yaml"
-    bad.write_text("servos:\n  shake: {channel: 0, min_us: 2000, max_us: 1000, min_angle: 0, max_angle: 1, neutral_us: 1500}\n")
+    bad.write_text("servos:\n"
+                   "  shake: {channel: 0, min_us: 2000, max_us: 1000, min_angle: 0, max_angle: 1, neutral_us: 1500}\n")
     with pytest.raises(ServoMapError, match="min_us < max_us"):
         load_servo_map(bad)
     with pytest.raises(ServoMapError, match="not found"):

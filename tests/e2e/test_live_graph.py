@@ -126,7 +126,8 @@ def test_the_recording_holds_each_goal_its_feedback_status_and_result(live):
             feedback = got[f"/s2l/{action}/_action/feedback"]
             assert feedback and all(bytes(f.goal_id.uuid) == goal_id for f in feedback)
             assert feedback[-1].feedback.state == "DONE"
-            final = {bytes(s.goal_info.goal_id.uuid): s.status for s in got[f"/s2l/{action}/_action/status"][-1].status_list}
+            final = {bytes(s.goal_info.goal_id.uuid): s.status
+                     for s in got[f"/s2l/{action}/_action/status"][-1].status_list}
             assert final[goal_id] == 4
         assert [f.feedback.state for f in got["/s2l/regrasp/_action/feedback"]] == [f.state for f in live["feedback"]]
 

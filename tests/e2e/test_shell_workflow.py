@@ -53,7 +53,8 @@ def shell(tmp_path_factory):
         listing = run("s2l-topic", "list", "--wait", "5")
         echo = run("s2l-topic", "echo", "/s2l/task/state", "-n", "1")
         hz = run("s2l-topic", "hz", "/s2l/bending/raw", "--duration", "3")
-        viz_qos = {i.node_name: i.qos_profile for i in session._node.get_subscriptions_info_by_topic("/s2l/bending/raw")}
+        viz_qos = {i.node_name: i.qos_profile
+                   for i in session._node.get_subscriptions_info_by_topic("/s2l/bending/raw")}
         fox.wait(lambda: len(fox.got("/s2l/viz/decision")) >= 2, 10)
         fox.close()
         session.stop_recorder()
@@ -73,7 +74,8 @@ def test_s2l_regrasp_prints_states_estimate_and_tilts(shell):
     assert {"GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER", "REPOSITION", "REGRASP"} <= set(states), out
     assert re.search(r"^  estimate    [+-]\d\s+\(ybar \[[+-][\d.]+, [+-][\d.]+\], margin [\d.]+", out, re.M), out
     assert re.search(r"^  distances   -4 [\d.]+, -3 ", out, re.M), out
-    assert re.search(r"^  tilt        -?[\d.]+ deg -> -?[\d.]+ deg \(first lift -> after the regrasp\)$", out, re.M), out
+    assert re.search(r"^  tilt        -?[\d.]+ deg -> -?[\d.]+ deg "
+                     r"\(first lift -> after the regrasp\)$", out, re.M), out
     assert "regrasp     done" in out
 
 

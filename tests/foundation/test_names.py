@@ -39,12 +39,14 @@ def _names_used(path: pathlib.Path):
         call = getattr(node.func, "attr", getattr(node.func, "id", ""))
         if call not in CALLS:
             continue
-        arg = node.args[2 if call.startswith("Action") else 1] if len(node.args) > (2 if call.startswith("Action") else 1) else None
+        arg = (node.args[2 if call.startswith("Action") else 1]
+               if len(node.args) > (2 if call.startswith("Action") else 1) else None)
         if isinstance(arg, ast.Constant):
             yield call, arg.value, node.lineno
         elif isinstance(arg, ast.Name) and arg.id in constants:
             yield call, constants[arg.id], node.lineno
-        elif isinstance(arg, ast.Attribute) and arg.attr == "name" and getattr(arg.value, "id", "") in ("DIAGNOSTICS", "CLOCK"):
+        elif (isinstance(arg, ast.Attribute) and arg.attr == "name"
+              and getattr(arg.value, "id", "") in ("DIAGNOSTICS", "CLOCK")):
             yield call, {"DIAGNOSTICS": DIAGNOSTICS.name, "CLOCK": CLOCK.name}[arg.value.id], node.lineno
         else:
             yield call, None, node.lineno

@@ -69,7 +69,7 @@ def write_synthetic_bag(path: Path, trials, channels=CHANNELS, fs=FS, drop_block
 
 def synthetic_trials(n_per_class=3, **extra):
     out = []
-    for r in range(n_per_class):
+    for _ in range(n_per_class):
         for c in ("coor1", "coor2", "coor3", "coor4"):
             out.append(dict(trial_id=f"T-{len(out):03d}", label=c, **extra))
     return out

@@ -97,7 +97,8 @@ def problems_bag_information(info: Any) -> list[str]:
     if custom is not None and not (isinstance(custom, dict) and all(isinstance(k, str) and isinstance(v, str)
                                                                     for k, v in custom.items())):
         out.append(f"custom_data: expected a string map or null, got {custom!r}")
-    if not (isinstance(info["relative_file_paths"], list) and all(isinstance(p, str) for p in info["relative_file_paths"])):
+    if not (isinstance(info["relative_file_paths"], list)
+            and all(isinstance(p, str) for p in info["relative_file_paths"])):
         out.append("relative_file_paths: expected a list of strings")
     for k, f in enumerate(info["files"] if isinstance(info["files"], list) else []):
         where = f"files[{k}]"
@@ -125,7 +126,8 @@ def problems_bag_information(info: Any) -> list[str]:
             if not ROS_TYPE.match(str(meta["type"])):
                 problems.append(f"{where}: type {meta['type']!r} is not pkg/msg/Type")
             if not RIHS01.match(str(meta["type_description_hash"])):
-                problems.append(f"{where}: type_description_hash {meta['type_description_hash']!r} is not RIHS01_<64 hex>")
+                problems.append(f"{where}: type_description_hash {meta['type_description_hash']!r} "
+                                "is not RIHS01_<64 hex>")
             qos = meta["offered_qos_profiles"]
             if not isinstance(qos, list):   # a YAML sequence from version 9 on (a string before)
                 problems.append(f"{where}: offered_qos_profiles must be a sequence, got {qos!r}")

@@ -130,13 +130,14 @@ def test_channel_bag_holds_every_sample_on_its_own_topic(sim_bag, tmp_path):
     with open(out / "channels" / "channels_0.mcap", "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         n = 0
-        for _, channel, message, decoded in reader.iter_decoded_messages(topics=["/s2l/bending/ch/gauge_m3_b"]):
+        for _, _channel, message, decoded in reader.iter_decoded_messages(topics=["/s2l/bending/ch/gauge_m3_b"]):
             k = n
             assert message.log_time == stamps[k] and decoded.data == float(samples[k, names.index("gauge_m3_b")])
             n += 1
     assert n == len(stamps)
     from s2l_common.bags.metadata import read_metadata
-    meta = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in read_metadata(out / "channels")["topics_with_message_count"]}
+    meta = {t["topic_metadata"]["name"]: t["topic_metadata"]
+            for t in read_metadata(out / "channels")["topics_with_message_count"]}
     assert meta["/s2l/bending/ch/gauge_m1_a"]["offered_qos_profiles"][0]["reliability"] == "reliable"
 
 

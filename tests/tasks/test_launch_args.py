@@ -30,7 +30,8 @@ def declared_in(path: pathlib.Path) -> list[tuple[str, str, str]]:
     """(name, default_value, description) of every DeclareLaunchArgument call, in file order."""
     out = []
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", "")) == "DeclareLaunchArgument":
+        if (isinstance(node, ast.Call)
+                and getattr(node.func, "id", getattr(node.func, "attr", "")) == "DeclareLaunchArgument"):
             kw = {k.arg: k.value for k in node.keywords}
             name = _literal(node.args[0] if node.args else kw["name"], f"{path.name}: name")
             out.append((name, _literal(kw["default_value"], f"{path.name}: {name} default_value"),

@@ -75,7 +75,8 @@ def test_records_raw_messages_readable_by_rosbags_and_mcap(ros, tmp_path):
         last = got["/s2l/bending/raw"][-1]
         assert list(last.data[:3]) == [119.0, 120.0, 121.0] and list(last.channel_names) == CHANNELS
         assert (last.header.stamp.sec, last.header.stamp.nanosec) == (1119, 7)  # original stamp
-        assert [round(m.position[0], 6) for m in got["/s2l/servo/state"]] == [round(0.01 * k, 6) for k in range(0, 120, 2)]
+        assert ([round(m.position[0], 6) for m in got["/s2l/servo/state"]]
+                == [round(0.01 * k, 6) for k in range(0, 120, 2)])
         assert [m.trial_id for m in got["/s2l/trial/events"]] == ["t-early"]
         assert [m.data for m in got["/s2l/extra/note"]] == ["hello"]
         ours = [s for m in got["/diagnostics"] for s in m.status if s.hardware_id == "hw-1"]

@@ -67,6 +67,8 @@ def test_image_markers_and_decision_reach_a_foxglove_client(ros):
         assert np.allclose([t["distance"] for t in d["targets"]], [5.6, 0.4, 1.4], atol=1e-5)
     finally:
         fox.close()
+    out = ros.stop(proc)
+    assert proc.returncode == 0, out
 
 
 @pytest.mark.parametrize("params,words", [

@@ -97,7 +97,8 @@ class InferenceNode(Node):
                 self.get_logger().error(f"readout not loaded: {reason}")
             else:
                 self.get_logger().error(f"load_readout refused, keeping "
-                                        f"{self.engine.active.model_id if self.engine.active else 'no readout'}: {reason}")
+                                        f"{self.engine.active.model_id if self.engine.active else 'no readout'}: "
+                                        f"{reason}")
             return False, reason, ""
         self.get_logger().info(active.describe())
         return True, active.describe(), active.model_id

@@ -17,7 +17,8 @@ from s2l_tasks.graph_launch import graph_actions
 def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument("namespace", default_value="/s2l",
-                              description="ROS namespace of every node: its topics, services and actions are <namespace>/... (a second rig in the same DDS domain: /rig2)"),
+                              description="ROS namespace of every node: its topics, services and actions are "
+                                          "<namespace>/... (a second rig in the same DDS domain: /rig2)"),
         DeclareLaunchArgument("maestro_port", default_value="/dev/ttyACM0",
                               description="the Maestro's command port"),
         DeclareLaunchArgument("daq_device", default_value="cDAQ1Mod1",
@@ -29,9 +30,11 @@ def generate_launch_description():
         DeclareLaunchArgument("camera_source", default_value="0",
                               description="camera_tracker's source: a camera device index or a video file"),
         DeclareLaunchArgument("readout", default_value="",
-                              description="readout model file for inference_node (empty: none; load one with inference/load_readout)"),
+                              description="readout model file for inference_node "
+                                          "(empty: none; load one with inference/load_readout)"),
         DeclareLaunchArgument("candidates", default_value="",
-                              description="comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"),
+                              description="comma-separated candidate labels, e.g. \"-3,+3\" "
+                                          "(empty: all of the readout's)"),
         DeclareLaunchArgument("bag_dir", default_value="bags",
                               description="recorder output folder (a new recording folder in it per run)"),
         DeclareLaunchArgument("primitives", default_value="",

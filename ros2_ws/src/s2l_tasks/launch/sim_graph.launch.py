@@ -17,17 +17,21 @@ from s2l_tasks.graph_launch import graph_actions
 def generate_launch_description():
     return LaunchDescription([
         DeclareLaunchArgument("namespace", default_value="/s2l",
-                              description="ROS namespace of every node: its topics, services and actions are <namespace>/... (a second rig in the same DDS domain: /rig2)"),
+                              description="ROS namespace of every node: its topics, services and actions are "
+                                          "<namespace>/... (a second rig in the same DDS domain: /rig2)"),
         DeclareLaunchArgument("clock_topic", default_value="/clock",
-                              description="the simulation clock's topic, remapped for every node (a second simulated rig in the same domain needs its own, e.g. /rig2/clock)"),
+                              description="the simulation clock's topic, remapped for every node (a second simulated "
+                                          "rig in the same domain needs its own, e.g. /rig2/clock)"),
         DeclareLaunchArgument("arm", default_value="bending",
-                              description="arm variant: bending (4 modules, 12 gauges) | camera (3 modules, 19 markers)"),
+                              description="arm variant: bending (4 modules, 12 gauges) "
+                                          "| camera (3 modules, 19 markers)"),
         DeclareLaunchArgument("container", default_value="bar",
                               description="container held by the gripper: bar | cross"),
         DeclareLaunchArgument("payload_mass_g", default_value="60.0",
                               description="hidden payload mass [g]"),
         DeclareLaunchArgument("payload_position", default_value="+4",
-                              description="bar: offset o of the payload from the bar centre (-4..+4); cross: coor1..coor4"),
+                              description="bar: offset o of the payload from the bar centre (-4..+4); "
+                                          "cross: coor1..coor4"),
         DeclareLaunchArgument("seed", default_value="7",
                               description="the simulated rig's random draw (grasp, impulse and gauge variability)"),
         DeclareLaunchArgument("rate_factor", default_value="1.0",
@@ -37,9 +41,11 @@ def generate_launch_description():
         DeclareLaunchArgument("camera", default_value="false",
                               description="start camera_tracker on the rendered frames"),
         DeclareLaunchArgument("readout", default_value="",
-                              description="readout model file for inference_node (empty: none; load one with inference/load_readout)"),
+                              description="readout model file for inference_node "
+                                          "(empty: none; load one with inference/load_readout)"),
         DeclareLaunchArgument("candidates", default_value="",
-                              description="comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"),
+                              description="comma-separated candidate labels, e.g. \"-3,+3\" "
+                                          "(empty: all of the readout's)"),
         DeclareLaunchArgument("bag_dir", default_value="out/bags",
                               description="recorder output folder (a new recording folder in it per run)"),
         DeclareLaunchArgument("bag_path", default_value="",
@@ -51,6 +57,7 @@ def generate_launch_description():
         DeclareLaunchArgument("viz", default_value="true",
                               description="start s2l_viz, the live view for Foxglove"),
         DeclareLaunchArgument("viz_port", default_value="8765",
-                              description="s2l_viz's WebSocket port (ws://localhost:8765); a second rig in the same machine needs another"),
+                              description="s2l_viz's WebSocket port (ws://localhost:8765); "
+                                          "a second rig in the same machine needs another"),
         *graph_actions("sim_graph"),
     ])

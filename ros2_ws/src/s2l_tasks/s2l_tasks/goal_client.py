@@ -88,7 +88,8 @@ def send_goal(node, executor, action_type, name: str, goal, result_timeout: floa
     try:
         if not spin_until(executor, client.server_is_ready, server_timeout, check):
             raise GoalError(f"no action server {name} answered within {server_timeout:g} s: {START_HINT}")
-        fut = client.send_goal_async(goal, feedback_callback=(lambda m: on_feedback(m.feedback)) if on_feedback else None)
+        fut = client.send_goal_async(goal,
+                                     feedback_callback=(lambda m: on_feedback(m.feedback)) if on_feedback else None)
         if not spin_until(executor, fut.done, 30.0, check):
             raise GoalError(f"the {name} server did not answer the goal within 30 s (overloaded or stuck?)")
         handle = fut.result()

@@ -12,11 +12,11 @@ actions' hidden topics too (`regrasp/_action/feedback`, `regrasp/_action/status`
 collect_trials; what `ros2 bag record --include-hidden-topics` adds), with their definitions
 embedded, and task/goals, where the sequencer records each goal and its result. Plus `topics`,
 plus any topic of the namespace that appears later (the graph is polled every `graph_poll_s`).
-/clock is not recorded unless listed in `topics` (the player regenerates it from the log times). Log time = receive time on the node clock (sim time
-under use_sim_time). The bag files are written by a background thread (s2l_tasks.recording, on
-the bag layer s2l_common.bags), so a callback never waits for the disk; chunks are closed every
-`flush_period_s`, so a SIGKILL loses well under 1 s (`s2l-bag recover PATH` makes the killed bag
-valid).
+/clock is not recorded unless listed in `topics` (the player regenerates it from the log times).
+Log time = receive time on the node clock (sim time under use_sim_time). The bag files are written
+by a background thread (s2l_tasks.recording, on the bag layer s2l_common.bags), so a callback
+never waits for the disk; chunks are closed every `flush_period_s`, so a SIGKILL loses well under
+1 s (`s2l-bag recover PATH` makes the killed bag valid).
 
 Services (std_srvs/srv/Trigger): recorder/start, recorder/stop, recorder/split (relative: in the
 default namespace /s2l/recorder/start, ...). The bag's path is logged at start, returned by

@@ -85,7 +85,8 @@ def main(argv=None) -> int:
     print(*(estimate_lines(est) if est is not None else [f"  estimate    none received on {ESTIMATE}"]), sep="\n")
     offset = "" if math.isnan(result.offset) else f", offset {result.offset:+.2f} cells"
     print(f"  regrasp     {'done' if ok else 'FAILED'}: label {result.label or '-'}{offset}")
-    print(f"  tilt        {_deg(result.tilt_before_deg)} -> {_deg(result.tilt_after_deg)} (first lift -> after the regrasp)")
+    print(f"  tilt        {_deg(result.tilt_before_deg)} -> {_deg(result.tilt_after_deg)} "
+          "(first lift -> after the regrasp)")
     print(f"  sequencer   {result.message or '-'}")
     print(f"  wall time   {time.monotonic() - t0:.1f} s")
     return 0 if ok else 1

@@ -38,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="s2l-topic", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("list", help="the graph's topics")
-    p.add_argument("--wait", type=_positive, default=3.0, help="discovery time before listing [s] (default 3; DDS discovery takes seconds)")
+    p.add_argument("--wait", type=_positive, default=3.0,
+                   help="discovery time before listing [s] (default 3; DDS discovery takes seconds)")
     for name, help_text in (("echo", "print a topic's messages"), ("hz", "a topic's message rate")):
         p = sub.add_parser(name, help=help_text)
         p.add_argument("topic")
@@ -46,7 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="longest wait for the topic to appear in the graph [s] (default 10)")
     echo = sub.choices["echo"]
     echo.add_argument("-n", "--count", type=_count, default=None, help="exit after this many messages")
-    echo.add_argument("--max-array", type=int, default=12, help="print at most this many items of an array (default 12)")
+    echo.add_argument("--max-array", type=int, default=12,
+                      help="print at most this many items of an array (default 12)")
     echo.add_argument("--timeout", type=_positive, default=None, help="give up when no message came in this time [s]")
     hz = sub.choices["hz"]
     hz.add_argument("--window", type=_count, default=100, help="messages averaged over (default 100)")
@@ -105,8 +107,8 @@ def _find(node, executor, topic: str, wait: float):
     found = spin_until(executor, lambda: topic in _types(node), wait)
     if not found:
         known = sorted(_types(node))
-        raise LookupError(f"topic {topic} is not in the graph after {wait:g} s (it has: {', '.join(known) or 'nothing'}); "
-                          + START_HINT)
+        raise LookupError(f"topic {topic} is not in the graph after {wait:g} s "
+                          f"(it has: {', '.join(known) or 'nothing'}); " + START_HINT)
     return message_class(_types(node)[topic][0])
 
 

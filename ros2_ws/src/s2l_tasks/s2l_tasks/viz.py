@@ -223,5 +223,6 @@ class Throttle:
         return False
 
 
-__all__ = ["DECISION_TOPIC", "DEFAULT_CHANNELS", "channel_names", "MARKER_POINTS_TOPIC", "IMAGE_MARKER", "DECISION_SCHEMA", "ros_schema", "target_cell",
-           "decision", "decision_json", "GaugeDecimator", "block_samples", "marker_points", "Throttle"]
+__all__ = ["DECISION_TOPIC", "DEFAULT_CHANNELS", "channel_names", "MARKER_POINTS_TOPIC", "IMAGE_MARKER",
+           "DECISION_SCHEMA", "ros_schema", "target_cell", "decision", "decision_json", "GaugeDecimator",
+           "block_samples", "marker_points", "Throttle"]

@@ -61,7 +61,8 @@ def build_layout(channels: Sequence[str] = DEFAULT_CHANNELS):
                             config=fl.PlotConfig(
         x_axis_val="currentCustom", x_axis_label="target cell (bar offset; cross: coor index)",
         y_axis_label="distance", show_legend=True, legend_display="top", paths=[
-            fl.PlotSeries(value=f"{DECISION_TOPIC}.targets[:].distance", x_value_path=f"{DECISION_TOPIC}.targets[:].cell",
+            fl.PlotSeries(value=f"{DECISION_TOPIC}.targets[:].distance",
+                          x_value_path=f"{DECISION_TOPIC}.targets[:].cell",
                           label="distance to target", show_line=True),
             fl.PlotSeries(value=f"{DECISION_TOPIC}.baseline", x_value_path=f"{DECISION_TOPIC}.y_bar",
                           label="ybar", line_size=6.0)]))

@@ -52,8 +52,10 @@ from .viz import (
     ros_schema,
 )
 
-BENDING, MARKERS, ESTIMATE, IMAGE = "/s2l/bending/raw", "/s2l/camera/markers", "/s2l/com/estimate", "/s2l/camera/image_raw"
-_HOSTNAME = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$")
+BENDING, MARKERS, ESTIMATE, IMAGE = ("/s2l/bending/raw", "/s2l/camera/markers", "/s2l/com/estimate",
+                                     "/s2l/camera/image_raw")
+_HOSTNAME = re.compile(r"^(?=.{1,253}$)[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?"
+                       r"(\.[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?)*$")
 
 
 def _host_ok(value: str):

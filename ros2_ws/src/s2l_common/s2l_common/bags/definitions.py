@@ -1,8 +1,8 @@
-"""Message definitions and type hashes as rosbag2 stores them with each topic.
+r"""Message definitions and type hashes as rosbag2 stores them with each topic.
 
 A bag carries, per type, the complete message definition (``ros2msg`` encoding): the type's .msg
 file text, comments included, followed by every type it depends on, depth first in sorted order,
-each once, as ``"\\n" + "=" * 80 + "\\nMSG: pkg/Type\\n" + text`` -- what rosbag2's
+each once, as ``"\n" + "=" * 80 + "\nMSG: pkg/Type\n" + text`` -- what rosbag2's
 ``LocalMessageDefinitionSource`` writes, read from the same share/<pkg>/msg/<Type>.msg files. Next
 to it goes the RIHS01 type-description hash (computed by rosbags from the typestore; the same
 value rcl computes). A type whose .msg files are not all installed gets rosbags' generated text

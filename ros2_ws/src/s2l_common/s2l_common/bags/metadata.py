@@ -1,5 +1,7 @@
-"""What a bag says about itself: per-topic metadata (type, offered QoS, definition, hash), per-file
-summaries, and the rosbag2 ``metadata.yaml`` (version 9, storage mcap) built from them.
+"""What a bag says about itself: topic metadata, file summaries and the rosbag2 ``metadata.yaml``.
+
+Per-topic metadata (type, offered QoS, definition, hash), per-file summaries, and the rosbag2
+``metadata.yaml`` (version 9, storage mcap) built from them.
 
 YAML is written with ruamel.yaml, the library rosbags uses, so the files look like rosbags' own.
 """
@@ -44,9 +46,10 @@ def load_yaml(text: str) -> Any:
 
 @dataclass
 class TopicInfo:
-    """One topic of a bag: name, type, offered QoS profiles (``qos.qos_dict`` form), the message
-    definition and RIHS01 hash (looked up from the type when not given; KeyError for a type
-    outside the typestore).
+    """One topic of a bag: name, type, offered QoS profiles, message definition and RIHS01 hash.
+
+    The QoS profiles are in ``qos.qos_dict`` form; the definition and hash are looked up from the
+    type when not given (KeyError for a type outside the typestore).
     """
 
     name: str
@@ -71,6 +74,7 @@ class FileSummary:
 
     @property
     def message_count(self) -> int:
+        """Messages in the file, all topics together."""
         return sum(self.counts.values())
 
     def add(self, topic: str, t_ns: int) -> None:

@@ -95,6 +95,7 @@ class BagSummary:
 
     @property
     def duration_ns(self) -> int:
+        """Log time from the first message to the last [ns] (0 for an empty bag)."""
         return self.end_ns - self.start_ns
 
 

@@ -1,9 +1,10 @@
-"""The one typestore every bag of the project is written and read with: ROS 2 Jazzy (rosbags'
-built-in store) plus the s2l_msgs messages parsed from their .msg files, and the messages of the
-s2l_msgs actions parsed from their .action files: ``s2l_msgs/action/<Action>_Goal``, ``_Result``,
-``_Feedback`` and ``_FeedbackMessage`` (the goal id and the feedback: what the action's
-``_action/feedback`` topic carries; its ``_action/status`` topic carries
-``action_msgs/msg/GoalStatusArray``, which Jazzy's store has).
+"""The one typestore every bag of the project is written and read with.
+
+ROS 2 Jazzy (rosbags' built-in store) plus the s2l_msgs messages parsed from their .msg files, and
+the messages of the s2l_msgs actions parsed from their .action files:
+``s2l_msgs/action/<Action>_Goal``, ``_Result``, ``_Feedback`` and ``_FeedbackMessage`` (the goal id
+and the feedback: what the action's ``_action/feedback`` topic carries; its ``_action/status``
+topic carries ``action_msgs/msg/GoalStatusArray``, which Jazzy's store has).
 
 The .msg files are found in the installed share directory (ament index
 ``get_package_share_directory('s2l_msgs')/msg``) when that works, else in the source tree
@@ -79,7 +80,7 @@ def action_sections(text: str, where: str = "action") -> dict[str, str]:
 
 
 def feedback_message_text(action_type: str) -> str:
-    """The fields of an action's FeedbackMessage (as rosidl generates it), as .msg text.
+    r"""The fields of an action's FeedbackMessage (as rosidl generates it), as .msg text.
 
     Args:
         action_type: e.g. ``"s2l_msgs/action/Regrasp"``.
@@ -171,4 +172,5 @@ def deserialize(data: bytes, msgtype: str):
     return typestore().deserialize_cdr(data, msgtype)
 
 
-__all__ = ["msg_dir", "action_dir", "ACTION_PARTS", "action_sections", "feedback_message_text", "typestore", "make_msg", "time_msg", "header", "serialize", "deserialize"]
+__all__ = ["msg_dir", "action_dir", "ACTION_PARTS", "action_sections", "feedback_message_text", "typestore", "make_msg",
+           "time_msg", "header", "serialize", "deserialize"]

@@ -1,6 +1,7 @@
-"""Writing rosbag2 bags (MCAP storage, CDR): one .mcap file (``McapFile``) and a whole one-file bag
-(``BagWriter``). The recorder (s2l_tasks.recording) builds its split, crash-safe recordings on
-``McapFile``; the simulator's generator, ``s2l-track`` and the tests use ``BagWriter``.
+"""Writing rosbag2 bags (MCAP storage, CDR): one .mcap file (``McapFile``) and a whole one-file bag (``BagWriter``).
+
+The recorder (s2l_tasks.recording) builds its split, crash-safe recordings on ``McapFile``; the
+simulator's generator, ``s2l-track`` and the tests use ``BagWriter``.
 
 Every file has the ``ros2`` profile, one ``ros2msg`` schema per type holding the complete message
 definition as rosbag2 stores it (``definitions``), channels with message encoding ``cdr`` and

@@ -193,7 +193,8 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     resolved = scheme.resolve_all(labels)
     by_label = {l: resolved.count(l) for l in scheme.labels if l in resolved}
     masses = sorted({r["payload_mass_g"] for r in ex.records if r["payload_mass_g"] is not None})
-    prog.stage(f"{len(ex.trials)} trials from {len(ex.bags)} bag(s) ({', '.join(f'{l}: {n}' for l, n in by_label.items())}"
+    prog.stage(f"{len(ex.trials)} trials from {len(ex.bags)} bag(s) "
+               f"({', '.join(f'{l}: {n}' for l, n in by_label.items())}"
                f"; payload {', '.join(f'{m:g}' for m in masses) or '?'} g); {len(ex.skipped)} skipped")
     for s in ex.skipped:
         prog.stage(f"  skipped {s['trial_id']}: {s['reason']}")
