@@ -19,8 +19,9 @@ import sys
 import time
 from pathlib import Path
 
-for _pkg in ("s2l_drivers", "s2l_common"):   # the simulator and the labels it uses, from the source tree
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / _pkg))
+# the simulator and the labels it uses, from the source tree
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "s2l_drivers"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros2_ws" / "src" / "s2l_common"))
 
 from s2l_common.labels import CROSS_LABELS
 from s2l_drivers.sim.batch import BatchSimulator

@@ -207,7 +207,7 @@ def test_bad_parameters_refuse_to_start(ros, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tmp_path):
+def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tmp_path, request):
     """An action server's hidden feedback and status topics are recorded (what `ros2 bag record
     --include-hidden-topics` adds), with the action messages' definitions embedded, so rosbags and
     the mcap reader decode them from the bag alone, and with the type hashes rcl computes."""
@@ -227,13 +227,17 @@ def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tm
         goal_handle.succeed()
         return Regrasp.Result(success=True, label="+4", trial_id="t1")
 
-    ActionServer(ros.node, Regrasp, "/s2l/regrasp", execute_callback=execute)
+    # destroyed at the end (request.addfinalizer below): an action server left on the harness's
+    # node stays discoverable and would show up in the next module's recordings
+    server = ActionServer(ros.node, Regrasp, "/s2l/regrasp", execute_callback=execute)
     feedback, status = "/s2l/regrasp/_action/feedback", "/s2l/regrasp/_action/status"
     # /diagnostics not recorded: the recorder's `received` count is then the action topics' alone
     proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), flush_period_s=0.1, exclude=["/diagnostics"])
     assert ros.spin_until(lambda: ros.node.count_subscribers(feedback) and ros.node.count_subscribers(status),
                           timeout=30), ros.stop(proc)
     client = ActionClient(ros.node, Regrasp, "/s2l/regrasp")
+    request.addfinalizer(client.destroy)
+    request.addfinalizer(server.destroy)
     assert client.wait_for_server(timeout_sec=30)
     sent = client.send_goal_async(Regrasp.Goal(container="bar"))
     assert ros.spin_until(sent.done, timeout=30) and sent.result().accepted

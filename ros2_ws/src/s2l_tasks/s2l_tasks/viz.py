@@ -26,6 +26,7 @@ import numpy as np
 
 from s2l_common.bags import make_msg, serialize
 from s2l_common.bags.definitions import type_definition
+from s2l_common.contract import stamp_to_ns
 from s2l_common.labels import label_key
 from s2l_common.plain import jsonable
 
@@ -182,7 +183,7 @@ def marker_points(stamp, frame_id: str, xy: Sequence[float], visible: Sequence[b
     Point = lambda x, y: make_msg("geometry_msgs/msg/Point", x=float(x), y=float(y), z=0.0)  # noqa: E731
     color = make_msg("std_msgs/msg/ColorRGBA", r=0.1, g=1.0, b=0.2, a=1.0)
     points = [Point(x, y) for (x, y), v in zip(pts, vis) if v and math.isfinite(x) and math.isfinite(y)]
-    ns = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    ns = stamp_to_ns(stamp)
     msg = make_msg(IMAGE_MARKER, header=make_msg("std_msgs/msg/Header", stamp=time_msg(ns), frame_id=frame_id),
                    ns="s2l_markers", id=0, type=_POINTS, action=_ADD, position=Point(0, 0), scale=float(radius_px),
                    outline_color=color, filled=1, fill_color=color,
