@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import time
 from collections.abc import Callable
@@ -102,3 +103,10 @@ class RosHarness:
             self.stop(p)
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+def free_port() -> int:
+    """A TCP port free on this machine now (for a test's s2l_viz: runs in parallel must not share one)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

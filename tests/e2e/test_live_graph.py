@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from bag_checks import read_mcap, read_rosbags
-from ros_harness import executable_path
+from ros_harness import executable_path, free_port
 from s2l_tasks.graph import NodeSpec
 from s2l_tasks.session import LiveSession
 
@@ -52,7 +52,7 @@ def live(readout, tmp_path_factory):
     overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+4", "seed": 3,
                  "rate_factor": RATE, "render": "off", "camera": False, "readout": str(readout / "bar.npz"),
                  "bag_dir": str(out / "bags"),
-                 "maestro_port": str(out / "maestro")}
+                 "maestro_port": str(out / "maestro"), "viz_port": free_port()}
     killed = NodeSpec(name="recorder_killed", package="s2l_tasks", executable="recorder",
                       parameters={"bag_path": str(out / "killed"), "use_sim_time": True})
     feedback = []
@@ -178,7 +178,7 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
 
 def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path):
     """The whole sim graph twice in one DDS domain: in the default namespace /s2l and in /rig2
-    (with its own /rig2/clock and Maestro), payloads on opposite sides. Both Regrasp goals run at
+    (with its own /rig2/clock, Maestro and viewer port), payloads on opposite sides. Both Regrasp goals run at
     once; each rig decodes its own payload, and each recording holds only its own rig's topics,
     trials, truth and goals."""
     import concurrent.futures
@@ -192,7 +192,7 @@ def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path
         d = tmp_path / ns.strip("/")
         overrides = {"container": "bar", "payload_mass_g": 60.0, "rate_factor": 1.0, "render": "off",
                      "camera": False, "readout": str(readout / "bar.npz"), "bag_dir": str(d / "bags"),
-                     "maestro_port": str(d / "maestro"), **own}
+                     "maestro_port": str(d / "maestro"), "viz_port": free_port(), **own}
         sessions[ns] = LiveSession("sim_graph", overrides, d / "logs")
     results = {}
     with sessions["/s2l"] as a, sessions["/rig2"] as b:

@@ -8,14 +8,13 @@ from __future__ import annotations
 import json
 import math
 import re
-import socket
 import subprocess
 from pathlib import Path
 
 import pytest
 
 from foxglove_client import FoxgloveClient
-from ros_harness import executable_path
+from ros_harness import executable_path, free_port
 from s2l_common.bags import deserialize
 from s2l_tasks.session import LiveSession
 
@@ -24,12 +23,6 @@ RATE = 2.0
 READOUT = Path(__file__).resolve().parents[1] / "fixtures" / "live_readout.npz"
 GAUGES = [f"gauge_m{m}_{g}" for m in range(1, 5) for g in "abc"]
 WATCHED = ("/s2l/task/state", "/s2l/com/estimate", "/s2l/viz/decision")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def run(exe: str, *args: str, timeout: float = 240) -> subprocess.CompletedProcess:
