@@ -85,6 +85,23 @@ class LiveSession:
             raise SessionError(f"{failed}; its log ({self.log_dir / (name + '.log')}) ends with:\n"
                                f"{self.runner.log_tail(name)}")
 
+    def wait_until_recorded(self, topics: list[str], recorder: str = "recorder", timeout: float = 30.0) -> None:
+        """Wait until the recorder subscribes to each of ``topics`` (names relative to the graph's
+        namespace). The recorder subscribes to topics as it discovers them; a volatile topic's
+        messages before that (an action's first feedback) would not be in the bag.
+
+        Raises:
+            SessionError: not all subscribed within ``timeout``.
+        """
+        names = [self._node.resolve_topic_name(t) for t in topics]
+
+        def missing() -> list[str]:
+            return [n for n in names
+                    if not any(i.node_name == recorder for i in self._node.get_subscriptions_info_by_topic(n))]
+
+        if not self.spin_until(lambda: not missing(), timeout):
+            raise SessionError(f"the {recorder} did not subscribe to {missing()} within {timeout:g} s")
+
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
 
