@@ -45,7 +45,9 @@ def shell(tmp_path_factory):
                       "--server-timeout", "30", "--timeout", "120")
         listing = run("s2l-topic", "list", "--wait", "5")
         echo = run("s2l-topic", "echo", "/s2l/task/state", "-n", "1")
-        hz = run("s2l-topic", "hz", "/s2l/bending/raw", "--duration", "3")
+        # averaged over the whole 3 s: the sim paces itself against the wall clock and catches up
+        # after a stall under load, so a 1 s window can see a burst
+        hz = run("s2l-topic", "hz", "/s2l/bending/raw", "--duration", "3", "--window", "1000")
         viz_qos = {i.node_name: i.qos_profile
                    for i in session._node.get_subscriptions_info_by_topic("/s2l/bending/raw")}
         fox.wait(lambda: len(fox.got("/s2l/viz/decision")) >= 2, 10)
