@@ -135,6 +135,10 @@ class BatchSimulator:
         self._prep_data = mujoco.MjData(self.rig.model)   # the main thread's (rest poses, states)
         self._bufs: dict = {}   # reused rollout output buffers, two slots (see _buffer)
         self.marker_perm = self._reference_marker_order()
+        # the sensordata columns read at every sample: shake, jaw, container x axis, object COM
+        lay = self.rig.layout
+        self._aux_cols = np.r_[lay.shake, lay.jaw, np.arange(lay.container_x.start, lay.container_x.stop),
+                               np.arange(lay.com.start, lay.com.stop)]
 
     def close(self) -> None:
         """Shut the rollout thread pool down (leaving a ``with`` block does); again does nothing."""
@@ -425,13 +429,6 @@ class BatchSimulator:
         return self._postprocess(index, spec, dr, q, aux, frames, fsteps, pts, s0, sensors, nominal, pre)
 
     # ------------------------------------------------------------------ sensors
-    @property
-    def _aux_cols(self) -> np.ndarray:
-        """The sensordata columns read at every sample: shake, jaw, container x axis, object COM."""
-        lay = self.rig.layout
-        return np.r_[lay.shake, lay.jaw, np.arange(lay.container_x.start, lay.container_x.stop),
-                     np.arange(lay.com.start, lay.com.stop)]
-
     def _postprocess(self, index: int, spec: TrialSpec, dr: TrialDraws, q: np.ndarray,
                      aux: np.ndarray, frames: np.ndarray, fsteps: np.ndarray, pts: np.ndarray,
                      s0: int, sensors: set, nominal: bool, pre: int = 0) -> TrialData:
