@@ -55,6 +55,7 @@ def main(argv=None) -> int:
                          "readout": str(out / "live_readout.npz"), "candidates": "-3,+3",
                          "maestro_port": str(tmp / f"maestro-{name}"), "bag_path": str(bags / name)}
             with LiveSession("sim_graph", overrides, tmp / f"logs-{name}") as session:
+                session.wait_until_recorded()
                 result = session.collect(2, "bar", 60.0, label, timeout=300)
                 session.spin_for(1.0)
                 session.stop_recorder()

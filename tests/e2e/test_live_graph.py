@@ -57,9 +57,9 @@ def live(readout, tmp_path_factory):
                       parameters={"bag_path": str(out / "killed"), "use_sim_time": True})
     feedback = []
     with LiveSession("sim_graph", overrides, out / "logs", extra_nodes=[killed]) as session:
-        # the goals' whole story is in the bag only if the recorder listens before the first goal
-        session.wait_until_recorded([f"{a}/_action/{k}" for a in ("regrasp", "collect_trials")
-                                     for k in ("feedback", "status")] + ["task/goals"])
+        # the bag holds the trials and the goals' whole story only if the recorder records
+        # (matched publishers, a running clock) before the first goal
+        session.wait_until_recorded()
         regrasp = session.regrasp("bar", timeout=120, on_feedback=feedback.append)
         collect = session.collect(2, "bar", 60.0, "+3", timeout=120)
         session.spin_for(1.5 / RATE + 1.0)        # > 1 s of data after the last trial

@@ -39,6 +39,7 @@ def shell(tmp_path_factory):
     session = LiveSession("sim_graph", overrides, out / "logs")
     fox = FoxgloveClient(f"ws://127.0.0.1:{port}", lambda t: t.startswith("/s2l/bending/ch/") or t in WATCHED)
     with session:
+        session.wait_until_recorded()
         fox.start()
         regrasp = run("s2l-regrasp", "--server-timeout", "90", "--timeout", "150")
         collect = run("s2l-collect", "--count", "1", "--container", "bar", "--mass", "60", "--label", "+4",

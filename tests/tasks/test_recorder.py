@@ -272,3 +272,42 @@ def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tm
         assert meta["type"] == type_name
         assert meta["type_description_hash"] == rcl_hashes[topic]      # the hash rcl computes
     assert topics[status]["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+
+
+def test_diagnostics_say_what_is_not_recorded_yet(ros, tmp_path):
+    """Under use_sim_time the recorder reports (on the steady clock, so it reports at all) that
+    its clock waits for /clock, and lists each subscribed topic no publisher has matched; both
+    clear once the clock runs and a publisher matches (what LiveSession.wait_until_recorded reads)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    from s2l_msgs.msg import SensorBlock
+
+    diags = ros.collect(DiagnosticArray, "/diagnostics")
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "bag"), use_sim_time=True)
+
+    def latest():
+        for d in reversed(diags):
+            for s in d.status:
+                values = {kv.key: kv.value for kv in s.values}
+                if values.get("node") == "/s2l/recorder":
+                    return values
+        return None
+
+    assert ros.spin_until(lambda: latest() is not None, timeout=30), ros.stop(proc)
+    first = latest()
+    assert first["clock"] == "waiting for /clock", first
+    assert "/s2l/bending/raw" in first["without_publisher"].split(), first
+    blocks = ros.publisher(SensorBlock, "/s2l/bending/raw")
+    clock = ros.publisher(Clock, "/clock")
+    wait_matched(ros, blocks, clock)
+
+    def ready():
+        clock.publish(Clock(clock=sensor_block(0).header.stamp))
+        values = latest()
+        return values["clock"] == "running" and "/s2l/bending/raw" not in values["without_publisher"].split()
+
+    assert ros.spin_until(ready, timeout=30), (latest(), ros.stop(proc))
+    assert "/s2l/servo/state" in latest()["without_publisher"].split()   # still nobody publishes it
+    ros.stop(proc)
+    assert proc.returncode == 0

@@ -256,6 +256,7 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
             f"rig seed {seed}")
     try:
         with session:
+            session.wait_until_recorded()   # the bag must hold the whole trial, for replay
             result = session.regrasp(rig["container"], timeout=args.timeout, on_feedback=on_feedback)
             estimate = session.estimate_for(result.trial_id)
             session.stop_recorder()

@@ -20,7 +20,10 @@ never waits for the disk; chunks are closed every `flush_period_s`, so a SIGKILL
 
 Services (std_srvs/srv/Trigger): recorder/start, recorder/stop, recorder/split (relative: in the
 default namespace /s2l/recorder/start, ...). The bag's path is logged at start, returned by
-start, and published on /diagnostics (status "recorder: recording", key "path").
+start, and published on /diagnostics (status "recorder: recording", key "path"; the keys "clock"
+(running, or waiting for /clock under use_sim_time) and "without_publisher" (the subscribed topics
+no publisher has matched yet) tell when the recording is complete from here on:
+`LiveSession.wait_until_recorded`).
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -106,7 +110,8 @@ class Recorder(Node):
         self.create_service(Trigger, SERVICE_STOP, self.on_stop)
         self.create_service(Trigger, SERVICE_SPLIT, self.on_split)
         self.create_timer(self.p.graph_poll_s, self.poll_graph)
-        self.create_timer(1.0, self.publish_diagnostics)
+        # on the steady clock: under use_sim_time the diagnostics also say "waiting for /clock"
+        self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.poll_graph()
 
     # -- topics ---------------------------------------------------------------------------------
@@ -266,7 +271,14 @@ class Recorder(Node):
         else:
             level, message, path = "ok", f"recording to {os.path.abspath(w.folder)}", os.path.abspath(w.folder)
         values = {"path": path, "topics": len(self.subscriptions_by_topic),
-                  "received": sum(self.received.values())}
+                  "received": sum(self.received.values()),
+                  # what a test or a user waits for before the first trial: a stream the
+                  # recorder has not matched yet, or a clock that does not run, is missing from
+                  # the bag (a held message gets the first clock's time)
+                  "clock": "running" if self.get_clock().now().nanoseconds else "waiting for /clock",
+                  "without_publisher": " ".join(name for name, sub in sorted(self.subscriptions_by_topic.items())
+                                                if sub.get_publisher_count() == 0),
+                  "node": self.get_fully_qualified_name()}
         if w is not None:
             values.update(written=w.written, queued=w.queued, dropped=w.dropped,
                           file=w.recording.current.path.name if w.recording.current else "")

@@ -5,6 +5,7 @@ own node joins the graph's namespace with its remappings (e.g. its /clock), so e
 is relative and a session drives the graph it started, whatever its namespace.
 
     with LiveSession("sim_graph", {"payload_position": "+3", "rate_factor": 2.0}, log_dir) as s:
+        s.wait_until_recorded()          # the bag holds the whole story from here on
         result = s.regrasp("bar", on_feedback=print)
         s.collect(2, "bar", 60.0, "+3")
         s.stop_recorder()
@@ -16,6 +17,13 @@ import time
 from collections.abc import Callable
 
 from .graph import GraphRunner, NodeSpec, read_graph, resolve_graph_path
+
+
+#: What a session waits for the recorder to record before its first goal (relative names): the
+#: streams a trial is decoded and replayed from, and the goals' story (the actions' volatile
+#: feedback and status, the sequencer's goal log).
+RECORDED_BEFORE_A_GOAL = ("bending/raw", "servo/state", "trial/events", "task/state", "task/goals",
+                          *(f"{a}/_action/{k}" for a in ("regrasp", "collect_trials") for k in ("feedback", "status")))
 
 
 class SessionError(RuntimeError):
@@ -85,22 +93,52 @@ class LiveSession:
             raise SessionError(f"{failed}; its log ({self.log_dir / (name + '.log')}) ends with:\n"
                                f"{self.runner.log_tail(name)}")
 
-    def wait_until_recorded(self, topics: list[str], recorder: str = "recorder", timeout: float = 30.0) -> None:
-        """Wait until the recorder subscribes to each of ``topics`` (names relative to the graph's
-        namespace). The recorder subscribes to topics as it discovers them; a volatile topic's
-        messages before that (an action's first feedback) would not be in the bag.
+    def wait_until_recorded(self, topics=RECORDED_BEFORE_A_GOAL, recorder: str = "recorder",
+                            timeout: float = 60.0) -> None:
+        """Wait until the recorder records each of ``topics`` (names relative to the graph's
+        namespace; by default RECORDED_BEFORE_A_GOAL): it subscribes to the topic, a publisher has matched its subscription, and its
+        clock runs. Until then a topic's messages would be missing from the bag (a volatile one's,
+        such as an action's first feedback) or logged late (a latched event reaches a late
+        subscriber at matching time; messages before the first /clock all get its time).
+        The recorder says so on /diagnostics (keys "clock" and "without_publisher").
 
         Raises:
-            SessionError: not all subscribed within ``timeout``.
+            SessionError: not recorded within ``timeout`` (the message says what is missing).
         """
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from s2l_common.topics import DIAGNOSTICS, qos_profile
+
         names = [self._node.resolve_topic_name(t) for t in topics]
+        fq_name = f"{self.graph.namespace.rstrip('/')}/{recorder}"
+        latest: dict[str, str] = {}
+
+        def on_diagnostics(msg) -> None:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get("node") == fq_name:
+                    latest.clear()
+                    latest.update(values)
+
+        sub = self._node.create_subscription(DiagnosticArray, DIAGNOSTICS.name, on_diagnostics,
+                                             qos_profile(DIAGNOSTICS.name))
 
         def missing() -> list[str]:
-            return [n for n in names
-                    if not any(i.node_name == recorder for i in self._node.get_subscriptions_info_by_topic(n))]
+            if not latest:
+                return [f"a diagnostics report from {fq_name}"]
+            if latest.get("clock") != "running":
+                return [f"the clock ({latest.get('clock')})"]
+            unmatched = set(latest.get("without_publisher", "").split())
+            return [f"{n} (no publisher matched)" if n in unmatched else f"{n} (not subscribed)" for n in names
+                    if n in unmatched or not any(i.node_name == recorder
+                                                 for i in self._node.get_subscriptions_info_by_topic(n))]
 
-        if not self.spin_until(lambda: not missing(), timeout):
-            raise SessionError(f"the {recorder} did not subscribe to {missing()} within {timeout:g} s")
+        try:
+            if not self.spin_until(lambda: not missing(), timeout):
+                raise SessionError(f"the {recorder} does not record yet after {timeout:g} s: missing "
+                                   f"{', '.join(missing())}")
+        finally:
+            self._node.destroy_subscription(sub)
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
