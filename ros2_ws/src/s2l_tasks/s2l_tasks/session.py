@@ -18,7 +18,6 @@ from collections.abc import Callable
 
 from .graph import GraphRunner, NodeSpec, read_graph, resolve_graph_path
 
-
 #: What a session waits for the recorder to record before its first goal (relative names): the
 #: streams a trial is decoded and replayed from, and the goals' story (the actions' volatile
 #: feedback and status, the sequencer's goal log).
@@ -96,11 +95,12 @@ class LiveSession:
     def wait_until_recorded(self, topics=RECORDED_BEFORE_A_GOAL, recorder: str = "recorder",
                             timeout: float = 60.0) -> None:
         """Wait until the recorder records each of ``topics`` (names relative to the graph's
-        namespace; by default RECORDED_BEFORE_A_GOAL): it subscribes to the topic, a publisher has matched its subscription, and its
-        clock runs. Until then a topic's messages would be missing from the bag (a volatile one's,
-        such as an action's first feedback) or logged late (a latched event reaches a late
-        subscriber at matching time; messages before the first /clock all get its time).
-        The recorder says so on /diagnostics (keys "clock" and "without_publisher").
+        namespace; by default RECORDED_BEFORE_A_GOAL): it subscribes to the topic, a publisher has
+        matched its subscription, and its clock runs. Until then a topic's messages would be missing
+        from the bag (a volatile one's, such as an action's first feedback) or logged late (a
+        latched event reaches a late subscriber at matching time; messages before the first /clock
+        all get its time). The recorder says so on /diagnostics (keys "clock" and
+        "without_publisher").
 
         Raises:
             SessionError: not recorded within ``timeout`` (the message says what is missing).

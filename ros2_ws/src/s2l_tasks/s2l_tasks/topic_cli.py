@@ -8,9 +8,9 @@
     s2l-topic hz /s2l/bending/raw --duration 5
 
 hz times each message when the middleware received it (DDS receive timestamp), so a busy shell
-process does not distort the rate. echo and hz subscribe with the topic table's QoS (latched topics transient local, so the last
-state and estimate print at once); other topics with what their publishers offer. Works on the
-PyPI setup and on a full ROS install.
+process does not distort the rate. echo and hz subscribe with the topic table's QoS (latched
+topics transient local, so the last state and estimate print at once); other topics with what
+their publishers offer. Works on the PyPI setup and on a full ROS install.
 
 Exit status: 0 done, 1 the topic is not in the graph or nothing arrived in time (the message says
 what to start), 2 bad options.
