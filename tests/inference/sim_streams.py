@@ -43,6 +43,19 @@ class SimStreams:
             msg.data = pack(samples)
             yield msg
 
+    def long_block(self, trial, n: int):
+        """One SensorBlock of ``n`` samples from the trial's first sample (its gauge samples
+        repeated: valid, unsaturated values), e.g. more than the node's ring holds."""
+        from s2l_msgs.msg import SensorBlock
+
+        samples = np.resize(trial.gauges, (n, trial.gauges.shape[1]))
+        msg = SensorBlock(channel_names=self.channels, sample_rate_hz=1000.0,
+                          first_sample_index=trial.start_sample, num_samples=n, unit="V")
+        set_stamp(msg.header.stamp, self.sample_ns(trial.start_sample))
+        msg.header.frame_id = "arm_base"
+        msg.data = pack(samples)
+        return msg, samples
+
     def frames(self, trial, *, hide: dict | None = None):
         """MarkerFrames of a trial; `hide = {frame_number: marker_number}` makes one invisible."""
         from s2l_msgs.msg import MarkerFrame

@@ -241,6 +241,33 @@ def test_window_before_the_oldest_buffered_sample(bar, models, held_out):
     assert "buffer_s=4" in res.status
 
 
+def test_block_longer_than_the_buffer_never_estimates_from_other_samples(bar, models, held_out):
+    """One valid 200 000-sample block through the default 10 s (10 000-sample) ring: a window at
+    its start was overwritten by the block's own later samples and must say so, never decode
+    the samples that now sit at those ring positions; a window in the kept tail is exact."""
+    from s2l_inference.core import Trial
+
+    paths, readouts = models
+    tr = held_out[0]
+    msg, samples = bar.long_block(tr, 200_000)
+    first = tr.start_sample
+    eng = engine(paths)
+    assert eng.shake_end("early", bar.sample_ns(first + 120)) == []
+    (res,) = eng.add_block(msg)
+    assert res.status == (f"window starts before the oldest buffered bending sample (needs index "
+                          f"{first + 120}, oldest buffered {first + 190_000}; buffer_s=10): its "
+                          "samples were overwritten by newer ones"), res.status
+    assert res.label == "" and len(res.output) == 0
+    assert res.stamp_ns == bar.sample_ns(first + 3119)    # the window's own last sample
+
+    (late,) = eng.shake_end("late", bar.sample_ns(first + 195_000))   # inside the kept tail
+    expected = readouts["summary"].predict_one(
+        Trial(samples[195_000:198_000], 1000.0, bar.channels, sensing="bending"))
+    assert late.status == "ok", late.status
+    np.testing.assert_array_equal(late.output, expected)
+    assert late.stamp_ns == bar.sample_ns(first + 197_999)
+
+
 def test_no_readout_and_failed_start_up_load(bar, models, held_out, tmp_path):
     tr = held_out[0]
     eng = InferenceEngine()
@@ -315,6 +342,46 @@ def test_ring_index_lookup_and_wraparound():
     assert ring.time_of(299) == 299 * ns
     ring.prepare(0, ["a"], 1000.0)  # index back to 0: a restarted source
     assert ring.empty and ring.resets == 1
+
+
+def test_ring_block_longer_than_the_ring_keeps_its_times():
+    """Only the newest `capacity` samples of a longer block are stored, each at its own time."""
+    ring = SampleRing("bending", capacity_s=0.1)  # 100 samples at 1 kHz
+    ns = 1_000_000
+    ring.prepare(1000, ["a"], 1000.0)
+    ring.add(1000, 5 * ns, np.arange(1000, 1300, dtype=np.float32)[:, None], 300)
+    assert ring.oldest == 1200 and ring.next_index == 1300 and ring.first_index == 1000
+    assert ring.index_at_or_after(5 * ns + 250 * ns) == 1250       # sample 250 of the block
+    assert ring.index_at_or_after(5 * ns + 50 * ns) == 1050        # received, no longer held
+    assert ring.time_of(1250) == 5 * ns + 250 * ns and ring.time_of(1050) == 5 * ns + 50 * ns
+    data, state = ring.window(1200, 100)
+    assert (data[:, 0] == np.arange(1200, 1300)).all() and (state == 1).all()
+    ring.add(1300, 5 * ns + 300 * ns, np.full((20, 1), -1, np.float32), 20)
+    assert ring.index_at_or_after(5 * ns + 310 * ns) == 1310 and ring.oldest == 1220
+
+
+def test_cut_window_refuses_samples_it_does_not_hold():
+    """Overwritten samples (received, then pushed out) and samples not received yet are named,
+    never copied out of the ring positions they would occupy."""
+    from s2l_inference.windows import cut_window
+
+    ring = SampleRing("bending", capacity_s=0.1)
+    ns = 1_000_000
+    for b in range(0, 300, 20):
+        ring.prepare(b, ["a"], 1000.0)
+        ring.add(b, b * ns, np.full((20, 1), 1.0, np.float32), 20)
+    old = cut_window(ring, 150, 60, buffer_note="buffer_s=0.1")
+    assert [p.kind for p in old.problems] == ["before_buffer"] and old.data is None
+    assert old.status == ("window starts before the oldest buffered bending sample (needs index 150, "
+                          "oldest buffered 200; buffer_s=0.1): its samples were overwritten by newer ones")
+    ahead = cut_window(ring, 260, 60)
+    assert [p.kind for p in ahead.problems] == ["incomplete"] and ahead.data is None
+    assert ahead.status == "window not complete: needs bending samples up to index 319, newest is 299"
+    late = SampleRing("bending", capacity_s=0.1)
+    late.prepare(500, ["a"], 1000.0)
+    late.add(500, 500 * ns, np.full((20, 1), 1.0, np.float32), 20)
+    assert cut_window(late, 490, 20).status == ("window starts before the oldest buffered bending "
+                                                "sample (needs index 490, oldest buffered 500)")
 
 
 def test_windows_of_a_dead_stream_are_answered_not_kept_forever(bar, models, held_out):

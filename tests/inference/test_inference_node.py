@@ -147,6 +147,25 @@ def test_corrupt_model_at_start_up_starts_and_says_why(ros, bar, held_out, tmp_p
     assert proc.returncode == 0 and str(why.value) in out
 
 
+def test_block_longer_than_the_buffer_says_the_window_was_overwritten(ros, bar, models, held_out):
+    """One valid 10 000-sample block after SHAKE_END through a 4 s (4000-sample) ring: the
+    window's samples were overwritten by the block's own later ones, so no estimate."""
+    paths, _ = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]), buffer_s=4.0)
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    tr = held_out[0]
+    msg, _ = bar.long_block(tr, 10_000)
+    rig.send_events(bar.event(tr, SHAKE_END, "long-block"))
+    rig.send_blocks([msg])
+    est = rig.estimate("long-block")
+    start = tr.start_sample + tr.shake_end_step
+    assert est.status == (f"window starts before the oldest buffered bending sample (needs index {start}, "
+                          f"oldest buffered {tr.start_sample + 6000}; buffer_s=4): its samples were "
+                          "overwritten by newer ones"), est.status
+    assert est.label == "" and math.isnan(est.offset)
+
+
 def test_invalid_parameter_refuses_to_start_naming_it(ros):
     proc = ros.launch("s2l_inference", "inference_node", buffer_s=0.1)
     proc.wait(timeout=30)

@@ -4,7 +4,10 @@ and offline (a ring holding a whole bag's stream).
 
 Each sample has a state: present, missing (a gap in the index: never interpolated) or dropped
 (its block was unusable; the reason is kept). A small block index maps time to sample index:
-sample k of a block was taken at ``stamp + k / rate``.
+sample k of a block was taken at ``stamp + k / rate``. The index keeps every block as it was
+received, also one longer than the ring (only its newest ``capacity`` samples are stored), so a
+time always maps to the index of the sample actually taken then; whether that sample is still
+held is ``oldest <= index < next_index``.
 """
 from __future__ import annotations
 
@@ -49,6 +52,7 @@ class SampleRing:
         self.state = np.zeros(0, np.uint8)
         self.next_index: int | None = None  # one past the newest index received
         self.oldest = 0                         # oldest index still held
+        self.first_index: int | None = None  # first index received since the last reset
         # Block index for time <-> sample index: first index, stamp, count (sorted by index).
         self._firsts: list[int] = []
         self._stamps: list[int] = []
@@ -72,6 +76,7 @@ class SampleRing:
         self.state = np.zeros(self.capacity, np.uint8)
         self.next_index = None
         self.oldest = 0
+        self.first_index = None
         self._firsts, self._stamps, self._counts = [], [], []
         self._dropped.clear()
 
@@ -98,29 +103,30 @@ class SampleRing:
         """Store ``n`` samples from index ``first`` (block stamp = time of sample ``first``).
 
         ``samples=None`` records a dropped block: its indices are marked DROPPED with the reason,
-        so a window containing them says why instead of reporting a plain gap.
+        so a window containing them says why instead of reporting a plain gap. A block longer
+        than the ring stores only its newest ``capacity`` samples; the block index keeps the
+        whole block (``first``, ``stamp``, ``n``), so its older samples are "received but no
+        longer held" (before :attr:`oldest`) and never found at another sample's time.
         """
         cap = self.capacity
         if self.next_index is None:
-            self.oldest = first
+            self.oldest = self.first_index = first
         elif first > self.next_index:
             self.gaps += 1
             self.samples_lost += first - self.next_index
             lo = max(self.next_index, first - cap)
             self._fill_state(lo, first, MISSING)
         end = first + n
-        if n > cap:  # only the newest `cap` samples fit
-            if samples is not None:
-                samples = samples[n - cap:]
-            first, n = end - cap, cap
-        pos = first % cap
-        head = min(n, cap - pos)
+        kept = max(first, end - cap)   # the oldest of the block's samples that fits
+        pos = kept % cap
+        head = min(end - kept, cap - pos)
         if samples is not None:
+            samples = samples[kept - first:]
             self.data[pos:pos + head] = samples[:head]
-            self.data[:n - head] = samples[head:]
-            self._fill_state(first, end, PRESENT)
+            self.data[:end - kept - head] = samples[head:]
+            self._fill_state(kept, end, PRESENT)
         else:
-            self._fill_state(first, end, DROPPED)
+            self._fill_state(kept, end, DROPPED)
             self._dropped[first] = (n, dropped_reason, dropped_kind)
         self.next_index = end
         self.oldest = max(self.oldest, end - cap)

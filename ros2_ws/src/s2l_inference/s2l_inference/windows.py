@@ -13,9 +13,11 @@ cut from a bag are identical by construction (tests/offline/test_live_matches_of
 * the window after SHAKE_END starts at the first sample at or after ``SHAKE_END.stamp + delay``
   (``SampleRing.index_at_or_after``, 1 us stamp tolerance) and has
   ``round_half_up(window_s * rate)`` samples (:func:`window_samples`);
-* :func:`cut_window` copies it out and checks it, in this order: before the oldest held sample;
-  gaps; dropped blocks (NaN, malformed); channels and rate against a readout's stream layout
-  (when given); then invisible markers (camera) or saturation (gauges). Each finding is a
+* :func:`cut_window` copies it out and checks it, in this order: before the oldest held sample
+  (saying whether its samples were overwritten, e.g. by a block longer than the ring) or past
+  the newest one (only ever the samples the ring holds for these indices are decoded); gaps;
+  dropped blocks (NaN, malformed); channels and rate against a readout's stream layout (when
+  given); then invisible markers (camera) or saturation (gauges). Each finding is a
   :class:`Problem` whose text is what the node publishes as the ComEstimate status.
 
 Inputs are the ROS messages themselves or anything with the same fields (rclpy and rosbags
@@ -156,7 +158,8 @@ def ingest_frame(ring: SampleRing, msg: Any, rate: float) -> Ingested:
 class Problem:
     """One reason a window cannot be decoded."""
 
-    kind: str        # "before_buffer", "gap", "nan", "malformed", "layout", "markers", "saturated"
+    kind: str        # "before_buffer", "incomplete", "gap", "nan", "malformed", "layout",
+                     # "markers", "saturated"
     text: str        # the ComEstimate status text
     offset: int | None = None   # first affected sample, counted from the window start
 
@@ -228,7 +231,8 @@ def cut_window(ring: SampleRing, start: int, n: int, *, saturation_v: float = SA
     """Copy out and check the ``n`` samples of ``ring`` from index ``start``.
 
     Args:
-        ring: the stream (all of the window's indices must have been reached).
+        ring: the stream (all of the window's indices should have been reached; a window
+            that is not is refused as "incomplete" rather than cut from older samples).
         start: the window's first sample index (``SampleRing.index_at_or_after``).
         n: its length (:func:`window_samples`).
         saturation_v: gauge magnitude that counts as saturated.
@@ -236,16 +240,28 @@ def cut_window(ring: SampleRing, start: int, n: int, *, saturation_v: float = SA
         buffer_note: appended to the "before the oldest sample" text (e.g. the buffer length).
 
     Returns:
-        The window; its ``problems`` are empty when it may be decoded.
+        The window; its ``problems`` are empty when it may be decoded. ``data`` is None when the
+        ring does not hold all of its samples.
     """
     last_ns = ring.time_of(start + n - 1)
     base = dict(sensing=ring.sensing, start=start, n=n, channels=ring.channels, rate=ring.rate,
                 last_ns=last_ns)
+    # Ring positions outside oldest..next_index-1 hold other samples (older or newer ones at
+    # the same position modulo the capacity): never copy them out as this window's.
     if start < ring.oldest:
         note = f"; {buffer_note}" if buffer_note else ""
+        text = (f"window starts before the oldest buffered {ring.sensing} sample (needs index "
+                f"{start}, oldest buffered {ring.oldest}{note})")
+        if ring.first_index is not None and start >= ring.first_index:
+            # Received, then pushed out by newer samples (a SHAKE_END older than the ring, or
+            # one block longer than the ring), as opposed to a stream that began too late.
+            text += ": its samples were overwritten by newer ones"
+        return Window(data=None, state=None, problems=(Problem("before_buffer", text),), **base)
+    if ring.next_index is None or start + n > ring.next_index:
+        newest = ring.next_index - 1 if ring.next_index is not None else None
         return Window(data=None, state=None, problems=(Problem(
-            "before_buffer", f"window starts before the oldest buffered {ring.sensing} sample (needs "
-            f"index {start}, oldest buffered {ring.oldest}{note})"),), **base)
+            "incomplete", f"window not complete: needs {ring.sensing} samples up to index "
+            f"{start + n - 1}, newest is {newest}"),), **base)
     data, state = ring.window(start, n)
     problems: list[Problem] = []
     unit = "samples" if ring.sensing == BENDING else "frames"
