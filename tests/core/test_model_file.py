@@ -2,6 +2,7 @@
 readout's state export / import that the file stores."""
 
 import datetime as dt
+import hashlib
 import io
 import json
 import pathlib
@@ -32,9 +33,22 @@ def fitted(synth):
     return Readout("summary").fit_labels(win, None, "cross"), win
 
 
+def _array_digest(a):
+    """The format's array checksum: SHA-256 over dtype, shape and bytes (docs/readout.md)."""
+    h = hashlib.sha256(f"{a.dtype.str}|{a.shape}|".encode())
+    h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def _model_digest(meta):
+    """The format's model checksum: SHA-256 of the canonical JSON of every other field."""
+    doc = {k: v for k, v in meta.items() if k != "model_sha256"}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
 def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
-    """Copy a model file, optionally editing metadata/arrays (re-signing unless keep_digests)."""
-    from s2l_inference.core.model_file import _array_digest
+    """Copy a model file, optionally editing metadata/arrays; unless keep_digests, re-sign it
+    (the array checksums and, in a format 2 file, the model checksum) as a writer would."""
     with np.load(src, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
     meta = json.loads(arrays.pop("metadata").tobytes())
@@ -44,6 +58,8 @@ def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
         meta["arrays_sha256"] = {k: _array_digest(v) for k, v in arrays.items()}
     if edit_meta:
         edit_meta(meta)
+    if not keep_digests and meta.get("format_version") == 2:
+        meta["model_sha256"] = _model_digest(meta)
     arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(dst, "wb") as fh:
         np.savez(fh, **arrays)
@@ -105,7 +121,8 @@ def test_newer_format_version_is_refused(tmp_path, fitted):
     ro, _ = fitted
     p = ro.save(tmp_path / "m.npz")
     q = _rewrite(p, tmp_path / "v99.npz", edit_meta=lambda m: m.update(format_version=99))
-    with pytest.raises(ModelVersionError, match="format version 99.*reads format version <= 1.*upgrade"):
+    with pytest.raises(ModelVersionError,
+                       match=f"format version 99.*reads format version <= {MODEL_FORMAT_VERSION}.*upgrade"):
         Readout.load(q)
     r = _rewrite(p, tmp_path / "v0.npz", edit_meta=lambda m: m.update(format_version="1"))
     with pytest.raises(ModelVersionError, match="invalid format_version"):
@@ -154,7 +171,7 @@ def test_edited_missing_or_foreign_members(tmp_path, fitted):
         Readout.load(_rewrite(p, tmp_path / "drop.npz", edit_arrays=drop))
     with pytest.raises(ModelFileError, match="is not 's2l-readout'"):
         Readout.load(_rewrite(p, tmp_path / "fmt.npz", edit_meta=lambda m: m.update(format="other")))
-    with pytest.raises(ModelFileError, match="inconsistent model file"):
+    with pytest.raises(ModelFileError, match="inconsistent model file.*'n_features' is 7"):
         Readout.load(_rewrite(p, tmp_path / "nf.npz", edit_meta=lambda m: m.update(n_features=7)))
 
     def nan_coef(a):
@@ -226,11 +243,14 @@ def test_state_of_an_unfitted_or_inconsistent_readout(fitted):
         Readout().state()
     state = fitted[0].state()
     state["metadata"]["n_features"] = 7
-    with pytest.raises(S2LDataError, match="do not fit 7 features"):
+    with pytest.raises(S2LDataError, match="'n_features' is 7, but summary features of streams with "
+                                           r"\[3\] channels are 24"):
         Readout.from_state(state)
     del state["arrays"]["scale"]
-    with pytest.raises(S2LDataError, match="KeyError"):
+    with pytest.raises(S2LDataError, match="array 'scale' is missing"):
         Readout.from_state(state)
+    with pytest.raises(S2LDataError, match="a readout state is"):
+        Readout.from_state({"arrays": {}})
 
 
 @pytest.mark.parametrize("name", ["live_readout.npz", "retrained.npz"])
@@ -244,3 +264,108 @@ def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
     again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
     _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
                        {"arrays": arrays, "metadata": {**meta, "saved_by_library_version": __version__}})
+
+
+# ---------------------------------------------------------------------------- field checks
+def _set(path, value):
+    """An edit setting metadata field ``path`` ("streams.0.sample_rate") to ``value``."""
+    def edit(m):
+        *head, last = path.split(".")
+        for k in head:
+            m = m[int(k)] if isinstance(m, list) else m[k]
+        m[int(last) if isinstance(m, list) else last] = value
+    return edit
+
+
+def _drop_last_channel(m):
+    m["streams"][0]["channels"] = m["streams"][0]["channels"][:-1]
+    m["channels"] = m["streams"][0]["channels"]
+
+
+@pytest.mark.parametrize("edit, field, problem", [
+    (_set("streams.0.sample_rate", 0.0), "streams[0].sample_rate", "finite number > 0, got 0.0"),
+    (_set("streams.0.sample_rate", -1.0), "streams[0].sample_rate", "finite number > 0, got -1.0"),
+    (_set("streams.0.sample_rate", float("inf")), "streams[0].sample_rate", "finite number > 0, got inf"),
+    (_set("sample_rate", 50.0), "sample_rate", "is not the streams' rate"),
+    (_drop_last_channel, "streams[0].channels", "has 2 names but the stream has n_channels=3"),
+    (_set("streams.0.channels", ["bend0", "bend0", "bend2"]), "streams[0].channels", "repeats ['bend0']"),
+    (_set("streams.0.n_channels", 4), "streams[0].channels", "has 3 names but the stream has n_channels=4"),
+    (_set("channels", ["bend2", "bend1", "bend0"]), "channels", "is not the streams' channels"),
+    (_set("feature_names", ["x"] * 24), "feature_names", "is not the list of summary feature names"),
+    (_set("window.delay_s", -0.1), "window.delay_s", "finite number >= 0, got -0.1"),
+    (_set("window.window_s", 0), "window.window_s", "finite number > 0, got 0"),
+    (_set("window.window_s", float("nan")), "window.window_s", "finite number > 0, got nan"),
+    (_set("ridge", -1.0), "ridge", "finite number >= 0, got -1.0"),
+    (_set("early", 1.5), "early", "fraction in (0, 1], got 1.5"),
+    (_set("representation", "fancy"), "representation", "must be one of ['summary', 'raw']"),
+    (_set("n_frames", [0]), "n_frames[0]", "integer >= 1, got 0"),
+    (_set("n_frames", [100, 100]), "n_frames", "one frame count per stream (1)"),
+    (_set("n_frames", [1]), "n_frames[0]", "too short for early"),
+    (_set("n_outputs", 3), "n_outputs", "gives 3, but array 'coef' has 2 outputs"),
+    (_set("n_features", 25), "n_features", "is 25, but summary features of streams with [3] channels are 24"),
+    (_set("targets.labels", ["coor1", "coor2", "coor3"]), "targets.labels",
+     "gives 3, but array 'target_vectors' has 4 rows"),
+    (_set("targets", None), "targets", "gives 0, but array 'target_vectors' has 4 rows"),
+    (_set("targets.labels", ["coor1", "coor1", "coor3", "coor4"]), "targets.labels", "repeats ['coor1']"),
+    (_set("targets.labels", []), "targets.labels", "is empty"),
+    (_set("train.n_trials", 99), "train.trial_ids", "list of 99 trial ids"),
+    (lambda m: m["train"].update(n_trials=11, trial_ids=m["train"]["trial_ids"][:11]), "train.n_trials",
+     "gives 11, but array 'train_targets' has 12 rows"),
+    (_set("train.trial_ids", ["a"]), "train.trial_ids", "list of 12 trial ids"),
+    (_set("train.data_sha256", "xyz"), "train.data_sha256", "64 lowercase hex digits"),
+    (_set("train.hash_recipe", ""), "train.hash_recipe", "non-empty string"),
+    (_set("created_utc", "yesterday"), "created_utc", "ISO 8601 time"),
+    (_set("library_version", 3), "library_version", "non-empty string, got 3"),
+    (_set("n_features", True), "n_features", "integer >= 1, got True"),
+    (lambda m: m.pop("streams"), "streams", "is missing"),
+    (lambda m: m["train"].pop("data_sha256"), "train.data_sha256", "is missing"),
+])
+def test_load_checks_every_field_and_names_it(tmp_path, fitted, edit, field, problem):
+    """A file whose checksums pass but whose metadata is out of range or inconsistent (a writer
+    bug, or an edit re-signed) is refused with one error naming the field - never a readout
+    that fails later with a numpy error."""
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    q = _rewrite(p, tmp_path / "bad.npz", edit_meta=edit)
+    with pytest.raises(ModelFileError) as e:
+        Readout.load(q)
+    text = str(e.value)
+    assert text.startswith(f"{q}: inconsistent model file (") and text.endswith("re-save it from the training run")
+    assert (f"'{field}' " if not field.startswith("array") else f"{field} ") in text, text
+    assert problem in text, text
+
+
+def test_load_checks_the_arrays_against_the_constant_feature_rule(tmp_path, fitted):
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+
+    def weigh_inactive(a):
+        a["active"] = a["active"].copy()
+        a["active"][0] = False
+    with pytest.raises(ModelFileError, match="constant-feature rule"):
+        Readout.load(_rewrite(p, tmp_path / "const.npz", edit_arrays=weigh_inactive))
+
+    def int_mean(a):
+        a["mean"] = a["mean"].astype(np.int64)
+    with pytest.raises(ModelFileError, match="array 'mean' must be floating point, got int64"):
+        Readout.load(_rewrite(p, tmp_path / "int.npz", edit_arrays=int_mean))
+
+
+def test_eleven_channel_names_for_96_features_are_refused_at_load(tmp_path):
+    """The committed 12-channel summary readout with one channel name lost: refused when loaded
+    (it used to load and fail in predict_one with a numpy broadcasting error)."""
+    def eleven(m):
+        m["streams"][0]["channels"] = m["streams"][0]["channels"][:11]
+        m["channels"] = m["streams"][0]["channels"]
+    q = _rewrite(FIXTURES / "live_readout.npz", tmp_path / "eleven.npz", edit_meta=eleven)
+    with pytest.raises(ModelFileError, match="'streams\\[0\\].channels' has 11 names but the stream has "
+                                             "n_channels=12"):
+        Readout.load(q)
+
+
+def test_save_refuses_a_state_that_would_not_load(tmp_path, fitted):
+    ro, _ = fitted
+    ro.window = type(ro.window)(1.0, -0.05)   # a window starting before SHAKE_END
+    with pytest.raises(S2LDataError, match="cannot save this readout: metadata field 'window.delay_s'"):
+        ro.save(tmp_path / "m.npz")
+    assert not any(tmp_path.iterdir())

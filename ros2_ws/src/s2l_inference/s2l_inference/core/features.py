@@ -30,6 +30,8 @@ import numpy as np
 from .errors import S2LConfigError, S2LDataError
 from .trials import Trial, as_samples, round_half_up
 
+#: the two representations of a trial a readout is fitted on
+REPRESENTATIONS = ("summary", "raw")
 SUMMARY_STATS: tuple[str, ...] = (
     "mean", "std", "early_mean", "early_std", "late_mean", "late_std", "drift", "rms")
 N_SUMMARY = len(SUMMARY_STATS)
@@ -339,6 +341,21 @@ def summary_features(prepared: Sequence[Prepared], early: float = 0.35, late: fl
     return blocks[0] if n_streams == 1 else np.hstack(blocks)
 
 
+def layout_channels(layout: Sequence[StreamLayout]) -> list[str] | None:
+    """The channel names over the streams ("<sensing>/<channel>" for several); None if unknown."""
+    if any(s.channels is None for s in layout):
+        return None
+    if len(layout) == 1:
+        return list(layout[0].channels)
+    return [f"{s.sensing or f's{i}'}/{c}" for i, s in enumerate(layout) for c in s.channels]
+
+
+def layout_sample_rate(layout: Sequence[StreamLayout]) -> float | None:
+    """The streams' sample rate (several streams: the slowest); None if unknown."""
+    rates = [s.sample_rate for s in layout]
+    return rates[0] if len(rates) == 1 else (min(rates) if None not in rates else None)
+
+
 def feature_names(layout: Sequence[StreamLayout], representation: str) -> list[str]:
     """Feature names of a representation ("summary": xi's, else the channels) over the streams.
 
@@ -358,4 +375,5 @@ __all__ = [
     "SUMMARY_STATS", "dynamic_summary", "summary_matrix", "summary_feature_names",
     "segment_lengths", "fuse_raw", "fuse_arrays", "StreamLayout", "prepare", "raw_frames",
     "summary_features", "feature_names", "describe_channel_mismatch", "layout_mismatch",
+    "REPRESENTATIONS", "layout_channels", "layout_sample_rate",
 ]

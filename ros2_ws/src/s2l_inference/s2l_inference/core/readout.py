@@ -50,12 +50,14 @@ from .errors import (
     S2LDataError,
 )
 from .features import (
-    N_SUMMARY,
+    REPRESENTATIONS,
     Prepared,
     StreamLayout,
     describe_channel_mismatch,
     feature_names,
+    layout_channels,
     layout_mismatch,
+    layout_sample_rate,
     prepare,
     prepare_one,
     raw_frames,
@@ -63,12 +65,12 @@ from .features import (
     summary_features,
 )
 from .model_file import read_model_file, write_model_file
+from .state_checks import check_state
 from .targets import Decoding, TargetScheme, as_scheme
 from .trials import WindowSpec
 
 CONSTANT_RTOL = 1e-10
 GRAM_RTOL = 1e-12
-REPRESENTATIONS = ("summary", "raw")
 HASH_RECIPE = "s2l-train-sha256-v1"
 
 
@@ -393,17 +395,12 @@ class Readout:
     @property
     def channels(self) -> list[str] | None:
         """The trained channel names ("<sensing>/<channel>" for several streams); None if unknown."""
-        if any(s.channels is None for s in self.layout):
-            return None
-        if len(self.layout) == 1:
-            return list(self.layout[0].channels)
-        return [f"{s.sensing or f's{i}'}/{c}" for i, s in enumerate(self.layout) for c in s.channels]
+        return layout_channels(self.layout)
 
     @property
     def sample_rate(self) -> float | None:
         """The trained sample rate (several streams: the slowest); None if unknown."""
-        rates = [s.sample_rate for s in self.layout]
-        return rates[0] if len(rates) == 1 else (min(rates) if None not in rates else None)
+        return layout_sample_rate(self.layout)
 
     @property
     def feature_names(self) -> list[str]:
@@ -553,10 +550,11 @@ class Readout:
     def from_state(cls, state: Mapping[str, Any]) -> Readout:
         """A fitted readout from :meth:`state`'s output (or a model file's arrays and metadata).
 
-        Every array is checked against the metadata (shapes, finite weights, positive scales,
-        the stream layout against the feature count, the training record against the targets),
-        so an inconsistent state never gives a readout that predicts garbage. Keys the readout
-        does not use (a model file's format and checksums) are kept in :attr:`metadata`.
+        Every metadata field and array is checked first (``state_checks.check_state``: types,
+        ranges, the stream layout against the channel names and the feature count, the targets
+        against their labels, the training record against the trial ids), so an inconsistent
+        state never gives a readout that predicts garbage or fails in ``predict``. Keys the
+        readout does not use (a model file's format and checksums) are kept in :attr:`metadata`.
 
         Args:
             state: ``{"arrays": {name: array}, "metadata": {...}}`` as :meth:`state` returns it.
@@ -565,47 +563,37 @@ class Readout:
             A new fitted :class:`Readout`; its ``metadata`` is a copy of ``state["metadata"]``.
 
         Raises:
-            S2LDataError: a key is missing or the arrays and metadata do not fit together.
+            S2LDataError: a field is missing, out of range or inconsistent; the message names it.
         """
         try:
             arrays, meta = state["arrays"], state["metadata"]
-            ro = cls(meta["representation"], ridge=meta["ridge"], early=meta["early"], late=meta["late"])
-            d, k = int(meta["n_features"]), int(meta["n_outputs"])
-            coef, mean, scale, active = (np.asarray(arrays[n]) for n in ("coef", "mean", "scale", "active"))
-            if coef.shape != (1 + d, k) or mean.shape != (d,) or scale.shape != (d,) or active.shape != (d,):
-                raise ValueError(f"array shapes {coef.shape}, {mean.shape}, {scale.shape}, {active.shape} "
-                                 f"do not fit {d} features x {k} outputs")
-            if active.dtype != bool or not (np.isfinite(coef).all() and np.isfinite(mean).all()
-                                            and np.isfinite(scale).all() and (scale > 0).all()):
-                raise ValueError("non-finite weights/statistics or non-positive scale")
-            layout = tuple(StreamLayout.from_dict(s) for s in meta["streams"])
-            per_stream = N_SUMMARY if meta["representation"] == "summary" else 1
-            if sum(s.n_channels for s in layout) * per_stream != d:
-                raise ValueError(f"stream layout ({[s.n_channels for s in layout]} channels) does not give "
-                                 f"{d} features")
-            ro._params = LinearParams(mean.astype(np.float64), scale.astype(np.float64), active.copy(),
-                                      coef.astype(np.float64))
-            ro.layout = layout
-            ro.n_frames = tuple(int(v) for v in meta["n_frames"]) if meta.get("n_frames") is not None else None
-            ro.window = WindowSpec.from_dict(meta["window"]) if meta.get("window") else None
-            tg = meta.get("targets")
-            ro.scheme = (TargetScheme(tg["name"], tuple(tg["labels"]),
-                                      np.asarray(arrays["target_vectors"]).astype(np.float64)) if tg else None)
-            ro.train_targets = np.asarray(arrays["train_targets"]).astype(np.float64)
-            tr = meta["train"]
-            ro.train_trial_ids = [str(t) for t in tr["trial_ids"]]
-            ro.train_data_sha256 = str(tr["data_sha256"])
-            ro.created_utc = str(meta["created_utc"])
-            ro.library_version = str(meta["library_version"])
-            if ro.train_targets.shape != (int(tr["n_trials"]), k) or len(ro.train_trial_ids) != int(tr["n_trials"]):
-                raise ValueError("training record (targets / trial ids) is inconsistent")
-        except (KeyError, TypeError, ValueError) as exc:   # S2LConfigError from a bad setting included
-            raise S2LDataError(f"{type(exc).__name__}: {exc}") from exc
+        except (KeyError, TypeError):
+            raise S2LDataError('a readout state is {"arrays": {...}, "metadata": {...}} '
+                               "(Readout.state())") from None
+        check_state(arrays, meta)
+        ro = cls(meta["representation"], ridge=meta["ridge"], early=meta["early"], late=meta["late"])
+        coef, mean, scale, active = (np.asarray(arrays[n]) for n in ("coef", "mean", "scale", "active"))
+        ro._params = LinearParams(mean.astype(np.float64), scale.astype(np.float64), active.copy(),
+                                  coef.astype(np.float64))
+        ro.layout = tuple(StreamLayout.from_dict(s) for s in meta["streams"])
+        ro.n_frames = tuple(meta["n_frames"]) if meta["n_frames"] is not None else None
+        ro.window = WindowSpec.from_dict(meta["window"]) if meta["window"] is not None else None
+        tg = meta["targets"]
+        ro.scheme = (TargetScheme(tg["name"], tuple(tg["labels"]),
+                                  np.asarray(arrays["target_vectors"]).astype(np.float64)) if tg else None)
+        ro.train_targets = np.asarray(arrays["train_targets"]).astype(np.float64)
+        tr = meta["train"]
+        ro.train_trial_ids = list(tr["trial_ids"])
+        ro.train_data_sha256 = tr["data_sha256"]
+        ro.created_utc = meta["created_utc"]
+        ro.library_version = meta["library_version"]
         ro.metadata = dict(meta)
         return ro
 
     def save(self, path: str | Path) -> Path:
         """Write the readout's :meth:`state` as a model file (docs/readout.md), atomically.
+
+        The state is checked as loading checks it first, so a file that is written also loads.
 
         Args:
             path: the file to write (no suffix is added); its folder is created.
@@ -615,8 +603,15 @@ class Readout:
 
         Raises:
             NotFittedError: the readout has not been fitted.
+            S2LDataError: the state would not load, e.g. a window starting before SHAKE_END
+                (``window.delay_s`` < 0); the message names the field.
         """
-        return write_model_file(self.state(), path)
+        state = self.state()
+        try:
+            check_state(state["arrays"], state["metadata"])
+        except S2LDataError as exc:
+            raise S2LDataError(f"cannot save this readout: {exc}") from None
+        return write_model_file(state, path)
 
     @classmethod
     def load(cls, path: str | Path, *, channels: Sequence[str] | None = None,
