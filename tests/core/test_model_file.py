@@ -5,7 +5,9 @@ import datetime as dt
 import hashlib
 import io
 import json
+import os
 import pathlib
+import stat
 import zipfile
 
 import numpy as np
@@ -136,7 +138,7 @@ def test_corrupt_and_foreign_files(tmp_path, fitted):
     (tmp_path / "trunc.npz").write_bytes(data[: len(data) // 2])
     (tmp_path / "junk.npz").write_bytes(b"not a model at all" * 10)
     np.save(tmp_path / "single.npy", np.zeros(3))
-    for name, match in [("trunc.npz", "corrupt, truncated"), ("junk.npz", "corrupt, truncated"),
+    for name, match in [("trunc.npz", "corrupt, truncated"), ("junk.npz", "is not a model file"),
                         ("single.npy", "single .npy array"), ("absent.npz", "no model file")]:
         with pytest.raises(ModelFileError, match=match):
             Readout.load(tmp_path / name)
@@ -173,6 +175,11 @@ def test_edited_missing_or_foreign_members(tmp_path, fitted):
         Readout.load(_rewrite(p, tmp_path / "fmt.npz", edit_meta=lambda m: m.update(format="other")))
     with pytest.raises(ModelFileError, match="inconsistent model file.*'n_features' is 7"):
         Readout.load(_rewrite(p, tmp_path / "nf.npz", edit_meta=lambda m: m.update(n_features=7)))
+
+    def extra(a):
+        a["bonus"] = np.zeros(3)
+    with pytest.raises(ModelFileError, match=r"does not have \(\['bonus'\]\)"):
+        Readout.load(_rewrite(p, tmp_path / "extra.npz", edit_arrays=extra))
 
     def nan_coef(a):
         a["coef"] = np.full_like(a["coef"], np.nan)
@@ -255,18 +262,80 @@ def test_state_of_an_unfitted_or_inconsistent_readout(fitted):
 
 @pytest.mark.parametrize("name", ["live_readout.npz", "retrained.npz"])
 def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
-    """The committed model files are the format's contract: they load, their state is what the
-    file holds, and saving that state again gives the same arrays and metadata."""
+    """The committed model files (format 1) are the format's contract: they load, their state is
+    what the file holds, and saving that state again gives the same arrays and metadata, in
+    the current format with its model checksum."""
     arrays, meta = read_model_file(FIXTURES / name)
+    assert meta["format_version"] == 1 and meta["model_sha256"] == _model_digest(meta)
     ro = Readout.load(FIXTURES / name)
     state = ro.state()
     _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta[k] for k in state["metadata"]}})
     again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
+    assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 2
+    assert again_meta["model_sha256"] == _model_digest(again_meta) != meta["model_sha256"]
+    same = {"saved_by_library_version": __version__, "format_version": MODEL_FORMAT_VERSION,
+            "model_sha256": again_meta["model_sha256"]}
     _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
-                       {"arrays": arrays, "metadata": {**meta, "saved_by_library_version": __version__}})
+                       {"arrays": arrays, "metadata": {**meta, **same}})
 
 
-# ---------------------------------------------------------------------------- field checks
+# ------------------------------------------------------------- the model checksum, field checks
+def _reverse_channels(m):
+    """Reversed channel order, consistently in every field that lists the channels."""
+    s = m["streams"][0]
+    s["channels"] = s["channels"][::-1]
+    m["channels"] = s["channels"]
+    names = m["feature_names"]
+    per = len(names) // len(s["channels"])
+    m["feature_names"] = [n for c in range(len(s["channels"]))[::-1] for n in names[c * per:(c + 1) * per]]
+
+
+@pytest.mark.parametrize("edit", [
+    _reverse_channels,
+    lambda m: m["window"].update(delay_s=0.5),
+    lambda m: m["targets"].update(labels=m["targets"]["labels"][::-1]),
+    lambda m: m["train"]["trial_ids"].reverse(),
+    lambda m: m.update(created_utc="2020-01-01T00:00:00+00:00"),
+    lambda m: m.update(note="an added field"),
+], ids=["channel-order", "delay", "labels", "trial-ids", "created", "added-field"])
+def test_every_metadata_field_is_covered_by_the_model_checksum(tmp_path, fitted, edit):
+    """An edit of any metadata field, with the arrays (and their checksums) untouched, is
+    refused: the checksum covers the whole metadata, not just the arrays."""
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    q = _rewrite(p, tmp_path / "edited.npz", edit_meta=edit, keep_digests=True)
+    with pytest.raises(ModelFileError, match="metadata does not match its checksum.*corrupted or edited"):
+        Readout.load(q)
+
+
+def test_model_checksum_recipe_and_a_re_signed_edit(tmp_path, fitted):
+    """model_sha256 is the documented recipe over the whole metadata; an edit that is re-signed
+    loads, with another checksum (so another model id)."""
+    ro, _ = fitted
+    p = ro.save(tmp_path / "m.npz")
+    _, meta = read_model_file(p)
+    assert meta["model_sha256"] == _model_digest(meta) and len(meta["model_sha256"]) == 64
+    q = _rewrite(p, tmp_path / "later.npz", edit_meta=lambda m: m["window"].update(delay_s=0.1))
+    back = Readout.load(q)
+    assert back.window.delay_s == 0.1 and back.metadata["model_sha256"] != meta["model_sha256"]
+
+
+def test_version_1_file_is_read_with_its_rule_and_gets_a_model_checksum(tmp_path):
+    """Format 1 checksummed only the arrays: its arrays are still verified, and the model
+    checksum computed on reading differs for an edited file (the model id follows it)."""
+    src = FIXTURES / "live_readout.npz"
+    _, meta = read_model_file(src)
+    assert meta["format_version"] == 1 and meta["model_sha256"] == _model_digest(meta)
+    q = _rewrite(src, tmp_path / "v1-delay.npz", edit_meta=lambda m: m["window"].update(delay_s=0.25))
+    edited = Readout.load(q)
+    assert edited.window.delay_s == 0.25 and edited.metadata["model_sha256"] != meta["model_sha256"]
+
+    def scale_coef(a):
+        a["coef"] = a["coef"] * 2
+    with pytest.raises(ModelFileError, match="'coef' does not match its checksum"):
+        Readout.load(_rewrite(src, tmp_path / "v1-coef.npz", edit_arrays=scale_coef, keep_digests=True))
+
+
 def _set(path, value):
     """An edit setting metadata field ``path`` ("streams.0.sample_rate") to ``value``."""
     def edit(m):
@@ -363,9 +432,36 @@ def test_eleven_channel_names_for_96_features_are_refused_at_load(tmp_path):
         Readout.load(q)
 
 
+def test_random_bytes_are_not_a_model_file(tmp_path):
+    junk = tmp_path / "random.npz"
+    junk.write_bytes(np.random.default_rng(5).integers(0, 256, 4096, dtype=np.uint8).tobytes())
+    with pytest.raises(ModelFileError) as e:
+        Readout.load(junk)
+    assert str(e.value) == (f"{junk} is not a model file (an s2l readout file is an .npz archive "
+                            "written by Readout.save or s2l-train); check the path")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    with pytest.raises(ModelFileError, match="is not a model file"):
+        Readout.load(tmp_path / "empty.npz")
+
+
 def test_save_refuses_a_state_that_would_not_load(tmp_path, fitted):
     ro, _ = fitted
     ro.window = type(ro.window)(1.0, -0.05)   # a window starting before SHAKE_END
     with pytest.raises(S2LDataError, match="cannot save this readout: metadata field 'window.delay_s'"):
         ro.save(tmp_path / "m.npz")
     assert not any(tmp_path.iterdir())
+
+
+def test_model_file_permissions_are_those_of_the_report(tmp_path, fitted):
+    """Written atomically with the permissions of any new file (0666 less the umask), like
+    s2l-train's JSON report - 0644 under umask 022, not mkstemp's 0600."""
+    ro, _ = fitted
+    old = os.umask(0o022)
+    try:
+        model = ro.save(tmp_path / "m.npz")
+        report = tmp_path / "m.json"
+        report.write_text("{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(model.stat().st_mode) == stat.S_IMODE(report.stat().st_mode) == 0o644
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "m.npz"]   # no temporary left

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from model_edits import edited_copy, reverse_channels
 from s2l_common.contract import ABORTED, SHAKE_END
 from s2l_inference.core import ModelFileError, Readout, S2LError
 from s2l_inference.engine import NO_READOUT, InferenceEngine
@@ -55,7 +56,7 @@ def test_window_completes_on_its_last_sample_and_matches_the_core(bar, models, h
     assert res.margin == pytest.approx(abs(res.target_distances[1] - res.target_distances[0]))
     assert res.stamp_ns == bar.sample_ns(last_sample)
     assert 0 < res.compute_ms < 50
-    assert res.model_id == f"bar60_summary-{readouts['summary'].train_data_sha256[:12]}"
+    assert res.model_id == f"bar60_summary-{Readout.load(paths['summary']).metadata['model_sha256'][:12]}"
     assert (res.sensing, res.representation) == ("bending", "summary")
     assert feed(eng, blocks[k_last + 1:]) == [] and not eng.open
 
@@ -215,6 +216,26 @@ def test_corrupt_model_is_refused_and_the_old_one_stays(bar, models, tmp_path):
         Readout.load(bad)
     assert str(err.value) == str(direct.value)
     assert eng.active is before
+
+
+def test_edited_model_is_refused_and_a_different_model_gets_another_id(bar, models, tmp_path):
+    """Reversed channel order or another delay in the metadata: refused by the model checksum
+    (the old readout stays); re-signed, it is another model with another id."""
+    paths, _ = models
+    eng = engine(paths)
+    before = eng.active
+    for name, edit in [("channels", reverse_channels), ("delay", lambda m: m["window"].update(delay_s=0.2))]:
+        bad = edited_copy(paths["summary"], tmp_path / name / "bar60_summary.npz", edit, resign=False)
+        with pytest.raises(ModelFileError, match="metadata does not match its checksum"):
+            eng.load(str(bad))
+        assert eng.active is before
+        other = edited_copy(paths["summary"], tmp_path / f"{name}-signed" / "bar60_summary.npz", edit,
+                             resign=True)
+        assert engine().load(str(other)).model_id != before.model_id
+    same = tmp_path / "copy" / "bar60_summary.npz"
+    same.parent.mkdir()
+    same.write_bytes(paths["summary"].read_bytes())
+    assert engine().load(str(same)).model_id == before.model_id   # the same file, the same id
 
 
 def test_abort_cancels_the_window_and_answers(bar, models, held_out):

@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from model_edits import edited_copy, reverse_channels
 from s2l_common.contract import ABORTED, SHAKE_END
 from s2l_inference.core import ModelFileError, Readout
 from sim_streams import BLOCK, bending_trial
@@ -113,6 +114,14 @@ def test_load_readout_service_reloads_keeps_open_windows_and_rejects_corrupt(ros
     with pytest.raises(ModelFileError) as why:
         Readout.load(bad)
     reply = rig.load(bad)
+    assert not reply.ok and reply.message == str(why.value) and reply.model_id == ""
+
+    # reversed channel order in the metadata, arrays untouched: refused by the model checksum
+    edited = edited_copy(paths["summary"], tmp_path / "edited" / "bar60_summary.npz", reverse_channels,
+                         resign=False)
+    with pytest.raises(ModelFileError, match="metadata does not match its checksum") as why:
+        Readout.load(edited)
+    reply = rig.load(edited)
     assert not reply.ok and reply.message == str(why.value) and reply.model_id == ""
 
     # the raw readout is still active; reloading the summary readout while this trial's window

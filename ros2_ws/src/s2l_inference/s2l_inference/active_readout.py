@@ -51,20 +51,24 @@ class ActiveReadout:
 
 
 def model_id_of(readout: Readout, path: str) -> str:
-    """The model file's id.
+    """The model file's id: what a ComEstimate names the model by.
 
     Args:
-        readout: the loaded readout.
+        readout: the readout loaded from ``path`` (``Readout.load``).
         path: the file it was loaded from.
 
     Returns:
-        Its ``model_id`` metadata field if present, else file name + the first 12 hex digits of
-        the training-data hash (identifies what it was trained on).
+        ``<file stem>-<first 12 hex digits of the model checksum>`` (``model_sha256``, over every
+        metadata field and array), so a file whose channels, delay or weights differ has another
+        id, whatever its training data was.
+
+    Raises:
+        S2LConfigError: the readout was not loaded from a model file (it has no checksum).
     """
-    explicit = readout.metadata.get("model_id") if readout.metadata else None
-    if explicit:
-        return str(explicit)
-    return f"{Path(path).stem}-{readout.train_data_sha256[:12]}"
+    digest = readout.metadata.get("model_sha256") if readout.metadata else None
+    if not digest:
+        raise S2LConfigError(f"{path}: the readout has no model checksum; load it with Readout.load")
+    return f"{Path(path).stem}-{digest[:12]}"
 
 
 def load_active_readout(path: str, *, window_s: float = -1.0, delay_s: float = -1.0,

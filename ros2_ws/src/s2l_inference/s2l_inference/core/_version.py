@@ -2,9 +2,10 @@
 
 ``__version__`` is written into every model file so a prediction can be traced to the code that
 produced the weights; keep it in step with ``setup.py``. ``MODEL_FORMAT_VERSION`` changes only
-when the on-disk layout changes (see docs/readout.md, "Model file").
+when the on-disk layout changes (see docs/readout.md, "Model file"): 2 added ``model_sha256``,
+the checksum over the whole metadata; version 1 files are still read.
 """
 
 __version__ = "0.1.0"
 MODEL_FORMAT_NAME = "s2l-readout"
-MODEL_FORMAT_VERSION = 1
+MODEL_FORMAT_VERSION = 2

@@ -1,11 +1,11 @@
 """Versioned, non-executable model file for a fitted :class:`Readout`: bytes, checksums, versions.
 
 What is stored is the readout's own state (:meth:`Readout.state` / :meth:`Readout.from_state`);
-this module only turns it into a file and back, and refuses damaged or newer files. It imports
-nothing of the readout.
+this module only turns it into a file and back, and refuses damaged, edited, foreign or newer
+files. It imports nothing of the readout (``state_checks.py`` checks what the state says).
 
-Format ``s2l-readout`` version 1: a NumPy ``.npz`` archive (a zip of ``.npy`` arrays; it is read
-with ``allow_pickle=False``, so loading never executes code) with these members:
+Format ``s2l-readout`` version 2: a NumPy ``.npz`` archive (a zip of ``.npy`` arrays; it is read
+with ``allow_pickle=False``, so loading never executes code) with exactly these members:
 
 ==================  =============  ==========================================================
 ``coef``            (1+D, k) f8    row 0 = bias, rows 1.. = weights on z-scored features
@@ -20,8 +20,20 @@ with ``allow_pickle=False``, so loading never executes code) with these members:
 The JSON carries format name/version, library version, creation time (UTC), representation,
 ridge, early/late fractions, window, stream layout (sensing, channel names, sample rate),
 frame counts, feature names, target scheme labels, training trial ids, the training-data hash
-(recipe ``s2l-train-sha256-v1``) and a SHA-256 of every array so that corruption or an edited
-array is detected. Files are written atomically (temporary file + rename).
+(recipe ``s2l-train-sha256-v1``), a SHA-256 of every array (``arrays_sha256``) and
+``model_sha256``: the SHA-256 of the whole metadata document but itself (so of every field and,
+through ``arrays_sha256``, of every array; :func:`model_digest`). Any edit - a reordered
+channel list, another delay, a changed array - is refused as a checksum mismatch, and the
+inference node's model id is derived from ``model_sha256``, so two different models never share
+an id.
+
+Version 1 (the same members, no ``model_sha256``: only the arrays were checksummed) is still
+read, with its own rule: the arrays are verified, and ``model_sha256`` is computed on reading so
+the model id still changes with any edit of the metadata (which a version 1 file cannot detect).
+
+Files are written atomically (temporary file in the same folder + rename) with the permissions
+of any file the user creates, like the JSON report of ``s2l-train``: ``0666`` less the umask,
+i.e. ``0644`` (``rw-r--r--``) under the usual umask 022 - a model is shared, not a secret.
 """
 
 from __future__ import annotations
@@ -29,7 +41,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -50,11 +61,47 @@ def _array_digest(a: np.ndarray) -> str:
     return h.hexdigest()
 
 
+def model_digest(meta: Mapping[str, Any]) -> str:
+    """The model checksum ``model_sha256`` of a model file's metadata.
+
+    Args:
+        meta: the metadata as JSON values (with ``arrays_sha256``, so the arrays are covered too).
+
+    Returns:
+        The SHA-256 (hex) of the canonical JSON of every field but ``model_sha256`` itself: keys
+        sorted, no whitespace, ASCII - the same for the writer's document and the reader's.
+    """
+    doc = {k: v for k, v in meta.items() if k != "model_sha256"}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode("ascii")).hexdigest()
+
+
+def _open_new(path: Path) -> tuple[int, Path]:
+    """A new temporary file beside ``path``, created ``0666`` less the umask.
+
+    That is how any file the user creates gets its permissions (the report of ``s2l-train``
+    too); ``tempfile.mkstemp`` would make it ``0600``, and the rename would keep that.
+
+    Returns:
+        ``(fd, path)`` of the open, empty file.
+
+    Raises:
+        FileExistsError: no free name after 100 random tries.
+    """
+    for _ in range(100):
+        tmp = path.with_name(f"{path.name}.{os.urandom(4).hex()}.tmp")
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary file name beside {path}")
+
+
 def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
     """Write a readout's state (:meth:`Readout.state`) as a model file, atomically.
 
     The state's metadata is stored as it is, plus the format name and version, the library
-    version that saves it and a SHA-256 of every array.
+    version that saves it, a SHA-256 of every array and the model checksum over all of it
+    (:func:`model_digest`). The file gets ``0666`` less the umask (``0644`` under umask 022).
 
     Args:
         state: ``{"arrays": {name: ndarray}, "metadata": {...}}`` with exactly the members
@@ -78,11 +125,14 @@ def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
         "saved_by_library_version": __version__,
         "arrays_sha256": {name: _array_digest(arrays[name]) for name in ARRAYS},
     })
+    # The checksum is taken over the document as a reader parses it (tuples are lists, ...).
+    meta = json.loads(json.dumps(meta, allow_nan=False))
+    meta["model_sha256"] = model_digest(meta)
     blob = json.dumps(meta, indent=1, sort_keys=True, allow_nan=False).encode("utf-8")
     arrays["metadata"] = np.frombuffer(blob, dtype=np.uint8)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent))
+    fd, tmp = _open_new(path)
     try:
         with os.fdopen(fd, "wb") as fh:  # a file object: numpy does not append ".npz"
             np.savez(fh, **{name: arrays[name] for name in (*ARRAYS, "metadata")})
@@ -94,6 +144,11 @@ def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
     return path
 
 
+#: how every zip archive starts (a local file header, or the end record of an empty one)
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a model file and verify its format, version and checksums.
 
@@ -102,11 +157,12 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
 
     Returns:
         ``(arrays, metadata)``: the :data:`ARRAYS` members and the whole JSON metadata, which
-        :meth:`Readout.from_state` turns into a readout.
+        :meth:`Readout.from_state` turns into a readout. ``metadata["model_sha256"]`` is the
+        verified model checksum (format 2) or the one computed on reading (format 1).
 
     Raises:
-        ModelFileError: missing, not a model file, corrupt, or an array that does not match its
-            checksum.
+        ModelFileError: missing, not a model file, corrupt, or an array or the metadata does not
+            match its checksum.
         ModelVersionError: an invalid or newer format version.
     """
     path = Path(path)
@@ -114,14 +170,25 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
         raise ModelFileError(f"no model file at {path}; check the path or train and save a readout first")
     fix = "re-save it from the training run (s2l readout files are written by Readout.save)"
     try:
-        z = np.load(path, allow_pickle=False)
-        if not isinstance(z, np.lib.npyio.NpzFile):
-            raise ModelFileError(f"{path} is a single .npy array, not an s2l readout file; {fix}")
-        with z:
+        with open(path, "rb") as fh:
+            head = fh.read(len(_NPY_MAGIC))
+    except OSError as exc:
+        raise ModelFileError(f"cannot read {path} ({exc.strerror}); check its permissions") from None
+    if head.startswith(_NPY_MAGIC):
+        raise ModelFileError(f"{path} is a single .npy array, not an s2l readout file; {fix}")
+    if not head.startswith(_ZIP_MAGIC):
+        # Checked here: numpy would try it as a pickle and say "pickled data".
+        raise ModelFileError(f"{path} is not a model file (an s2l readout file is an .npz archive "
+                             "written by Readout.save or s2l-train); check the path")
+    try:
+        with np.load(path, allow_pickle=False) as z:
             names = set(z.files)
             missing = sorted((set(ARRAYS) | {"metadata"}) - names)
             if missing:
                 raise ModelFileError(f"{path} is not a complete s2l readout file (missing {missing}); {fix}")
+            extra = sorted(names - set(ARRAYS) - {"metadata"})
+            if extra:
+                raise ModelFileError(f"{path} has members an s2l readout file does not have ({extra}); {fix}")
             arrays = {n: z[n] for n in ARRAYS}
             raw_meta = z["metadata"]
     except ModelFileError:
@@ -147,12 +214,22 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             f"{path} uses model format version {ver} (written by s2l_inference "
             f"{meta.get('library_version', '?')}); this is s2l_inference {__version__}, which reads "
             f"format version <= {MODEL_FORMAT_VERSION}; upgrade s2l_inference to load it")
-    digests = meta.get("arrays_sha256", {})
+    digests = meta.get("arrays_sha256")
+    digests = digests if isinstance(digests, dict) else {}
     for n in ARRAYS:
         if digests.get(n) != _array_digest(arrays[n]):
             raise ModelFileError(f"{path}: array '{n}' does not match its checksum - the file was "
                                  f"corrupted or edited; {fix}")
+    digest = model_digest(meta)
+    if ver >= 2:
+        if meta.get("model_sha256") != digest:
+            raise ModelFileError(f"{path}: the metadata does not match its checksum (model_sha256) - "
+                                 f"the file was corrupted or edited; {fix}")
+    else:
+        # Version 1 checksummed only the arrays: the digest cannot be verified, but a model id
+        # derived from it still tells an edited file from the original.
+        meta["model_sha256"] = digest
     return arrays, meta
 
 
-__all__ = ["ARRAYS", "write_model_file", "read_model_file"]
+__all__ = ["ARRAYS", "model_digest", "write_model_file", "read_model_file"]
