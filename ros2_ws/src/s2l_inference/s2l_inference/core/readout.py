@@ -634,7 +634,7 @@ class Readout:
         arrays, meta = read_model_file(path)
         try:
             ro = cls.from_state({"arrays": arrays, "metadata": meta})
-        except S2LDataError as exc:   # the checksums passed, so the writer itself was inconsistent
+        except S2LDataError as exc:   # checksums passed: an inconsistent writer (or an edited format 1 file)
             raise ModelFileError(f"{path}: inconsistent model file ({exc}); re-save it from the "
                                  "training run") from None
         if channels is not None or sample_rate is not None:
