@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from model_edits import edited_copy, reverse_channels
 from s2l_common.contract import ABORTED, SHAKE_END
 from s2l_inference.core import ModelFileError, Readout
 from sim_streams import BLOCK, bending_trial
@@ -115,6 +116,14 @@ def test_load_readout_service_reloads_keeps_open_windows_and_rejects_corrupt(ros
     reply = rig.load(bad)
     assert not reply.ok and reply.message == str(why.value) and reply.model_id == ""
 
+    # reversed channel order in the metadata, arrays untouched: refused by the model checksum
+    edited = edited_copy(paths["summary"], tmp_path / "edited" / "bar60_summary.npz", reverse_channels,
+                         resign=False)
+    with pytest.raises(ModelFileError, match="metadata does not match its checksum") as why:
+        Readout.load(edited)
+    reply = rig.load(edited)
+    assert not reply.ok and reply.message == str(why.value) and reply.model_id == ""
+
     # the raw readout is still active; reloading the summary readout while this trial's window
     # is open does not change the readout the trial finishes with
     tr = held_out[1]
@@ -145,6 +154,25 @@ def test_corrupt_model_at_start_up_starts_and_says_why(ros, bar, held_out, tmp_p
     assert est.status == f"no readout loaded: {why.value}"
     out = ros.stop(proc)
     assert proc.returncode == 0 and str(why.value) in out
+
+
+def test_block_longer_than_the_buffer_says_the_window_was_overwritten(ros, bar, models, held_out):
+    """One valid 10 000-sample block after SHAKE_END through a 4 s (4000-sample) ring: the
+    window's samples were overwritten by the block's own later ones, so no estimate."""
+    paths, _ = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]), buffer_s=4.0)
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    tr = held_out[0]
+    msg, _ = bar.long_block(tr, 10_000)
+    rig.send_events(bar.event(tr, SHAKE_END, "long-block"))
+    rig.send_blocks([msg])
+    est = rig.estimate("long-block")
+    start = tr.start_sample + tr.shake_end_step
+    assert est.status == (f"window starts before the oldest buffered bending sample (needs index {start}, "
+                          f"oldest buffered {tr.start_sample + 6000}; buffer_s=4): its samples were "
+                          "overwritten by newer ones"), est.status
+    assert est.label == "" and math.isnan(est.offset)
 
 
 def test_invalid_parameter_refuses_to_start_naming_it(ros):
