@@ -163,6 +163,44 @@ def test_not_a_bag_is_refused_with_the_reason(tmp_path):
         bags.BagWriter(killed)
 
 
+def test_a_damaged_file_is_a_bag_read_error_when_it_is_read(tmp_path):
+    """A bag whose index is fine but one chunk's bytes are not: the summary reads, the messages
+    end in one BagReadError naming the bag (not rosbags' own exception)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    bag = tmp_path / "bag"
+    with bags.BagWriter(bag) as w:
+        for i in range(3):
+            event = bags.make_msg("s2l_msgs/msg/TrialEvent", header=bags.header(T0 + i), trial_id=f"t{i}",
+                                  kind=SHAKE_END, container="bar", payload_mass_g=60.0, label="+3", detail="")
+            w.write("/s2l/trial/events", event, T0 + i)
+    path = bag / "bag_0.mcap"
+    with open(path, "rb") as f:
+        chunk_end = next(f.tell() for r in StreamReader(f, emit_chunks=True).records if isinstance(r, Chunk))
+    data = bytearray(path.read_bytes())
+    data[chunk_end - 10] ^= 0xFF                 # inside the chunk's records: its CRC fails
+    path.write_bytes(bytes(data))
+    assert bag_summary(bag).message_count == 3   # the index does not see it
+    for read in (read_messages, raw_messages):
+        with pytest.raises(BagReadError, match=f"cannot read bag {bag} .*checksum"):
+            list(read(bag))
+
+
+def test_files_that_metadata_does_not_list_are_named(tmp_path):
+    from s2l_common.bags.reading import unlisted_files
+
+    bag = tmp_path / "bag"
+    write_sample_bag(bag)
+    assert unlisted_files(bag) == [] and bag_summary(bag).unlisted == []
+    (bag / "bag_1.mcap").write_bytes(b"")        # a recorder killed right after a split
+    assert unlisted_files(bag) == [bag / "bag_1.mcap"]
+    summary = bag_summary(bag)
+    assert summary.unlisted == [bag / "bag_1.mcap"] and summary.message_count == 3
+    assert "bag_1.mcap is not listed in metadata.yaml" in summary.unlisted_warning()
+    assert f"s2l-bag recover {bag}" in summary.unlisted_warning()
+
+
 def test_qos_between_the_table_the_bag_and_rclpy():
     from s2l_common.topics import qos_profile
 

@@ -3,7 +3,10 @@
 Every bag is opened with the project's typestore as the default (``typestore.typestore()``): a
 bag with embedded definitions (every bag written here, rosbag2's) is decoded from those, a bag
 without them with ROS 2 Jazzy + s2l_msgs. A folder without metadata.yaml is refused with a hint
-when it looks like a killed recording (``s2l-bag recover``).
+when it looks like a killed recording (``s2l-bag recover``). Whatever goes wrong while a bag is
+read (a damaged file, a metadata.yaml that does not add up) comes out as one ``BagReadError``
+naming the bag. A .mcap file of the folder that metadata.yaml does not list (a recorder killed
+right after a split) is not read; ``BagSummary.unlisted`` names it so that tools can say so.
 
     summary = bag_summary("bags/run1")                   # topics, counts, QoS, time range (index only)
     for topic, msgtype, t_ns, msg in read_messages("bags/run1", ["/s2l/trial/events"]): ...
@@ -60,16 +63,44 @@ def open_bag(path: str | os.PathLike):
     from rosbags.highlevel import AnyReader
 
     p = check_bag_folder(path)
-    reader = AnyReader([p], default_typestore=typestore())
     try:
+        reader = AnyReader([p], default_typestore=typestore())
         reader.open()
     except Exception as exc:
-        raise BagReadError(f"cannot read bag {p} ({type(exc).__name__}: {exc}); give a complete "
-                           "rosbag2 folder (a killed recording needs `s2l-bag recover` first)") from None
+        raise _read_error(p, exc) from None
     try:
         yield reader
     finally:
         reader.close()
+
+
+def _read_error(path: Path, exc: Exception) -> BagReadError:
+    """The one-line error for a bag that rosbags (or its files) failed on."""
+    if isinstance(exc, BagReadError):
+        return exc
+    return BagReadError(f"cannot read bag {path} ({type(exc).__name__}: {exc}); give a complete "
+                        "rosbag2 folder (a killed recording needs `s2l-bag recover` first)")
+
+
+def unlisted_files(path: str | os.PathLike) -> list[Path]:
+    """The .mcap files of a bag folder that its metadata.yaml does not list, in split order.
+
+    A recorder killed right after a split leaves the new file unlisted; readers see only the
+    listed ones (``s2l-bag recover`` writes a bag that includes it).
+
+    Args:
+        path: a rosbag2 folder.
+
+    Returns:
+        Those files (empty when metadata.yaml lists them all or cannot be read).
+    """
+    from .metadata import read_metadata
+
+    try:
+        listed = {Path(f).name for f in read_metadata(path)["relative_file_paths"]}
+    except Exception:   # not for this function to judge: open_bag says what is wrong
+        return []
+    return [f for f in mcap_files(path) if f.name not in listed]
 
 
 @dataclass
@@ -92,6 +123,18 @@ class BagSummary:
     message_count: int
     start_ns: int           # log time of the first message (0 for an empty bag)
     end_ns: int             # log time of the last message (0 for an empty bag)
+    #: .mcap files of the folder that metadata.yaml does not list: not read (``unlisted_files``)
+    unlisted: list[Path] = field(default_factory=list)
+
+    def unlisted_warning(self) -> str:
+        """A warning naming the unlisted files and the fix, or "" when there are none."""
+        if not self.unlisted:
+            return ""
+        names = ", ".join(f.name for f in self.unlisted)
+        one = len(self.unlisted) == 1
+        return (f"{self.path}: {names} {'is' if one else 'are'} not listed in metadata.yaml (a recorder "
+                f"killed after a split?) and not read; `s2l-bag recover {self.path}` writes a bag that "
+                f"includes {'it' if one else 'them'}")
 
     @property
     def duration_ns(self) -> int:
@@ -108,20 +151,23 @@ def bag_summary(path: str | os.PathLike) -> BagSummary:
     """The index of a bag: per-topic type, count and offered QoS, message count, time range.
 
     Raises:
-        BagReadError: as :func:`open_bag`.
+        BagReadError: as :func:`open_bag`, or the index does not add up.
     """
     with open_bag(path) as reader:
-        topics: dict[str, BagTopic] = {}
-        for c in reader.connections:
-            t = topics.get(c.topic)
-            if t is None:
-                qos = [_offered(q) for q in getattr(c.ext, "offered_qos_profiles", []) or []]
-                t = topics[c.topic] = BagTopic(c.topic, c.msgtype, 0, qos)
-            t.count += c.msgcount
-        n = reader.message_count
-        # rosbags' end_time is one past the last message
-        start, end = (reader.start_time, reader.end_time - 1) if n else (0, 0)
-        return BagSummary(Path(path), topics, n, start, end)
+        try:
+            topics: dict[str, BagTopic] = {}
+            for c in reader.connections:
+                t = topics.get(c.topic)
+                if t is None:
+                    qos = [_offered(q) for q in getattr(c.ext, "offered_qos_profiles", []) or []]
+                    t = topics[c.topic] = BagTopic(c.topic, c.msgtype, 0, qos)
+                t.count += int(c.msgcount)
+            n = int(reader.message_count)
+            # rosbags' end_time is one past the last message
+            start, end = (int(reader.start_time), int(reader.end_time) - 1) if n else (0, 0)
+        except Exception as exc:   # rosbags computes these lazily from metadata.yaml
+            raise _read_error(Path(path), exc) from None
+        return BagSummary(Path(path), topics, n, start, end, unlisted_files(path))
 
 
 def _messages(path, topics: Iterable[str] | None, start_ns: int | None):
@@ -129,7 +175,14 @@ def _messages(path, topics: Iterable[str] | None, start_ns: int | None):
     wanted = None if topics is None else set(topics)
     with open_bag(path) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        for conn, t, raw in reader.messages(connections=conns, start=start_ns):
+        messages = reader.messages(connections=conns, start=start_ns)
+        while True:
+            try:
+                conn, t, raw = next(messages)
+            except StopIteration:
+                return
+            except Exception as exc:   # a damaged chunk shows only when it is read
+                raise _read_error(Path(path), exc) from None
             yield reader, conn, t, raw
 
 
@@ -180,5 +233,5 @@ def mcap_files(folder: str | os.PathLike) -> list[Path]:
     return sorted(Path(folder).glob("*.mcap"), key=_split_index)
 
 
-__all__ = ["BagReadError", "check_bag_folder", "open_bag", "BagTopic", "BagSummary", "bag_summary",
-           "read_messages", "raw_messages", "mcap_files"]
+__all__ = ["BagReadError", "check_bag_folder", "open_bag", "unlisted_files", "BagTopic", "BagSummary",
+           "bag_summary", "read_messages", "raw_messages", "mcap_files"]
