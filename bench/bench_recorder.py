@@ -193,13 +193,15 @@ def kill_window(node, kills: int, work: Path) -> bool:
         if r.returncode != 0:
             print(f"FAIL  s2l-bag recover: {r.stderr}")
             return False
-        got = [m.first_sample_index for _, _, _, m in read_messages(bag, ["/s2l/bending/raw"])]
+        recovered = bag.with_name(bag.name + ".recovered")   # s2l-bag recover's new bag
+        got = [m.first_sample_index for _, _, _, m in read_messages(recovered, ["/s2l/bending/raw"])]
         complete = got == list(range(len(got)))  # from the first block on, no holes
         lost = killed - sent_at[got[-1]] if got else killed - sent_at[0]
         ok &= complete
         worst = max(worst, lost)
         print(f"{i:>4} {k:>6} {len(got):>7} {lost:>9.3f}")
         shutil.rmtree(bag, ignore_errors=True)
+        shutil.rmtree(recovered, ignore_errors=True)
     ok &= worst < 1.0
     print(f"{'PASS' if ok else 'FAIL'}  SIGKILL loses < 1 s (worst {worst:.3f} s), "
           "recovered bags complete up to the break")

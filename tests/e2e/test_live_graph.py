@@ -138,8 +138,8 @@ def test_the_recording_holds_each_goal_its_feedback_status_and_result(live):
 def test_killed_recording_recovers_and_retrains_to_the_same_readout(live, readout, tmp_path):
     from s2l_inference.core import Readout
 
-    killed = live["out"] / "killed"
-    _cli("s2l_tasks", "s2l-bag", "recover", str(killed))
+    _cli("s2l_tasks", "s2l-bag", "recover", str(live["out"] / "killed"))
+    killed = live["out"] / "killed.recovered"     # the new bag beside the killed one
     assert len(live["collect"].trial_ids) == 2
     models = {}
     for name, bag in (("clean", live["bag"]), ("recovered", killed)):

@@ -13,7 +13,7 @@ import yaml
 
 from s2l_common import bags
 from s2l_common.bags import TopicInfo
-from s2l_tasks.recording import Recording
+from s2l_tasks.recording import Recording, RecordingError
 from s2l_tasks.recovery import recover
 
 
@@ -48,13 +48,23 @@ def trial_ids(folder: Path) -> list[str]:
 def test_truncated_file_recovers_every_closed_chunk_at_any_cut(tmp_path):
     write_bag(tmp_path / "full", 100, flush_every=10).flush()  # "killed": no footer, no metadata
     data = (tmp_path / "full" / "full_0.mcap").read_bytes()
+    first_chunk_end = chunk_ends(tmp_path / "full" / "full_0.mcap")[0]
     previous = -1
-    for cut in sorted({8, 9, 40, len(data) // 7, len(data) // 3, len(data) // 2, len(data) - 1, len(data)}):
+    for cut in sorted({0, 8, 9, 40, len(data) // 7, len(data) // 3, len(data) // 2, len(data) - 1, len(data)}):
         folder = tmp_path / f"cut{cut}"
         folder.mkdir()
         (folder / f"cut{cut}_0.mcap").write_bytes(data[:cut])
+        if cut < first_chunk_end:   # no complete chunk: nothing to recover, and it says so instead of "ok"
+            with pytest.raises(RecordingError, match=f"nothing to recover from .*cut{cut}_0.mcap"):
+                recover(folder)
+            assert not (tmp_path / f"cut{cut}.recovered").exists()
+            assert (folder / f"cut{cut}_0.mcap").read_bytes() == data[:cut]
+            continue
         report = recover(folder)
-        ids = trial_ids(folder)  # rosbags reads it
+        assert report.folder == tmp_path / f"cut{cut}.recovered"
+        assert (folder / f"cut{cut}_0.mcap").read_bytes() == data[:cut]  # the input only read
+        assert sorted(p.name for p in folder.iterdir()) == [f"cut{cut}_0.mcap"]
+        ids = trial_ids(report.folder)  # rosbags reads it
         assert ids == [f"t{i}" for i in range(len(ids))]  # a prefix, in order, nothing invented
         assert len(ids) % 10 == 0 and len(ids) >= previous  # whole chunks; more data, more messages
         assert report.message_count == len(ids)
@@ -96,6 +106,71 @@ def test_cli_errors_are_clear_and_change_nothing(tmp_path):
     r = s2l_bag("recover", str(tmp_path / "killed"), "--out", str(existing))
     assert r.returncode == 1 and "already exists" in r.stderr
     assert not (tmp_path / "killed" / "metadata.yaml").exists()
+
+
+def tree(folder: Path) -> dict[str, bytes]:
+    """Every file under a folder with its bytes (what "unchanged" is checked against)."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_recover_writes_a_new_bag_beside_the_killed_one_and_prints_it(tmp_path):
+    write_bag(tmp_path / "killed", 30).flush()
+    before = tree(tmp_path / "killed")
+    r = s2l_bag("recover", str(tmp_path / "killed"))
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "killed.recovered"
+    assert f"recovered bag: {out}" in r.stdout
+    assert tree(tmp_path / "killed") == before                    # the input is only read
+    assert trial_ids(out) == [f"t{i}" for i in range(30)]
+    r = s2l_bag("recover", str(tmp_path / "killed"))               # never over an earlier result
+    assert r.returncode == 1 and "killed.recovered already exists" in r.stderr and "--out" in r.stderr
+    assert trial_ids(out) == [f"t{i}" for i in range(30)]
+    assert "PATH.recovered" in s2l_bag("recover", "--help").stdout
+
+
+def chunk_ends(path: Path) -> list[int]:
+    """Where each chunk of an MCAP file ends (the mcap stream reader, chunks not opened)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    ends = []
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    ends.append(f.tell())
+        except Exception:
+            pass   # the file's end: no footer
+    return ends
+
+
+def test_recover_refuses_a_file_it_cannot_parse_and_changes_nothing(tmp_path):
+    """Random bytes, a file cut inside its only chunk and a file damaged mid-way: a one-line error
+    naming the file and the parse error, exit status 1, the input byte-identical, no output."""
+    import random
+
+    full = tmp_path / "full"
+    write_bag(full, 40, flush_every=40).flush()           # one chunk
+    one_chunk = (full / "full_0.mcap").read_bytes()
+    write_bag(tmp_path / "chunks", 40, flush_every=10).flush()
+    chunks = (tmp_path / "chunks" / "chunks_0.mcap").read_bytes()
+    damaged = bytearray(chunks)
+    damaged[chunk_ends(tmp_path / "chunks" / "chunks_0.mcap")[1] - 20] ^= 0xFF   # 2nd chunk's CRC fails
+    cases = {"random": (random.Random(1).randbytes(5000), "not an MCAP file"),
+             "half": (one_chunk[:len(one_chunk) // 2], "nothing to recover"),
+             "damaged": (bytes(damaged), "does not parse at byte")}
+    for name, (data, why) in cases.items():
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / f"{name}_0.mcap").write_bytes(data)
+        r = s2l_bag("recover", str(folder))
+        assert r.returncode == 1, (name, r.stdout, r.stderr)
+        line = r.stderr.strip()
+        assert "\n" not in line and "Traceback" not in line, (name, r.stderr)
+        assert f"{name}_0.mcap" in line and why in line, (name, line)
+        assert any(e in line for e in ("Error", "InvalidMagic", "EndOfFile", "magic")), (name, line)
+        assert tree(folder) == {f"{name}_0.mcap": data}, name      # byte-identical, nothing added
+        assert not (tmp_path / f"{name}.recovered").exists(), name
 
 
 def test_info_on_a_generated_bag(tmp_path):
@@ -140,6 +215,8 @@ def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_p
     r = s2l_bag("recover", str(bag))
     assert r.returncode == 0, r.stderr
     assert "recovered" in r.stdout and "/s2l/bending/raw" in r.stdout
+    killed = bag
+    bag = tmp_path / "killed.recovered"
     got = [m.first_sample_index for _, _, _, m in bags.read_messages(bag, ["/s2l/bending/raw"])]
     older = [i for i, t in enumerate(sent_at) if t < killed_at - 1.0]
     assert got[:len(older)] == older, "lost data older than 1 s before the kill"
@@ -150,3 +227,4 @@ def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_p
 
     assert [m.first_sample_index for m in read_mcap(bag)["/s2l/bending/raw"]] == got
     shutil.rmtree(bag)
+    shutil.rmtree(killed)

@@ -1,7 +1,8 @@
 """s2l-bag: look at, repair and replay shake2learn bags (rosbag2 folders, MCAP storage).
 
     s2l-bag info PATH                 per-topic types, counts, rates; duration; files
-    s2l-bag recover PATH [--out DIR]  make a killed recording a valid bag (in place, or into DIR)
+    s2l-bag recover PATH [--out DIR]  make a killed recording a valid bag: a new one, PATH.recovered
+                                      (or DIR); PATH itself is only read
     s2l-bag play PATH [--rate R] [--loop] [--start-offset S] [--topics T ...] [--no-clock]
                                       start the player node on the bag
     s2l-bag export PATH... --out DIR [--formats parquet bag] [--sensing S] [--window S] ...
@@ -53,7 +54,7 @@ def cmd_recover(args) -> int:
 
     report = recover(args.path, args.out)
     print(report.text())
-    print(f"recovered bag: {report.folder}")
+    print(f"recovered bag: {report.folder} ({report.source} is unchanged)")
     return 0
 
 
@@ -144,10 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="per-topic counts, rates and the duration of a bag")
     p.add_argument("path")
     p.set_defaults(func=cmd_info)
-    p = sub.add_parser("recover", help="turn a killed recording into a valid bag")
+    p = sub.add_parser("recover", help="turn a killed recording into a valid bag, written as a new "
+                       "bag beside it (PATH.recovered); PATH is only read",
+                       description="Read every .mcap of PATH up to where the kill cut it off and write "
+                       "a complete bag of everything readable to a new folder, PATH.recovered by "
+                       "default (the path is printed). PATH itself is never changed. A file that is "
+                       "damaged or no MCAP file is refused with its parse error (exit status 1).")
     p.add_argument("path", help="the bag folder left by the killed recorder")
-    p.add_argument("--out", default=None, help="write the recovered bag to this new folder instead "
-                   "of repairing PATH in place")
+    p.add_argument("--out", default=None, help="the new folder for the recovered bag (must not exist; "
+                   "default: PATH.recovered beside PATH)")
     p.set_defaults(func=cmd_recover)
     p = sub.add_parser("play", help="replay a bag (starts the player node)")
     p.add_argument("path")
