@@ -191,6 +191,52 @@ def test_info_on_a_generated_bag(tmp_path):
     assert "duration: 3.300 s" in r.stdout
 
 
+def killed_after_a_split(folder: Path) -> Recording:
+    """A recording whose recorder died just after a split: metadata.yaml lists 2 files, a third
+    (one flushed chunk, no footer) is not listed."""
+    rec = write_bag(folder, 45, flush_every=5, max_duration_ns=2 * 10**8)   # 20 messages per file
+    rec.flush()
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [f"{folder.name}_0.mcap", f"{folder.name}_1.mcap"]
+    assert (folder / f"{folder.name}_2.mcap").exists()
+    return rec
+
+
+def test_info_names_a_file_that_metadata_does_not_list(tmp_path):
+    killed_after_a_split(tmp_path / "bag")
+    r = s2l_bag("info", str(tmp_path / "bag"))
+    assert r.returncode == 0, r.stderr
+    assert "messages: 40" in r.stdout                   # what metadata.yaml lists is read
+    warning = [line for line in r.stderr.splitlines() if "warning" in line]
+    assert len(warning) == 1 and "bag_2.mcap" in warning[0] and "s2l-bag recover" in warning[0], r.stderr
+    assert "bag_2.mcap" in r.stdout                     # and the files line says it too
+    r = s2l_bag("recover", str(tmp_path / "bag"))       # the fix the warning names
+    assert r.returncode == 0, r.stderr
+    assert trial_ids(tmp_path / "bag.recovered") == [f"t{i}" for i in range(45)]
+    r = s2l_bag("info", str(tmp_path / "bag.recovered"))
+    assert r.returncode == 0 and "messages: 45" in r.stdout and r.stderr == "", r.stderr
+
+
+def test_info_on_a_damaged_bag_is_one_line_error(tmp_path):
+    write_bag(tmp_path / "good", 30, flush_every=10).close()
+    data = (tmp_path / "good" / "good_0.mcap").read_bytes()
+    meta = (tmp_path / "good" / "metadata.yaml").read_text()
+    damage = {"random": (b"\x89MCAP0\r\n" + bytes(range(256)) * 8, meta),
+              "half": (data[:len(data) // 2], meta),
+              "empty": (b"", meta),
+              # the .mcap and metadata.yaml no longer agree on what the bag holds
+              "count": (data, meta.replace("\n  message_count: 30\n", "\n  message_count: thirty\n"))}
+    for name, (mcap, metadata) in damage.items():
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "good_0.mcap").write_bytes(mcap)
+        (folder / "metadata.yaml").write_text(metadata)
+        r = s2l_bag("info", str(folder))
+        assert r.returncode == 1, (name, r.stdout)
+        assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, (name, r.stderr)
+        assert str(folder) in r.stderr and "cannot read bag" in r.stderr, (name, r.stderr)
+
+
 @pytest.mark.ros
 def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_path):
     from s2l_msgs.msg import SensorBlock

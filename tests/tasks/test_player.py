@@ -134,3 +134,41 @@ def test_bad_bag_or_topic_refuses_to_start(ros, sim_bag, tmp_path):
     proc.wait(timeout=30)
     out = proc.stdout.read()
     assert proc.returncode == 2 and "/s2l/not/there" in out and BENDING in out, out
+
+
+def test_warns_of_a_file_that_metadata_does_not_list(ros, tmp_path):
+    """A recorder killed just after a split: the player plays the listed files and says which
+    file it leaves out and how to include it."""
+    from s2l_msgs.msg import TrialEvent
+    from test_bagtool import killed_after_a_split
+
+    events = ros.collect(TrialEvent, EVENTS)
+    killed_after_a_split(tmp_path / "bag")
+    proc = ros.launch("s2l_tasks", "player", bag=str(tmp_path / "bag"), rate=0.0, publish_clock=False,
+                      wait_for_subscribers=[EVENTS])
+    out = finish(ros, proc)
+    assert ros.spin_until(lambda: len(events) >= 40, timeout=10)
+    assert [e.trial_id for e in events] == [f"t{i}" for i in range(40)]   # bag_0 and bag_1
+    warning = [line for line in out.splitlines() if "WARN" in line and "bag_2.mcap" in line]
+    assert warning and "s2l-bag recover" in warning[0], out
+
+
+def test_a_damaged_chunk_stops_the_player_with_a_one_line_error(ros, tmp_path):
+    from s2l_msgs.msg import TrialEvent
+
+    bag = tmp_path / "bag"
+    with bags.BagWriter(bag) as w:
+        for i in range(5):
+            event = bags.make_msg("s2l_msgs/msg/TrialEvent", header=bags.header(10**18 + i), trial_id=f"t{i}",
+                                  kind=0, container="bar", payload_mass_g=60.0, label="+3", detail="")
+            w.write(EVENTS, event, 10**18 + i * 10**6)
+    data = bytearray((bag / "bag_0.mcap").read_bytes())
+    data[len(data) // 4] ^= 0xFF                    # inside the only chunk: its CRC fails
+    (bag / "bag_0.mcap").write_bytes(bytes(data))
+    ros.collect(TrialEvent, EVENTS)
+    proc = ros.launch("s2l_tasks", "player", bag=str(bag), rate=0.0, publish_clock=False,
+                      wait_for_subscribers=[EVENTS])
+    proc.wait(timeout=60)    # discovery needs no spinning here; the harness would raise on the exit
+    out = proc.stdout.read()
+    assert proc.returncode == 1, out
+    assert "Traceback" not in out and f"cannot read bag {bag}" in out, out

@@ -20,19 +20,25 @@ import sys
 from pathlib import Path
 
 from s2l_common.bags.metadata import read_metadata
-from s2l_common.bags.reading import bag_summary
+from s2l_common.bags.reading import BagSummary, bag_summary
 
 
-def info_text(path: Path) -> str:
+def info_text(path: Path, summary: BagSummary | None = None) -> str:
     """Summary of a bag from its index (no message is read).
+
+    Args:
+        path: the bag folder.
+        summary: its ``bag_summary`` when already read.
 
     Raises:
         BagReadError: not a readable bag (a killed recording gets the `s2l-bag recover` hint).
     """
-    summary = bag_summary(path)
+    summary = summary or bag_summary(path)
     duration_s = summary.duration_ns * 1e-9
+    unlisted = f" (not listed in metadata.yaml, not read: {', '.join(f.name for f in summary.unlisted)})" \
+        if summary.unlisted else ""
     lines = [f"bag:      {path}",
-             f"files:    {', '.join(read_metadata(path)['relative_file_paths'])}",
+             f"files:    {', '.join(read_metadata(path)['relative_file_paths'])}{unlisted}",
              f"duration: {duration_s:.3f} s",
              f"start:    {summary.start_ns * 1e-9:.3f} s (log time)" if summary.message_count else "start:    -",
              f"messages: {summary.message_count}",
@@ -45,7 +51,10 @@ def info_text(path: Path) -> str:
 
 
 def cmd_info(args) -> int:
-    print(info_text(Path(args.path)))
+    summary = bag_summary(args.path)
+    print(info_text(Path(args.path), summary))
+    if summary.unlisted:   # after the table, so that it is the last thing on the screen
+        print(f"s2l-bag info: warning: {summary.unlisted_warning()}", file=sys.stderr)
     return 0
 
 

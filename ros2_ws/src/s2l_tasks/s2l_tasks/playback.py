@@ -78,6 +78,8 @@ class BagReplay:
         except BagReadError as exc:
             raise PlaybackError(str(exc)) from None
         self.start_ns, self.end_ns = summary.start_ns, summary.end_ns
+        #: why part of the folder is not played ("" when all of it is): unlisted .mcap files
+        self.warning = summary.unlisted_warning()
         wanted = [t for t in (topics or []) if t]
         unknown = sorted(set(wanted) - set(summary.topics))
         if unknown:

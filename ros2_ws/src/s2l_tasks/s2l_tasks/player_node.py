@@ -23,6 +23,7 @@ from rclpy.qos import ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from s2l_common.bags.qos import profile_from_offered
+from s2l_common.bags.reading import BagReadError
 from s2l_common.contract import set_stamp
 from s2l_common.node_main import StartupError, run_node
 from s2l_common.params import Param, ParamSchema
@@ -57,6 +58,8 @@ class Player(Node):
             self.replay = BagReplay(self.p.bag, [t for t in self.p.topics if t], self.p.start_offset_s)
         except PlaybackError as exc:
             raise StartupError(str(exc)) from None
+        if self.replay.warning:
+            self.get_logger().warning(self.replay.warning)
         self.publishers_by_topic = {}
         for name, topic in self.replay.topics.items():
             if name == CLOCK.name and self.p.publish_clock:
@@ -102,8 +105,12 @@ class Player(Node):
         self._start_timer.cancel()
         self._wait_for_subscribers()
         t0 = time.monotonic()
-        count = play(self.replay, self.publish, self.publish_clock if self.clock_pub else None,
-                     rate=self.p.rate, loop=self.p.loop, clock_period_s=1.0 / self.p.clock_rate_hz)
+        try:
+            count = play(self.replay, self.publish, self.publish_clock if self.clock_pub else None,
+                         rate=self.p.rate, loop=self.p.loop, clock_period_s=1.0 / self.p.clock_rate_hz)
+        except BagReadError as exc:   # a damaged chunk shows only when it is reached
+            self.get_logger().error(f"stopped playing: {exc}")
+            raise SystemExit(1) from None
         # Reliable subscribers get the tail of the bag before the process goes away.
         for pub in self.publishers_by_topic.values():
             if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
