@@ -172,3 +172,24 @@ def test_invalid_parameters_refuse_to_start_naming_them(ros, tmp_path, params, n
     out = proc.stdout.read()
     assert proc.returncode == 2, out
     assert named in out and "allowed" in out, out
+
+
+@pytest.mark.parametrize("taken", ["file", "folder"])
+def test_maestro_port_on_a_path_taken_refuses_to_start_and_keeps_it(ros, tmp_path, taken):
+    port = tmp_path / "maestro"
+    if taken == "file":
+        port.write_bytes(b"the user's data")
+    else:
+        port.mkdir()
+        (port / "inside").write_text("kept")
+    proc = ros.launch("s2l_drivers", "rig_sim", maestro_port=str(port))
+    try:
+        proc.wait(timeout=60)
+    finally:
+        out = ros.stop(proc)
+    assert proc.returncode == 2, out
+    assert "parameter 'maestro_port'" in out and str(port) in out and "Traceback" not in out, out
+    if taken == "file":
+        assert port.read_bytes() == b"the user's data"
+    else:
+        assert (port / "inside").read_text() == "kept"

@@ -124,6 +124,40 @@ def test_reconnect_after_unplug_replays_nothing_stale(board, servos):
     bus.close()
 
 
+def test_emulator_never_replaces_a_path_it_did_not_create(tmp_path):
+    """A regular file, a folder or a link elsewhere at the emulator's path is refused and kept;
+    only an emulator's link into /dev/pts (e.g. left by a killed rig_sim) is replaced."""
+    import os
+
+    taken = {"file": tmp_path / "file", "folder": tmp_path / "folder", "link": tmp_path / "link"}
+    taken["file"].write_bytes(b"the user's data")
+    taken["folder"].mkdir()
+    (taken["folder"] / "inside").write_text("kept")
+    os.symlink(taken["file"], taken["link"])
+    for kind, path in taken.items():
+        with pytest.raises(FileExistsError, match=f"{path} exists and is a .*not replacing it"):
+            MaestroEmulator(str(path))
+        assert not list(tmp_path.glob(".*.tmp")), kind      # no temporary link left behind
+    assert taken["file"].read_bytes() == b"the user's data"
+    assert (taken["folder"] / "inside").read_text() == "kept"
+    assert os.readlink(taken["link"]) == str(taken["file"])
+
+    stale = tmp_path / "stale"
+    os.symlink("/dev/pts/999999", stale)                    # a killed emulator's link
+    emu = MaestroEmulator(str(stale))
+    try:
+        assert os.readlink(stale) == os.ttyname(emu._slave)
+        # something else takes the path while plugged: unplug leaves it alone
+        os.unlink(stale)
+        stale.write_text("not the emulator's")
+    finally:
+        emu.unplug()
+    assert stale.read_text() == "not the emulator's"
+    with pytest.raises(FileExistsError):
+        emu.replug()
+    assert stale.read_text() == "not the emulator's"
+
+
 def test_trajectory_player_interpolates_and_finishes():
     player = TrajectoryPlayer()
     player.load(["shake"], [0.1, 0.3], [[0.2], [-0.2]], start=10.0, initial={"shake": 0.0})

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import errno
 import os
+import secrets
 import select
 import threading
 import time
@@ -129,6 +130,21 @@ class _Channel:
     accel: int = 0
 
 
+#: Where Linux puts the slave sides of pseudo-terminals: a symlink pointing here is an emulator's.
+PTY_DIR = "/dev/pts/"
+
+
+class PortPathError(FileExistsError):
+    """The emulator's path is taken by something it did not create (a file, a folder, a link
+    elsewhere): it is never replaced; the message names the path and what is there."""
+
+
+def _what_is_at(path: str) -> str:
+    if os.path.islink(path):
+        return f"a symlink to {os.readlink(path)}"
+    return "a directory" if os.path.isdir(path) else "a regular file" if os.path.isfile(path) else "a special file"
+
+
 class MaestroEmulator:
     """A virtual Maestro on a pseudo-terminal.
 
@@ -136,6 +152,12 @@ class MaestroEmulator:
     pty (the driver sees an I/O error, like a pulled USB cable) and `replug()` opens a new one
     behind the same path. `on_target(channel, quarter_us)` is called for every Set Target;
     `positions()` gives the ramped pulse widths for the simulation to follow.
+
+    Only an emulator's own link is ever replaced or removed at `path`: a symlink into /dev/pts
+    (this one's, or one left by an emulator that was killed). Anything else there (a regular
+    file, a folder, a link elsewhere such as a real board's udev name) raises `PortPathError`
+    and is left as it is; `unplug()` removes the link only while it still points to this
+    emulator's pty.
     """
 
     def __init__(self, path: str, channels: int = 6, on_target: Callable[[int, int], None] | None = None,
@@ -155,21 +177,45 @@ class MaestroEmulator:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._last_ramp = time.monotonic()
+        self._pty_name: str | None = None   # the slave side `path` points to while plugged
         self.replug()
 
     # --- pty lifecycle ----------------------------------------------------------------
+    def _check_path(self) -> None:
+        """Refuse a `path` taken by anything but an emulator's pty link."""
+        if os.path.lexists(self.path) and not (os.path.islink(self.path)
+                                               and os.readlink(self.path).startswith(PTY_DIR)):
+            raise PortPathError(f"{self.path} exists and is {_what_is_at(self.path)}, not a Maestro "
+                                "emulator's pseudo-terminal link; not replacing it: choose another path")
+
     def replug(self) -> None:
+        """Open a new pty and point `path` at it (a no-op while plugged).
+
+        Raises:
+            PortPathError: `path` is taken by something else than an emulator's link.
+        """
         if self._master is not None:
             return
+        self._check_path()
         master, slave = os.openpty()
         tty.setraw(master)
         tty.setraw(slave)
-        self._master, self._slave = master, slave
-        tmp = self.path + ".tmp"
-        if os.path.lexists(tmp):
-            os.unlink(tmp)
-        os.symlink(os.ttyname(slave), tmp)
-        os.replace(tmp, self.path)
+        name = os.ttyname(slave)
+        # the new link is made under a name no one else uses, then renamed over `path` (atomic:
+        # a driver opening `path` sees the old link or the new one, never none)
+        folder, base = os.path.split(os.path.abspath(self.path))
+        tmp = os.path.join(folder, f".{base}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+        try:
+            os.symlink(name, tmp)
+            self._check_path()   # again: the pty took a moment
+            os.replace(tmp, self.path)
+        except BaseException:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)   # ours: made just above
+            os.close(master)
+            os.close(slave)
+            raise
+        self._master, self._slave, self._pty_name = master, slave, name
         self._stop.clear()
         self._thread = threading.Thread(target=self._serve, name="maestro-emulator", daemon=True)
         self._thread.start()
@@ -185,8 +231,10 @@ class MaestroEmulator:
                 except OSError:
                     pass
         self._master = self._slave = self._thread = None
-        if os.path.lexists(self.path):
+        # only our own link: whatever took the path since (another emulator's link, a file) stays
+        if self._pty_name is not None and os.path.islink(self.path) and os.readlink(self.path) == self._pty_name:
             os.unlink(self.path)
+        self._pty_name = None
 
     close = unplug
 

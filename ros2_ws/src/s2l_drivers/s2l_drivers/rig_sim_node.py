@@ -85,7 +85,8 @@ PARAMS = ParamSchema(
     Param("truth_rate_hz", 10.0, "rate of sim/truth [Hz of sim time]", min=0.1, max=100.0,
           read_only=True),
     Param("maestro_port", "/tmp/s2l_rig_sim/maestro", "path of the simulated Maestro's pseudo-terminal "
-          "(a symlink; give it to servo_driver as port)", read_only=True),
+          "(a symlink; give it to servo_driver as port); a file or folder already there is refused, "
+          "never replaced", read_only=True),
     Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
 )
 
@@ -144,8 +145,11 @@ class RigSimNode(Node):
             os.makedirs(port_dir, exist_ok=True)
             channels = max(6, 1 + max(s.channel for s in self.servos.values()))
             self.board = MaestroEmulator(self.p.maestro_port, channels=channels, on_target=self._on_target)
+        except FileExistsError as exc:   # the path (or its folder) is something of the user's
+            raise ParameterError(f"parameter 'maestro_port' = {self.p.maestro_port!r}: {exc}") from None
         except OSError as exc:
-            raise StartupError(f"cannot create the simulated Maestro at {self.p.maestro_port}: {exc}") from None
+            raise StartupError(f"cannot create the simulated Maestro at maestro_port "
+                               f"{self.p.maestro_port}: {exc}") from None
         self.targets_received = 0
 
         self.frames = {name: topic(name).frame_id for name in ("bending/raw", "camera/image_raw",
