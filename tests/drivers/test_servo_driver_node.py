@@ -65,3 +65,15 @@ def test_invalid_parameter_refuses_to_start_naming_it(ros):
     out = proc.stdout.read()
     assert proc.returncode == 2
     assert "state_rate_hz" in out and "[1, 500]" in out
+
+
+@pytest.mark.parametrize("port", ["''", "' '"])
+def test_empty_port_refuses_to_start_naming_it(ros, port):
+    """`-p port:=''` used to start a driver retrying "cannot open ''" for ever."""
+    proc = ros.launch("s2l_drivers", "servo_driver", port=port)
+    try:
+        proc.wait(timeout=30)
+    finally:
+        out = ros.stop(proc)
+    assert proc.returncode == 2, out
+    assert "parameter 'port'" in out and "/dev/ttyACM0" in out and "Traceback" not in out, out

@@ -28,7 +28,10 @@ from .servo_map import ServoMapError, load_servo_map
 
 PARAMS = ParamSchema(
     Param("port", "/dev/ttyACM0", "serial device of the Maestro's command port (or the simulated "
-          "rig's pseudo-terminal path)", read_only=True),
+          "rig's pseudo-terminal path)", read_only=True,
+          # an empty path would only ever be retried as "cannot open": say what to give instead
+          check=lambda v: None if v.strip() else "give the Maestro's serial device, e.g. "
+                                                 "-p port:=/dev/ttyACM0 (or rig_sim's maestro_port)"),
     Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
     Param("state_rate_hz", 50.0, "rate of servo/state and servo/commanded", min=1.0, max=500.0, read_only=True),
     Param("control_rate_hz", 100.0, "rate at which trajectory targets are sent", min=1.0, max=1000.0,
