@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from s2l_common.bags.digest import sha256_file
 from s2l_inference.core import Readout, balanced_loo, train_test_by_label
 from s2l_inference.offline.bag_trials import load_trials
 
@@ -93,3 +94,36 @@ def test_cli_errors_exit_2_with_the_fix(bar_bag, tmp_path):
     p = run(path, "--model", tmp_path / "no" / "m.npz", "--no-progress")
     assert p.returncode == 2 and "does not exist" in p.stderr
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_unwritable_outputs_are_refused_before_training_with_one_line(bar_bag, tmp_path):
+    """--model naming a folder, --report naming a folder, a path where no file can be created
+    (/proc), a path under a file: exit 2 with one error line before any bag is read, and neither
+    output written (never a model without its report)."""
+    path, _ = bar_bag
+    out = tmp_path / "out"
+    out.mkdir()
+    folder = out / "a_folder"
+    folder.mkdir()
+    (folder / "kept").write_text("the user's")
+    plain = out / "plain_file"
+    plain.write_text("the user's")
+    cases = [
+        (["--model", folder], "--model " + str(folder) + " is a folder"),
+        (["--model", out / "m.npz", "--report", folder], "--report " + str(folder) + " is a folder"),
+        (["--model", out / "m.npz", "--report", "/proc/s2l.json"], "cannot write --report /proc/s2l.json"),
+        (["--model", out / "m.npz", "--report", plain / "r.json"], f"{plain} is not a folder"),
+        (["--model", out / "m.npz", "--report", out / "m.npz"], "are the same file"),
+    ]
+    for args, why in cases:
+        p = run(path, *args)                       # with progress: it shows when bags are read
+        assert p.returncode == 2, (args, p.stderr)
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("s2l-train: error:") and why in lines[0], (args, p.stderr)
+        assert sorted(x.name for x in out.iterdir()) == ["a_folder", "plain_file"], args  # nothing written
+        assert (folder / "kept").read_text() == "the user's" and plain.read_text() == "the user's"
+    p = run(path, "--model", out / "m.npz", "--no-progress")
+    assert p.returncode == 0, p.stderr
+    assert sorted(x.name for x in out.iterdir()) == ["a_folder", "m.json", "m.npz", "plain_file"]  # no temporaries
+    rep = json.loads((out / "m.json").read_text())
+    assert rep["model"]["sha256"] == sha256_file(out / "m.npz")

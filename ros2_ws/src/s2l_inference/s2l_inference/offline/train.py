@@ -18,9 +18,13 @@ import argparse
 import datetime as _dt
 import json
 import math
+import os
+import secrets
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -168,15 +172,80 @@ def _labels_arg(vals: Sequence[str] | None) -> list[Any] | None:
     return None if vals is None else [label_value(v) for v in vals]
 
 
+def check_output(path: Path, option: str, example: str) -> None:
+    """Refuse an output file that cannot be written, before anything is computed or written.
+
+    Args:
+        path: the file to write (it may exist: it is replaced).
+        option: the command-line option that named it, for the message.
+        example: a file name to suggest when ``path`` is a folder.
+
+    Raises:
+        S2LConfigError: ``path`` is a folder or not a regular file, its folder is missing or
+            no folder, or no file can be created there (the OS's reason is named).
+    """
+    if path.is_dir():
+        raise S2LConfigError(f"{option} {path} is a folder; give a file path, e.g. {path / example}")
+    if path.exists() and not path.is_file():   # /dev/null and the like: never replace those
+        raise S2LConfigError(f"{option} {path} is not a regular file; give a file path")
+    folder = path.parent
+    if not folder.exists():
+        raise S2LConfigError(f"output folder {folder} does not exist; create it first")
+    if not folder.is_dir():
+        raise S2LConfigError(f"{option} {path}: {folder} is not a folder; give a path in a folder")
+    try:   # the one reliable test (read-only mounts, ACLs, root): create a file there
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise S2LConfigError(f"cannot write {option} {path} ({exc.strerror or exc}); choose a writable "
+                             "path") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+@contextmanager
+def _staged(*paths: Path):
+    """Temporary files beside ``paths``, renamed onto them together when the block succeeds and
+    removed when it fails: a run never leaves one output without the other, nor a temporary.
+
+    Raises:
+        S2LConfigError: a file cannot be written (the disk filled up, the folder went away).
+    """
+    tmps: list[Path] = []
+    try:
+        for path in paths:
+            # a name of our own, created exclusively (with the umask's mode, as a plain write)
+            tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+            with open(tmp, "x"):
+                tmps.append(tmp)
+        yield tmps
+        for tmp, path in zip(tmps, paths):
+            os.replace(tmp, path)
+    except OSError as exc:   # writability was checked at the start: something changed since
+        raise S2LConfigError(f"cannot write {', '.join(map(str, paths))} ({exc}); nothing was "
+                             "written") from None
+    finally:
+        for tmp in tmps:
+            if tmp.exists():
+                tmp.unlink()   # ours: made above
+
+
 def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str, Any]:
-    """Run s2l-train for parsed arguments; returns the report (also written to disk)."""
+    """Run s2l-train for parsed arguments; returns the report (also written to disk).
+
+    Both outputs are checked to be writable before the bags are read and are put in place
+    together at the end (written beside their paths, then renamed): a failed run leaves
+    neither a model without its report nor a temporary file.
+    """
     t_start = time.perf_counter()
     prog = _Progress(not a.no_progress)
     model_path = Path(a.model)
     report_path = Path(a.report) if a.report else model_path.with_suffix(".json")
-    for p in (model_path, report_path):
-        if p.parent and not p.parent.exists():
-            raise S2LConfigError(f"output folder {p.parent} does not exist; create it first")
+    check_output(model_path, "--model", "readout.npz")
+    check_output(report_path, "--report" if a.report else "--report (the model path with .json)",
+                 "report.json")
+    if model_path.absolute() == report_path.absolute():
+        raise S2LConfigError(f"--model and --report are the same file {model_path}; give the report "
+                             "another path")
     if a.window is not None and not (math.isfinite(a.window) and a.window > 0):
         raise S2LConfigError(f"--window must be a positive number of seconds, got {a.window}")
     try:
@@ -216,41 +285,40 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     ro = Readout(a.representation, ridge=a.ridge)
     ro.fit_labels([ex.trials[i] for i in idx], [labels[i] for i in idx], scheme,
                   window=ex.window)
-    ro.save(model_path)
-    t_fit = time.perf_counter()
-    prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
-    label_file = None
-    if a.labels:
-        label_file = {"path": str(a.labels), "sha256": sha256_file(Path(a.labels))}
-    report = {
-        "tool": "s2l-train",
-        "library_version": __version__,
-        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "command": ["s2l-train", *(argv if argv is not None else sys.argv[1:])],
-        "bags": [vars(b) for b in ex.bags],
-        "parameters": {
-            "sensing": a.sensing, "representation": a.representation, "window_s": a.window,
-            "delay_s": a.delay, "scheme": scheme.to_dict(), "candidates": list(res.candidates),
-            "protocol": protocol, "ridge": a.ridge, "k": a.k if protocol == "kfold" else None,
-            "kfold_seed": a.kfold_seed if protocol == "kfold" else None,
-            "train_labels": a.train_labels, "test_labels": a.test_labels, "masses_g": a.mass,
-            "select_labels": a.select_labels, "label_file": label_file,
-            "skip_bad_trials": a.skip_bad_trials,
-        },
-        "streams": ex.streams(),
-        "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
-                   "skipped": ex.skipped, "records": ex.records},
-        "validation": result_report(res, ex),
-        "model": {"path": str(model_path), "sha256": sha256_file(model_path),
-                  "n_training_trials": len(idx), "n_features": ro.n_features,
-                  "train_data_sha256": ro.train_data_sha256},
-        "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,
-                     "total": time.perf_counter() - t_start},
-    }
-    report = jsonable(report)
-    tmp = report_path.with_name(report_path.name + ".tmp")
-    tmp.write_text(json.dumps(report, indent=1))
-    tmp.replace(report_path)
+    with _staged(model_path, report_path) as (model_tmp, report_tmp):
+        ro.save(model_tmp)
+        t_fit = time.perf_counter()
+        prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
+        label_file = None
+        if a.labels:
+            label_file = {"path": str(a.labels), "sha256": sha256_file(Path(a.labels))}
+        report = {
+            "tool": "s2l-train",
+            "library_version": __version__,
+            "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "command": ["s2l-train", *(argv if argv is not None else sys.argv[1:])],
+            "bags": [vars(b) for b in ex.bags],
+            "parameters": {
+                "sensing": a.sensing, "representation": a.representation, "window_s": a.window,
+                "delay_s": a.delay, "scheme": scheme.to_dict(), "candidates": list(res.candidates),
+                "protocol": protocol, "ridge": a.ridge, "k": a.k if protocol == "kfold" else None,
+                "kfold_seed": a.kfold_seed if protocol == "kfold" else None,
+                "train_labels": a.train_labels, "test_labels": a.test_labels, "masses_g": a.mass,
+                "select_labels": a.select_labels, "label_file": label_file,
+                "skip_bad_trials": a.skip_bad_trials,
+            },
+            "streams": ex.streams(),
+            "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
+                       "skipped": ex.skipped, "records": ex.records},
+            "validation": result_report(res, ex),
+            "model": {"path": str(model_path), "sha256": sha256_file(model_tmp),
+                      "n_training_trials": len(idx), "n_features": ro.n_features,
+                      "train_data_sha256": ro.train_data_sha256},
+            "timing_s": {"read": t_read - t_start, "validate": t_val - t_read, "fit_save": t_fit - t_val,
+                         "total": time.perf_counter() - t_start},
+        }
+        report = jsonable(report)
+        report_tmp.write_text(json.dumps(report, indent=1))
     prog.stage(f"report -> {report_path} ({report['timing_s']['total']:.2f} s)")
     return report
 
