@@ -317,6 +317,34 @@ def test_ring_index_lookup_and_wraparound():
     assert ring.empty and ring.resets == 1
 
 
+def test_an_index_jump_counts_as_a_jump_not_as_lost_samples():
+    """A counter that jumps by 2**62 while 20 ms pass reported samples_lost = 4.6e18; the
+    stamps say how many samples can have been lost, so it is one index jump instead."""
+    ring = SampleRing("bending", capacity_s=0.1)
+    ns = 1_000_000
+    block = np.ones((20, 1), np.float32)
+
+    def add(first, t_ms):
+        ring.prepare(first, ["a"], 1000.0)
+        ring.add(first, t_ms * ns, block, 20)
+
+    for b in range(0, 100, 20):
+        add(b, b)
+    add(120, 120)                      # block 100 lost: 20 samples in 20 ms
+    assert (ring.gaps, ring.samples_lost, ring.index_jumps) == (1, 20, 0)
+    jump = 2**62
+    add(jump + 140, 140)               # the counter jumps, the clock does not
+    assert (ring.gaps, ring.samples_lost) == (2, 20)
+    assert ring.index_jumps == 1
+    add(jump + 160, 160)               # and goes on from there: no gap
+    assert (ring.gaps, ring.samples_lost, ring.index_jumps) == (2, 20, 1)
+    day = 10**8                        # ~28 h of samples, and the stamps agree (they can be off too):
+    add(jump + 180 + day, 180 + day)   # more than an hour at once is a jump whatever they say
+    assert (ring.gaps, ring.samples_lost, ring.index_jumps) == (3, 20, 2)
+    add(jump + 200 + day + 1000, 200 + day + 1000)   # a 1 s stall, as the stamps say: lost
+    assert (ring.gaps, ring.samples_lost, ring.index_jumps) == (4, 1020, 2)
+
+
 def test_windows_of_a_dead_stream_are_answered_not_kept_forever(bar, models, held_out):
     from s2l_inference.engine import MAX_OPEN_WINDOWS
 

@@ -153,3 +153,36 @@ def test_invalid_parameter_refuses_to_start_naming_it(ros):
     out = proc.stdout.read()
     assert proc.returncode == 2
     assert "buffer_s" in out and "[1, 600]" in out
+
+
+def test_a_sample_index_jump_is_reported_as_a_jump_not_as_lost_samples(ros, bar, models, held_out):
+    """Blocks whose counter jumps by 2**62 while the stamps go on: /diagnostics reported
+    samples_lost = 4.6e18; now one index jump, and samples_lost only what the time allows."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    paths, _ = models
+    diags = ros.collect(DiagnosticArray, "/diagnostics")
+    proc = ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]))
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    blocks = list(bar.blocks(held_out[0]))
+    for m in blocks[60:]:
+        m.first_sample_index += 2**62      # the stamps (sample times) stay as they are
+    rig.send_blocks(blocks[:40] + blocks[42:])   # 2 blocks (40 samples) lost, then the jump
+
+    def values():
+        for d in reversed(diags):
+            for st in d.status:
+                if st.name == "inference_node: readout":
+                    v = {kv.key: kv.value for kv in st.values}
+                    if int(v["blocks_received"]) == len(blocks) - 2:
+                        return v, st.level
+        return None
+
+    assert ros.spin_until(lambda: values() is not None, timeout=20), ros.stop(proc)
+    v, level = values()
+    assert (v["gaps"], v["samples_lost"]) == ("2", "40"), v
+    assert v["index_jumps"] == "1", v
+    assert level == DiagnosticStatus.WARN
+    out = ros.stop(proc)
+    assert proc.returncode == 0, out

@@ -146,13 +146,14 @@ class InferenceNode(Node):
         bend = e.rings["bending"]
         cam = e.rings["camera"]
         dropped = c.blocks_dropped + c.frames_dropped
-        level = "warn" if e.active is None or dropped or bend.gaps or cam.gaps else "ok"
+        level = "warn" if e.active is None or dropped or bend.gaps or cam.gaps else "ok"   # jumps are gaps
         message = (e.active.model_id if e.active else e.no_readout_status)
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
             status_name(self, "readout"), self.get_fully_qualified_name(), level, message,
             {"blocks_received": c.blocks_received, "blocks_dropped": c.blocks_dropped,
              "frames_received": c.frames_received, "frames_dropped": c.frames_dropped,
              "gaps": bend.gaps + cam.gaps, "samples_lost": bend.samples_lost + cam.samples_lost,
+             "index_jumps": bend.index_jumps + cam.index_jumps,
              "trials_estimated": c.trials_estimated, "trials_without_estimate": c.trials_failed,
              "last_compute_ms": f"{c.last_compute_ms:.3f}", "open_windows": len(e.open),
              "model_id": e.active.model_id if e.active else "",

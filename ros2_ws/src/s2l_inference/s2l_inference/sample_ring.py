@@ -23,6 +23,9 @@ MAX_DROPPED_NOTES = 1000
 # Per-sample state in a ring.
 MISSING, PRESENT, DROPPED = 0, 1, 2
 
+# A gap of more than this many seconds of samples is an index jump, never samples lost.
+MAX_LOST_S = 3600.0
+
 
 class SampleRing:
     """The last ``capacity_s`` seconds of one stream, addressed by absolute sample index.
@@ -36,6 +39,11 @@ class SampleRing:
     change of channel names or sample rate, or a sample index that goes backwards (the source
     restarted, or a bag is replayed again), clears the ring: its old samples cannot belong to
     the same acquisition.
+
+    A forward step of the index is a gap. It counts as ``samples_lost`` when the stamps allow
+    that many samples in the time that passed; a step the time cannot hold (a corrupt or
+    re-based counter: 2**62 samples in 20 ms) counts as one of ``index_jumps`` and loses no
+    samples, so the count stays a count of samples.
     """
 
     def __init__(self, sensing: str, capacity_s: float = 0.0, capacity: int | None = None):
@@ -57,6 +65,7 @@ class SampleRing:
         self._dropped: OrderedDict[int, tuple[int, str, str]] = OrderedDict()
         self.gaps = 0
         self.samples_lost = 0
+        self.index_jumps = 0
         self.resets = 0
 
     # -- ingestion -------------------------------------------------------------------------
@@ -105,7 +114,10 @@ class SampleRing:
             self.oldest = first
         elif first > self.next_index:
             self.gaps += 1
-            self.samples_lost += first - self.next_index
+            if self._time_allows(first - self.next_index, stamp):
+                self.samples_lost += first - self.next_index
+            else:
+                self.index_jumps += 1
             lo = max(self.next_index, first - cap)
             self._fill_state(lo, first, MISSING)
         end = first + n
@@ -128,6 +140,24 @@ class SampleRing:
         self._stamps.append(stamp)
         self._counts.append(n)
         self._prune()
+
+    def _time_allows(self, gap: int, stamp: int) -> bool:
+        """Whether ``gap`` samples fit between the end of the newest block and ``stamp``.
+
+        Generous (twice the time's worth plus two blocks): clocks jitter and a DAQ restart
+        estimates its gap from the clock; only a step far beyond the time is a jump. More than
+        MAX_LOST_S of samples at once is a jump whatever the stamps say (a stamp can be corrupt
+        too; the offline reader calls such a counter corrupt as well).
+        """
+        if not self.rate > 0:
+            return True
+        if gap > MAX_LOST_S * self.rate:
+            return False
+        if not self._stamps:
+            return True
+        end_ns = self._stamps[-1] + self._counts[-1] * 1e9 / self.rate   # when next_index was due
+        elapsed = max(0.0, (stamp - end_ns) * self.rate / 1e9)
+        return gap <= 2 * elapsed + 2 * self._counts[-1] + 1
 
     def note_dropped(self, first: int, reason: str, kind: str = "malformed") -> None:
         """Remember a block dropped without storing anything (its header is not trusted)."""
