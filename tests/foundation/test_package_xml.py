@@ -52,7 +52,7 @@ NOT_IMPORTED = {
     # the topic table names these types: a user of the table (a node, the recorder) needs them
     "s2l_common": _topic_type_packages(),
     # the recorder and the player import each topic's message class from its type name
-    # (playback.msg_class: importlib on "<pkg>.msg")
+    # (playback.message_class: importlib on "<pkg>.msg", only for playback.INTERFACE_PACKAGES)
     "s2l_tasks": _topic_type_packages(),
 }
 

@@ -2,8 +2,11 @@
 bytes (original stamps), the bag's timing scaled by the rate, topic filter, start offset, /clock."""
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -172,3 +175,57 @@ def test_a_damaged_chunk_stops_the_player_with_a_one_line_error(ros, tmp_path):
     out = proc.stdout.read()
     assert proc.returncode == 1, out
     assert "Traceback" not in out and f"cannot read bag {bag}" in out, out
+
+
+def test_message_types_come_only_from_the_interface_packages_the_project_depends_on():
+    """INTERFACE_PACKAGES is exactly s2l_msgs and the interface packages the package.xml files
+    declare; every type of the topic table resolves; other names are refused with the reason."""
+    from s2l_common.topics import CLOCK, DIAGNOSTICS, TOPICS
+    from s2l_tasks.playback import INTERFACE_PACKAGES, MessageTypeError, message_class
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foundation"))
+    from import_graph import PYTHON_PACKAGES, declared_dependencies
+
+    declared = {dep for pkg in [*PYTHON_PACKAGES, "s2l_msgs"] for dep in declared_dependencies(pkg)
+                if dep.endswith(("_msgs", "_srvs", "_interfaces"))}
+    assert INTERFACE_PACKAGES == declared | {"s2l_msgs"}
+    for t in [*TOPICS.values(), DIAGNOSTICS, CLOCK]:
+        assert message_class(t.type).__name__ == t.type.split("/")[-1]
+    assert message_class("s2l_msgs/action/Regrasp_FeedbackMessage").__name__ == "Regrasp_FeedbackMessage"
+    for bad, why in [("os/msg/Thing", "package os is not one"), ("s2l_msgs/srv/LoadReadout", "kind 'srv'"),
+                     ("s2l_msgs/msg/__class__", "not a ROS message type name"), ("s2l_msgs/msg/Nope", "not installed"),
+                     ("s2l_msgs/msg/SensorBlock/x", "not a ROS message type name")]:
+        with pytest.raises(MessageTypeError, match=why):
+            message_class(bad)
+
+
+def test_a_bag_type_outside_the_interface_packages_is_refused_not_imported(ros, tmp_path, monkeypatch):
+    """The player imported the module a bag's type string names ({pkg}.{kind}): a bag naming an
+    importable package ran its code. Now it refuses to start with the reason, nothing imported."""
+    import struct
+
+    from s2l_common.bags.metadata import TopicInfo, bag_information, write_metadata
+    from s2l_common.bags.writing import McapFile
+
+    site = tmp_path / "site"
+    (site / "s2l_probe_msgs").mkdir(parents=True)
+    (site / "s2l_probe_msgs" / "__init__.py").write_text("")
+    marker = tmp_path / "imported"
+    (site / "s2l_probe_msgs" / "msg.py").write_text(f"open({str(marker)!r}, 'w').close()\n\n\nclass Thing:\n"
+                                                    "    pass\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    topic = TopicInfo("/probe", "s2l_probe_msgs/msg/Thing", [], "int32 x\n", "")
+    f = McapFile(bag / "bag_0.mcap")
+    f.write(topic, 10**18, b"\x00\x01\x00\x00" + struct.pack("<i", 7))   # CDR of x = 7
+    summary = f.close(bag_information([f.summary], {topic.name: topic}))
+    write_metadata(bag, [summary], {topic.name: topic})
+    assert [m.x for _, _, _, m in bags.read_messages(bag)] == [7]        # a readable bag
+
+    proc = ros.launch("s2l_tasks", "player", bag=str(bag))
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2, out
+    assert "cannot publish /probe" in out and "package s2l_probe_msgs is not one" in out, out
+    assert "Traceback" not in out and not marker.exists(), out

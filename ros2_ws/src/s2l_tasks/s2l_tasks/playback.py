@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import re
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -27,8 +28,25 @@ class PlaybackError(ValueError):
     """The bag cannot be played as asked (missing, unreadable, unknown topic, ...)."""
 
 
+#: The interface packages message classes are taken from: those the project's package.xml files
+#: depend on (s2l_msgs and its dependencies, and what the nodes use). A type name comes from a
+#: bag or the graph, so it must not choose which module is imported: anything else is refused.
+INTERFACE_PACKAGES = frozenset({
+    "s2l_msgs", "std_msgs", "geometry_msgs", "sensor_msgs", "trajectory_msgs", "diagnostic_msgs",
+    "rosgraph_msgs", "action_msgs", "unique_identifier_msgs", "builtin_interfaces", "rcl_interfaces",
+    "std_srvs",
+})
+#: What a topic can carry: messages, and the messages of an action (its ``_action/...`` topics).
+TOPIC_KINDS = ("msg", "action")
+_TYPE_NAME = re.compile(r"([a-z][a-z0-9_]*)/([a-z]+)/([A-Z][A-Za-z0-9_]*)")
+
+
+class MessageTypeError(ValueError):
+    """A type name that is not resolved to a message class; the message says why."""
+
+
 def message_class(type_name: str):
-    """The generated (rclpy) message class of a ROS type name.
+    """The generated (rclpy) message class of a ROS type name from a known interface package.
 
     Args:
         type_name: e.g. ``"s2l_msgs/msg/SensorBlock"``, or a message of an action such as
@@ -39,20 +57,31 @@ def message_class(type_name: str):
         The class.
 
     Raises:
-        ValueError: not a ROS type name.
-        ImportError, AttributeError: the package or the type is not installed.
+        MessageTypeError: not a ROS message type name, a package outside
+            ``INTERFACE_PACKAGES``, or the package or type is not installed.
     """
+    m = _TYPE_NAME.fullmatch(type_name)
+    if m is None:
+        raise MessageTypeError(f"{type_name!r} is not a ROS message type name like pkg/msg/Type")
+    pkg, kind, name = m.groups()
+    if pkg not in INTERFACE_PACKAGES or kind not in TOPIC_KINDS:
+        what = f"package {pkg}" if pkg not in INTERFACE_PACKAGES else f"kind {kind!r}"
+        raise MessageTypeError(f"type {type_name}: {what} is not one that messages are taken from (known: "
+                               f"{', '.join(sorted(INTERFACE_PACKAGES))}; kinds {', '.join(TOPIC_KINDS)})")
     try:
-        pkg, kind, name = type_name.split("/")
-    except ValueError:
-        raise ValueError(f"{type_name!r} is not a ROS type name like pkg/msg/Type") from None
-    module = importlib.import_module(f"{pkg}.{kind}")
-    if kind == "action" and "_" in name and not hasattr(module, name):
-        # the messages of an action (Regrasp_Goal, Regrasp_FeedbackMessage, ...) live in the
-        # generated module of the action (s2l_msgs.action._regrasp), not in the package's namespace
-        action = getattr(module, name.split("_", 1)[0])
-        module = importlib.import_module(action.__module__)
-    return getattr(module, name)
+        module = importlib.import_module(f"{pkg}.{kind}")
+        if kind == "action" and "_" in name and not hasattr(module, name):
+            # the messages of an action (Regrasp_Goal, Regrasp_FeedbackMessage, ...) live in the
+            # generated module of the action (s2l_msgs.action._regrasp), not in the package's namespace
+            action = getattr(module, name.split("_", 1)[0])
+            module = importlib.import_module(action.__module__)
+        cls = getattr(module, name)
+    except (ImportError, AttributeError) as exc:
+        raise MessageTypeError(f"type {type_name} is not installed ({exc}); build the workspace "
+                               "(make build)") from None
+    if not hasattr(cls, "get_fields_and_field_types"):   # a generated message class has it
+        raise MessageTypeError(f"type {type_name}: {pkg}.{kind}.{name} is not a message class")
+    return cls
 
 
 class BagReplay:

@@ -109,7 +109,10 @@ def _find(node, executor, topic: str, wait: float):
         known = sorted(_types(node))
         raise LookupError(f"topic {topic} is not in the graph after {wait:g} s "
                           f"(it has: {', '.join(known) or 'nothing'}); " + START_HINT)
-    return message_class(_types(node)[topic][0])
+    try:
+        return message_class(_types(node)[topic][0])
+    except ValueError as exc:   # MessageTypeError: a type messages are not taken from
+        raise LookupError(f"cannot subscribe to {topic}: {exc}") from None
 
 
 def cmd_list(a, node, executor) -> int:
