@@ -13,7 +13,7 @@ import yaml
 
 from s2l_common import bags
 from s2l_common.bags import TopicInfo
-from s2l_tasks.recording import Recording
+from s2l_tasks.recording import Recording, RecordingError
 from s2l_tasks.recovery import recover
 
 
@@ -48,13 +48,23 @@ def trial_ids(folder: Path) -> list[str]:
 def test_truncated_file_recovers_every_closed_chunk_at_any_cut(tmp_path):
     write_bag(tmp_path / "full", 100, flush_every=10).flush()  # "killed": no footer, no metadata
     data = (tmp_path / "full" / "full_0.mcap").read_bytes()
+    first_chunk_end = chunk_ends(tmp_path / "full" / "full_0.mcap")[0]
     previous = -1
-    for cut in sorted({8, 9, 40, len(data) // 7, len(data) // 3, len(data) // 2, len(data) - 1, len(data)}):
+    for cut in sorted({0, 8, 9, 40, len(data) // 7, len(data) // 3, len(data) // 2, len(data) - 1, len(data)}):
         folder = tmp_path / f"cut{cut}"
         folder.mkdir()
         (folder / f"cut{cut}_0.mcap").write_bytes(data[:cut])
+        if cut < first_chunk_end:   # no complete chunk: nothing to recover, and it says so instead of "ok"
+            with pytest.raises(RecordingError, match=f"nothing to recover from .*cut{cut}_0.mcap"):
+                recover(folder)
+            assert not (tmp_path / f"cut{cut}.recovered").exists()
+            assert (folder / f"cut{cut}_0.mcap").read_bytes() == data[:cut]
+            continue
         report = recover(folder)
-        ids = trial_ids(folder)  # rosbags reads it
+        assert report.folder == tmp_path / f"cut{cut}.recovered"
+        assert (folder / f"cut{cut}_0.mcap").read_bytes() == data[:cut]  # the input only read
+        assert sorted(p.name for p in folder.iterdir()) == [f"cut{cut}_0.mcap"]
+        ids = trial_ids(report.folder)  # rosbags reads it
         assert ids == [f"t{i}" for i in range(len(ids))]  # a prefix, in order, nothing invented
         assert len(ids) % 10 == 0 and len(ids) >= previous  # whole chunks; more data, more messages
         assert report.message_count == len(ids)
@@ -98,6 +108,71 @@ def test_cli_errors_are_clear_and_change_nothing(tmp_path):
     assert not (tmp_path / "killed" / "metadata.yaml").exists()
 
 
+def tree(folder: Path) -> dict[str, bytes]:
+    """Every file under a folder with its bytes (what "unchanged" is checked against)."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_recover_writes_a_new_bag_beside_the_killed_one_and_prints_it(tmp_path):
+    write_bag(tmp_path / "killed", 30).flush()
+    before = tree(tmp_path / "killed")
+    r = s2l_bag("recover", str(tmp_path / "killed"))
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "killed.recovered"
+    assert f"recovered bag: {out}" in r.stdout
+    assert tree(tmp_path / "killed") == before                    # the input is only read
+    assert trial_ids(out) == [f"t{i}" for i in range(30)]
+    r = s2l_bag("recover", str(tmp_path / "killed"))               # never over an earlier result
+    assert r.returncode == 1 and "killed.recovered already exists" in r.stderr and "--out" in r.stderr
+    assert trial_ids(out) == [f"t{i}" for i in range(30)]
+    assert "PATH.recovered" in s2l_bag("recover", "--help").stdout
+
+
+def chunk_ends(path: Path) -> list[int]:
+    """Where each chunk of an MCAP file ends (the mcap stream reader, chunks not opened)."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    ends = []
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, emit_chunks=True).records:
+                if isinstance(record, Chunk):
+                    ends.append(f.tell())
+        except Exception:
+            pass   # the file's end: no footer
+    return ends
+
+
+def test_recover_refuses_a_file_it_cannot_parse_and_changes_nothing(tmp_path):
+    """Random bytes, a file cut inside its only chunk and a file damaged mid-way: a one-line error
+    naming the file and the parse error, exit status 1, the input byte-identical, no output."""
+    import random
+
+    full = tmp_path / "full"
+    write_bag(full, 40, flush_every=40).flush()           # one chunk
+    one_chunk = (full / "full_0.mcap").read_bytes()
+    write_bag(tmp_path / "chunks", 40, flush_every=10).flush()
+    chunks = (tmp_path / "chunks" / "chunks_0.mcap").read_bytes()
+    damaged = bytearray(chunks)
+    damaged[chunk_ends(tmp_path / "chunks" / "chunks_0.mcap")[1] - 20] ^= 0xFF   # 2nd chunk's CRC fails
+    cases = {"random": (random.Random(1).randbytes(5000), "not an MCAP file"),
+             "half": (one_chunk[:len(one_chunk) // 2], "nothing to recover"),
+             "damaged": (bytes(damaged), "does not parse at byte")}
+    for name, (data, why) in cases.items():
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / f"{name}_0.mcap").write_bytes(data)
+        r = s2l_bag("recover", str(folder))
+        assert r.returncode == 1, (name, r.stdout, r.stderr)
+        line = r.stderr.strip()
+        assert "\n" not in line and "Traceback" not in line, (name, r.stderr)
+        assert f"{name}_0.mcap" in line and why in line, (name, line)
+        assert any(e in line for e in ("Error", "InvalidMagic", "EndOfFile", "magic")), (name, line)
+        assert tree(folder) == {f"{name}_0.mcap": data}, name      # byte-identical, nothing added
+        assert not (tmp_path / f"{name}.recovered").exists(), name
+
+
 def test_info_on_a_generated_bag(tmp_path):
     from ros_harness import executable_path
 
@@ -114,6 +189,52 @@ def test_info_on_a_generated_bag(tmp_path):
     assert {t: int(v[2]) for t, v in lines.items()} == counts
     assert float(lines["/s2l/bending/raw"][3]) == pytest.approx(50.0, rel=0.02)
     assert "duration: 3.300 s" in r.stdout
+
+
+def killed_after_a_split(folder: Path) -> Recording:
+    """A recording whose recorder died just after a split: metadata.yaml lists 2 files, a third
+    (one flushed chunk, no footer) is not listed."""
+    rec = write_bag(folder, 45, flush_every=5, max_duration_ns=2 * 10**8)   # 20 messages per file
+    rec.flush()
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == [f"{folder.name}_0.mcap", f"{folder.name}_1.mcap"]
+    assert (folder / f"{folder.name}_2.mcap").exists()
+    return rec
+
+
+def test_info_names_a_file_that_metadata_does_not_list(tmp_path):
+    killed_after_a_split(tmp_path / "bag")
+    r = s2l_bag("info", str(tmp_path / "bag"))
+    assert r.returncode == 0, r.stderr
+    assert "messages: 40" in r.stdout                   # what metadata.yaml lists is read
+    warning = [line for line in r.stderr.splitlines() if "warning" in line]
+    assert len(warning) == 1 and "bag_2.mcap" in warning[0] and "s2l-bag recover" in warning[0], r.stderr
+    assert "bag_2.mcap" in r.stdout                     # and the files line says it too
+    r = s2l_bag("recover", str(tmp_path / "bag"))       # the fix the warning names
+    assert r.returncode == 0, r.stderr
+    assert trial_ids(tmp_path / "bag.recovered") == [f"t{i}" for i in range(45)]
+    r = s2l_bag("info", str(tmp_path / "bag.recovered"))
+    assert r.returncode == 0 and "messages: 45" in r.stdout and r.stderr == "", r.stderr
+
+
+def test_info_on_a_damaged_bag_is_one_line_error(tmp_path):
+    write_bag(tmp_path / "good", 30, flush_every=10).close()
+    data = (tmp_path / "good" / "good_0.mcap").read_bytes()
+    meta = (tmp_path / "good" / "metadata.yaml").read_text()
+    damage = {"random": (b"\x89MCAP0\r\n" + bytes(range(256)) * 8, meta),
+              "half": (data[:len(data) // 2], meta),
+              "empty": (b"", meta),
+              # the .mcap and metadata.yaml no longer agree on what the bag holds
+              "count": (data, meta.replace("\n  message_count: 30\n", "\n  message_count: thirty\n"))}
+    for name, (mcap, metadata) in damage.items():
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "good_0.mcap").write_bytes(mcap)
+        (folder / "metadata.yaml").write_text(metadata)
+        r = s2l_bag("info", str(folder))
+        assert r.returncode == 1, (name, r.stdout)
+        assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, (name, r.stderr)
+        assert str(folder) in r.stderr and "cannot read bag" in r.stderr, (name, r.stderr)
 
 
 @pytest.mark.ros
@@ -140,6 +261,8 @@ def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_p
     r = s2l_bag("recover", str(bag))
     assert r.returncode == 0, r.stderr
     assert "recovered" in r.stdout and "/s2l/bending/raw" in r.stdout
+    killed = bag
+    bag = tmp_path / "killed.recovered"
     got = [m.first_sample_index for _, _, _, m in bags.read_messages(bag, ["/s2l/bending/raw"])]
     older = [i for i, t in enumerate(sent_at) if t < killed_at - 1.0]
     assert got[:len(older)] == older, "lost data older than 1 s before the kill"
@@ -150,3 +273,4 @@ def test_sigkilled_recorder_is_recovered_with_all_but_the_last_second(ros, tmp_p
 
     assert [m.first_sample_index for m in read_mcap(bag)["/s2l/bending/raw"]] == got
     shutil.rmtree(bag)
+    shutil.rmtree(killed)
