@@ -219,6 +219,9 @@ def main(argv=None) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 130)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}, "
           f"ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}")
+    from s2l_common.dds import use_project_profile
+
+    use_project_profile()   # this process stands in for rig_sim, whose images fit its shared memory
     rclpy.init()
     node = rclpy.create_node("bench_recorder")
     work = Path(tempfile.mkdtemp(prefix="bench_recorder_"))

@@ -43,6 +43,11 @@ def _param_arg(name, value) -> str:
 
 class RosHarness:
     def __init__(self, name: str = "s2l_test"):
+        from s2l_common.dds import use_project_profile
+
+        # as every node does (node_main): images fit the participant's shared memory; the
+        # executables launched below inherit it
+        use_project_profile()
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(name, context=self.context)

@@ -8,6 +8,8 @@
 - Ctrl-C / SIGINT and SIGTERM (noted by the handler, the spin loop ends within 0.1 s) and
   `ExternalShutdownException` end the node cleanly (status 0);
 - the node's `close()` (if any) runs before `destroy_node()`, so drivers release their devices;
+- Fast DDS uses the project's participant profile (s2l_common.dds: a shared-memory segment that
+  holds camera images) unless FASTRTPS_DEFAULT_PROFILES_FILE names another;
 - the node lands in the namespace `/s2l` (s2l_common.topics.NAMESPACE) unless the command line
   names one: `--ros-args -r __ns:=/rig2` (or launch's `namespace=`, which passes the same rule)
   wins, because the default is appended as the last remapping rule and ROS applies the first
@@ -23,6 +25,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 
+from .dds import use_project_profile
 from .params import ParameterError
 from .topics import NAMESPACE
 
@@ -73,6 +76,7 @@ def run_node(factory: Callable[[], object], args: list[str] | None = None,
         # rclpy (take_message) and come out as "Unable to convert call argument" (exit 1)
         stop.append(signum)
 
+    use_project_profile()   # before the participant exists: images fit its shared memory (dds.py)
     rclpy.init(args=with_default_namespace(args), signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
