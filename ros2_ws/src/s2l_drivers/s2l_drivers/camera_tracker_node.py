@@ -22,24 +22,27 @@ from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame
 
-from .tracker import DetectorConfig, MarkerTracker, detect_markers, open_video
+from .tracker import MAX_JUMP_PX, DetectorConfig, MarkerTracker, detect_markers, open_video
 
 
 def _hsv_ok(v):
     return None if len(v) == 3 and all(0 <= int(x) <= 255 for x in v) else "need [H, S, V] with values 0..255"
 
 
+# The detection defaults are the tracker core's, which rig_sim's in-process tracking
+# (track_markers) uses as well: one tracker, one set of defaults.
 PARAMS = ParamSchema(
     Param("source", "topic", "'topic' (sensor_msgs/Image on image_topic), a camera index ('0') or a "
           "video file path", read_only=True),
     Param("image_topic", "camera/image_raw", "image topic when source is 'topic' (relative names "
           "resolve in the node's namespace)", read_only=True),
     Param("n_markers", 19, "number of markers on the arm", min=1, max=200, read_only=True),
-    Param("hsv_lo", [40, 80, 80], "lower HSV bound of the marker colour (OpenCV: H 0..179)", check=_hsv_ok),
-    Param("hsv_hi", [85, 255, 255], "upper HSV bound of the marker colour", check=_hsv_ok),
-    Param("min_area", 4, "smallest marker blob [px]", min=1, max=100000),
-    Param("max_area", 2000, "largest marker blob [px]", min=1, max=1000000),
-    Param("max_jump_px", 25.0, "largest frame-to-frame motion of a marker [px]", min=0.5, max=10000.0),
+    Param("hsv_lo", list(DetectorConfig.hsv_lo), "lower HSV bound of the marker colour (OpenCV: H 0..179)",
+          check=_hsv_ok),
+    Param("hsv_hi", list(DetectorConfig.hsv_hi), "upper HSV bound of the marker colour", check=_hsv_ok),
+    Param("min_area", DetectorConfig.min_area, "smallest marker blob [px]", min=1, max=100000),
+    Param("max_area", DetectorConfig.max_area, "largest marker blob [px]", min=1, max=1000000),
+    Param("max_jump_px", MAX_JUMP_PX, "largest frame-to-frame motion of a marker [px]", min=0.5, max=10000.0),
     Param("realtime", True, "video file source: publish at the file's frame rate (false: as fast as possible)",
           read_only=True),
     Param("wait_for_subscriber", False, "video file source: start reading only once camera/markers "

@@ -13,7 +13,10 @@ wall time at start, so stamps look like real times); names relative to the node'
     bending/raw             s2l_msgs/SensorBlock    block_samples per block, continuous
                                                     first_sample_index, stamp = first sample
     camera/image_raw        sensor_msgs/Image       bgr8 at the camera's 30 Hz, when rendering
-    camera/markers          s2l_msgs/MarkerFrame    projected truth, only with bypass_tracker
+                                                    (best effort: a busy subscriber loses some)
+    camera/markers          s2l_msgs/MarkerFrame    every rendered frame tracked in this process,
+                                                    with track_markers; or the projected truth,
+                                                    with bypass_tracker; else not published
     sim/truth               s2l_msgs/SimTruth       truth_rate_hz
     /diagnostics            real-time factor, rates, rendering, emulator errors, another clock
                             publisher (1 Hz wall)
@@ -54,11 +57,17 @@ from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 
 from .maestro import MaestroEmulator, decode_errors
+from .ordered_worker import OrderedWorker
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
 from .sim.cli import load_params
 from .sim.params import ARM_VARIANTS, CONTAINERS, SimParamError, TrialSpec, format_bar_label
 from .sim.sensors import RenderUnavailable, rendering_available
 from .sim.stepper import RigSim
+from .tracker import DetectorConfig, MarkerTracker, detect_markers
+
+#: Rendered frames that may wait for the frame worker (tracking, publishing) before the loop waits:
+#: about 130 ms of frames absorb a slow frame (preemption on a busy machine) without holding the sim.
+FRAME_QUEUE = 4
 
 PARAMS = ParamSchema(
     Param("arm", "bending", "arm variant: bending (4 modules, 12 gauges) or camera (3 modules, "
@@ -77,6 +86,9 @@ PARAMS = ParamSchema(
           "on (refuse to start without), off", choices=("auto", "on", "off"), read_only=True),
     Param("bypass_tracker", False, "publish camera/markers from the projected truth (no "
           "camera_tracker needed)", read_only=True),
+    Param("track_markers", False, "track every rendered frame in this process with camera_tracker's "
+          "code (s2l_drivers.tracker, its default parameters) and publish camera/markers: no frame is "
+          "lost, unlike images over DDS (needs rendering; not with bypass_tracker)", read_only=True),
     Param("rate_factor", 1.0, "sim time per wall time: 1 real time, 2 twice as fast, 0 as fast as "
           "possible", min=0.0, max=100.0, read_only=True),
     Param("block_samples", 20, "gauge samples per SensorBlock", min=1, max=1000, read_only=True),
@@ -117,6 +129,14 @@ class RigSimNode(Node):
             self.servos = load_servo_map(self.p.servo_map or None)
         except ServoMapError as exc:
             raise ParameterError(f"parameter 'servo_map': {exc}") from None
+        if self.p.track_markers and self.p.bypass_tracker:
+            raise ParameterError("parameters 'track_markers' and 'bypass_tracker' are both true: camera/markers "
+                                 "needs one source; allowed: track_markers:=true (rendered frames, tracked) or "
+                                 "bypass_tracker:=true (the projected truth), not both")
+        if self.p.track_markers and self.p.render == "off":
+            raise ParameterError("parameter 'track_markers' = true needs rendered frames, but render:=off; allowed: "
+                                 "render:=auto or render:=on (or bypass_tracker:=true for the projected truth "
+                                 "without rendering)")
         self.render_reason = "off"
         self.rendering = False
         if self.p.render != "off":
@@ -128,9 +148,12 @@ class RigSimNode(Node):
                                    "render:=auto/off, or install libegl1 libegl-mesa0 libgl1-mesa-dri")
             else:
                 self.render_reason = f"unavailable: {why}"
-                log.warning(f"rendering unavailable ({why}): no camera/image_raw; everything else runs")
+                log.warning(f"rendering unavailable ({why}): no camera/image_raw"
+                            f"{' and no camera/markers (track_markers)' if self.p.track_markers else ''}; "
+                            "everything else runs")
 
-        # sim clock epoch = wall time now (whole ms), so that stamps look like real times
+        # sim clock epoch = wall time now (whole ms), so that stamps look like real times; the loop
+        # sets it again when the sim clock starts (_loop)
         sim_params.epoch_ns = (time.time_ns() // 1_000_000) * 1_000_000
         self.sim = RigSim(sim_params, self.p.container, seed=self.p.seed, noise=self.p.noise)
         self.sim.set_object(self.p.payload_mass_g, self.p.payload_position)
@@ -157,12 +180,26 @@ class RigSimNode(Node):
         self.image_pub = (self.create_publisher(Image, "camera/image_raw", qos_profile("camera/image_raw"))
                           if self.rendering else None)
         self.marker_pub = (self.create_publisher(MarkerFrame, "camera/markers", qos_profile("camera/markers"))
-                           if self.p.bypass_tracker else None)
+                           if self.p.bypass_tracker or self.p.track_markers else None)
+        # In-process tracking: a frame is tracked where it is rendered, so every frame is. (Images
+        # crossing DDS to camera_tracker are best effort: 640x480 at 30 Hz between two Python
+        # processes delivered 16.5 frames/s on this machine.) The same code and defaults as
+        # camera_tracker.
+        self.detector = DetectorConfig()
+        self.tracker = MarkerTracker(len(self.marker_ids))
+        self._track_s: list[float] = []   # tracking time per frame since the last diagnostics
+        # Rendered frames are tracked and published by a worker thread while the loop steps and
+        # renders the next one; the loop waits when FRAME_QUEUE frames wait (none is dropped).
+        self.frame_worker = (OrderedWorker(self._publish_frame, depth=FRAME_QUEUE, name="rig_sim frames")
+                             if self.rendering else None)
 
         # loop state, written by the loop thread, read by the diagnostics timer
         self.counts = {"blocks": 0, "images": 0, "markers": 0, "truth": 0}
         self.error = ""
         self.lag_resets = 0
+        # wall time given up at the lag resets: at rate_factor 1 a stamp + this is the wall time
+        # its sample was due (the sim clock starts on the wall clock, _loop)
+        self.clock_behind_s = 0.0
         self.saturated: set[str] = set()
         self.last_truth: dict = {}
         self._diag_last = (time.monotonic(), 0, dict(self.counts))
@@ -217,7 +254,12 @@ class RigSimNode(Node):
         pending: list[np.ndarray] = []
         pending_first = sim.sample
         pending_n = 0
-        anchor_wall, anchor_sample = time.monotonic(), sim.sample
+        # The sim clock starts here, after the renderer's start-up: at rate_factor 1 the stamp of
+        # a sample is the wall time it is due (until a lag reset), so that a subscriber can time
+        # the camera path from the stamps (bench/bench_camera.py). Whole ms, the anchor to match.
+        now_ns, anchor_wall, anchor_sample = time.time_ns(), time.monotonic(), sim.sample
+        sim.params.epoch_ns = (now_ns // 1_000_000) * 1_000_000 - anchor_sample * sim.dt_ns
+        anchor_wall -= (now_ns % 1_000_000) * 1e-9
         self._publish_clock()
         try:
             while not self._stop.is_set():
@@ -230,7 +272,10 @@ class RigSimNode(Node):
                     self._publish_block(pending_first, np.concatenate(pending))
                     pending, pending_first, pending_n = [], sim.sample, 0
                 for frame in out.frames:
-                    self._publish_frame(frame)
+                    if frame.image is None:
+                        self._publish_frame(frame)   # no image: nothing heavy to hand over
+                    elif not self.frame_worker.put(frame, self._stop):
+                        break   # stopping while the worker is behind
                 if sim.sample >= next_truth:
                     self._publish_truth()
                     next_truth += truth_every
@@ -245,6 +290,7 @@ class RigSimNode(Node):
                         # bursting to catch up; sample indices stay continuous
                         anchor_wall, anchor_sample = time.monotonic(), sim.sample
                         self.lag_resets += 1
+                        self.clock_behind_s -= delay
         except Exception as exc:  # report in diagnostics, keep the node up
             if self._stop.is_set() or not self.context.ok():
                 return  # shutting down (Ctrl-C / SIGTERM): publishers are gone, nothing is wrong
@@ -252,6 +298,11 @@ class RigSimNode(Node):
             self.get_logger().error(self.error)
         finally:
             sim.close()  # the renderer is closed by the thread that owns its context
+            if self.frame_worker is not None:
+                try:
+                    self.frame_worker.close()   # publishes the frames still queued
+                except Exception:
+                    pass   # shutting down: reported already, or the publishers are gone
 
     def _publish_clock(self) -> None:
         self.clock_pub.publish(ClockMsg(clock=stamp(self.sim.stamp_ns)))
@@ -269,23 +320,33 @@ class RigSimNode(Node):
             self.saturated.update(self.channel_names[i] for i in sat)
 
     def _publish_frame(self, frame) -> None:
-        if self.image_pub is not None and frame.image is not None:
-            img = Image(height=frame.image.shape[0], width=frame.image.shape[1], encoding="bgr8",
-                        is_bigendian=0, step=frame.image.shape[1] * 3)
+        bgr = None if frame.image is None else cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)
+        if self.p.track_markers and bgr is not None:
+            # tracked before the image is published: the markers are what the graph waits for
+            t0 = time.perf_counter()
+            xy, visible = self.tracker.update(detect_markers(bgr, self.detector))
+            self._track_s.append(time.perf_counter() - t0)
+            self._publish_markers(frame, self.tracker.ids, xy.ravel().tolist(), visible.tolist())
+        elif self.p.bypass_tracker:
+            self._publish_markers(frame, self.marker_ids, frame.xy.astype(float).tolist(), frame.visible.tolist())
+        if self.image_pub is not None and bgr is not None:
+            img = Image(height=bgr.shape[0], width=bgr.shape[1], encoding="bgr8", is_bigendian=0,
+                        step=bgr.shape[1] * 3)
             img.header.stamp = stamp(frame.stamp_ns)
             img.header.frame_id = self.frames["camera/image_raw"]
             data = array.array("B")   # array.array: rclpy takes it without a per-element check
-            data.frombytes(memoryview(cv2.cvtColor(frame.image, cv2.COLOR_RGB2BGR)).cast("B"))
+            data.frombytes(memoryview(bgr).cast("B"))
             img.data = data
             self.image_pub.publish(img)
             self.counts["images"] += 1
-        if self.marker_pub is not None:
-            msg = MarkerFrame(frame_index=frame.frame_index, marker_ids=self.marker_ids,
-                              xy=frame.xy.astype(float).tolist(), visible=frame.visible.tolist())
-            msg.header.stamp = stamp(frame.stamp_ns)
-            msg.header.frame_id = self.frames["camera/markers"]
-            self.marker_pub.publish(msg)
-            self.counts["markers"] += 1
+
+    def _publish_markers(self, frame, ids: list, xy: list, visible: list) -> None:
+        """One MarkerFrame; frame_index is the camera's (sim) frame index, so a gap would show."""
+        msg = MarkerFrame(frame_index=frame.frame_index, marker_ids=ids, xy=xy, visible=visible)
+        msg.header.stamp = stamp(frame.stamp_ns)
+        msg.header.frame_id = self.frames["camera/markers"]
+        self.marker_pub.publish(msg)
+        self.counts["markers"] += 1
 
     def _publish_truth(self) -> None:
         t = self.sim.truth()
@@ -318,8 +379,18 @@ class RigSimNode(Node):
         slow = self.p.rate_factor > 0 and rtf < 0.9 * self.p.rate_factor
         clock = self.clock_pub.topic_name
         other_clocks = self.count_publishers(clock) - 1
+        markers = self.marker_pub.topic_name if self.marker_pub is not None else ""
+        other_markers = self.count_publishers(markers) - 1 if markers else 0
+        track_s, self._track_s = self._track_s, []
+        queue_peak, queue_wait_s = self.frame_worker.stats() if self.frame_worker is not None else (0, 0.0)
         if self.error:
             level, message = "error", self.error
+        elif other_markers > 0:
+            # two sources of camera/markers interleave their frame indices: the windows break
+            level = "error"
+            source = "track_markers" if self.p.track_markers else "bypass_tracker"
+            message = (f"{other_markers} other publisher(s) of {markers}: camera_tracker as well? rig_sim "
+                       f"publishes the markers itself ({source}); run one of the two")
         elif other_clocks > 0:
             # two simulated rigs on one /clock: every use_sim_time node sees both times
             level = "error"
@@ -343,9 +414,16 @@ class RigSimNode(Node):
              "block_rate_hz": f"{rates['blocks']:.1f}", "image_rate_hz": f"{rates['images']:.1f}",
              "marker_rate_hz": f"{rates['markers']:.1f}", "truth_rate_hz": f"{rates['truth']:.1f}",
              "rendering": self.render_reason,
+             "markers": ("tracked" if self.p.track_markers else "projected truth" if self.p.bypass_tracker
+                         else "not published"),
+             "track_ms_mean": f"{1e3 * float(np.mean(track_s)):.2f}" if track_s else "",
+             "track_ms_max": f"{1e3 * max(track_s):.2f}" if track_s else "",
+             "other_marker_publishers": other_markers,
+             "frame_queue_peak": queue_peak, "frame_queue_wait_ms": f"{1e3 * queue_wait_s:.1f}",
              "blocks_published": counts["blocks"], "images_published": counts["images"],
              "markers_published": counts["markers"], "truth_published": counts["truth"],
-             "lag_resets": self.lag_resets, "saturated_channels": ",".join(sat),
+             "lag_resets": self.lag_resets, "clock_behind_wall_ms": f"{1e3 * self.clock_behind_s:.1f}",
+             "saturated_channels": ",".join(sat),
              "maestro_targets": self.targets_received, "maestro_errors": ",".join(board_errors),
              "holding": t.get("holding", False), "label": t.get("label", ""),
              "grasp_cell": t.get("grasp_cell", ""), "tilt_deg": f"{t.get('tilt_deg', math.nan):.2f}",

@@ -16,6 +16,9 @@ import cv2
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+#: Largest frame-to-frame motion of a marker [px] (camera_tracker's and rig_sim's default).
+MAX_JUMP_PX = 25.0
+
 
 @dataclass(frozen=True)
 class DetectorConfig:
@@ -48,7 +51,7 @@ def detect_markers(frame_bgr: np.ndarray, config: DetectorConfig) -> np.ndarray:
 
 
 class MarkerTracker:
-    def __init__(self, n_markers: int = 19, max_jump_px: float = 25.0):
+    def __init__(self, n_markers: int = 19, max_jump_px: float = MAX_JUMP_PX):
         if n_markers < 1:
             raise ValueError("n_markers must be >= 1")
         self.n = n_markers
