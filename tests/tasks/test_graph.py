@@ -36,16 +36,38 @@ nodes:
 
 
 @pytest.mark.parametrize("graph,drivers", [("sim_graph", {"rig_sim", "servo_driver"}),
-                                           ("rig_graph", {"daq_driver", "servo_driver"})])
+                                           ("rig_graph", {"daq_driver", "servo_driver", "camera_tracker"})])
 def test_the_shipped_graphs_resolve(graph, drivers):
     resolved = read_graph(resolve_graph_path(graph), {"camera": True})
     names = {n.name for n in resolved.nodes}
-    assert drivers | {"camera_tracker", "inference_node", "sequencer_node", "recorder"} <= names
+    assert drivers | {"inference_node", "sequencer_node", "recorder"} <= names
     runner = GraphRunner.for_graph(resolved)
     for spec in resolved.nodes:
         cmd = runner.command(spec)
         assert cmd[0].endswith(f"/lib/{spec.package}/{spec.executable}")
         assert cmd[cmd.index("--ros-args"):][:5] == ["--ros-args", "-r", f"__node:={spec.name}", "-r", "__ns:=/s2l"]
+
+
+def _marker_publishers(graph) -> list[str]:
+    """The nodes of a resolved graph that publish camera/markers."""
+    def publishes(n) -> bool:
+        if n.executable == "camera_tracker":
+            return True
+        p = n.parameters
+        return n.executable == "rig_sim" and bool(p.get("track_markers") or p.get("bypass_tracker"))
+    return [n.name for n in graph.nodes if publishes(n)]
+
+
+@pytest.mark.parametrize("graph", ["sim_graph", "rig_graph"])
+def test_the_shipped_graphs_have_one_source_of_markers_with_the_camera_and_none_without(graph):
+    path = resolve_graph_path(graph)
+    assert _marker_publishers(read_graph(path, {"camera": False})) == []
+    with_camera = read_graph(path, {"camera": True})
+    assert len(_marker_publishers(with_camera)) == 1
+    if graph == "sim_graph":
+        # the simulated rig tracks its rendered frames itself: no frame crosses DDS to a tracker
+        assert _marker_publishers(with_camera) == ["rig_sim"]
+        assert "camera_tracker" not in {n.name for n in with_camera.nodes}
 
 
 def test_namespace_and_graph_remappings_reach_every_node_after_its_own(tmp_path):

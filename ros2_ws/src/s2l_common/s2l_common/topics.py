@@ -125,7 +125,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in [
     Topic("/s2l/camera/image_raw", "sensor_msgs/msg/Image", "sensor", "30 Hz",
           "camera frames (rig camera or rig_sim rendering)", "camera_optical"),
     Topic("/s2l/camera/markers", "s2l_msgs/msg/MarkerFrame", "stream", "30 Hz",
-          "tracked marker pixel positions from camera_tracker", "camera_optical"),
+          "tracked marker pixel positions from camera_tracker, or from rig_sim (track_markers)", "camera_optical"),
     Topic("/s2l/servo/command", "trajectory_msgs/msg/JointTrajectory", "command", "on demand",
           "servo trajectories (joints shake, bend_left, bend_right, gripper; rad)"),
     Topic("/s2l/servo/state", "sensor_msgs/msg/JointState", "stream", ">= 50 Hz",

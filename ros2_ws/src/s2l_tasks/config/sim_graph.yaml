@@ -5,6 +5,11 @@
 #
 # The real rig runs the same graph with daq_driver (and a real camera) instead of rig_sim:
 # see config/rig_graph.yaml.
+#
+# The camera: with camera:=true rig_sim tracks each rendered frame itself (track_markers: the
+# OpenCV tracker camera_tracker runs, in rig_sim's process) and is the one publisher of
+# camera/markers, so no frame is lost between the renderer and the tracker. camera_tracker is
+# the node for a real camera or a video (rig_graph.yaml) and for images on a topic.
 arguments:
   namespace:
     default: /s2l
@@ -35,7 +40,7 @@ arguments:
     description: "rendered camera frames: auto | on | off"
   camera:
     default: false
-    description: "start camera_tracker on the rendered frames"
+    description: "markers from the rendered frames: rig_sim tracks every frame in its process and publishes camera/markers (needs rendering)"
   readout:
     default: ""
     description: "readout model file for inference_node (empty: none; load one with inference/load_readout)"
@@ -78,6 +83,7 @@ nodes:
       seed: $(arg seed)
       rate_factor: $(arg rate_factor)
       render: $(arg render)
+      track_markers: $(arg camera)
       maestro_port: $(arg maestro_port)
 
   - name: servo_driver
@@ -86,14 +92,6 @@ nodes:
     required: true
     parameters:
       port: $(arg maestro_port)
-      use_sim_time: true
-
-  - name: camera_tracker
-    package: s2l_drivers
-    executable: camera_tracker
-    condition: $(arg camera)
-    parameters:
-      source: topic
       use_sim_time: true
 
   - name: inference_node

@@ -39,7 +39,8 @@ def generate_launch_description():
         DeclareLaunchArgument("render", default_value="auto",
                               description="rendered camera frames: auto | on | off"),
         DeclareLaunchArgument("camera", default_value="false",
-                              description="start camera_tracker on the rendered frames"),
+                              description="markers from the rendered frames: rig_sim tracks every frame in its "
+                                          "process and publishes camera/markers (needs rendering)"),
         DeclareLaunchArgument("readout", default_value="",
                               description="readout model file for inference_node "
                                           "(empty: none; load one with inference/load_readout)"),

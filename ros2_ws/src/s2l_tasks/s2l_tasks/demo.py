@@ -3,9 +3,9 @@
 1. If the scenario's readout does not exist yet, generate its training trials on the simulated
    rig (`s2l-sim generate`, the paper's protocol: 60 g, 14 trials at o = -3 and 14 at o = +3) and
    train it (`s2l-train`); print its validation over the training candidates (side and cell).
-2. Start the whole graph (config/sim_graph.yaml): rig_sim, servo_driver over the Maestro
-   pseudo-terminal, camera_tracker on rendered frames when rendering exists, inference_node,
-   sequencer_node, recorder.
+2. Start the whole graph (config/sim_graph.yaml): rig_sim (which tracks the markers on every
+   rendered frame when rendering exists), servo_driver over the Maestro pseudo-terminal,
+   inference_node, sequencer_node, recorder.
 3. Send the Regrasp goal with the payload hidden at o = +4 and print each state as it happens.
 4. Print the summary (decoded cell beside the truth, the regrasp the rig measured, tilt before
    and after, the paper's result for the task, the verdict, the bag's path), write a PNG of the
@@ -249,7 +249,8 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
                  "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}-{seed}"}
     session = LiveSession("sim_graph", overrides, run_dir / "logs")
     if on_feedback is not None:
-        rendering = "available, camera_tracker runs on rendered frames" if render_ok else f"unavailable ({why})"
+        rendering = ("available, rig_sim tracks the markers on every rendered frame" if render_ok
+                     else f"unavailable ({why})")
         say(f"rendering: {rendering}")
         say(f"starting {', '.join(n.name for n in session.nodes)} (logs: {run_dir / 'logs'})")
         say(f"Regrasp goal sent: container '{rig['container']}', payload hidden at {rig['payload_position']}, "
