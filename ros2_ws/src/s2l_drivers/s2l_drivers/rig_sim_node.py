@@ -18,8 +18,11 @@ wall time at start, so stamps look like real times); names relative to the node'
                                                     with track_markers; or the projected truth,
                                                     with bypass_tracker; else not published
     sim/truth               s2l_msgs/SimTruth       truth_rate_hz
-    /diagnostics            real-time factor, rates, rendering, emulator errors, another clock
-                            publisher (1 Hz wall)
+    /diagnostics            real-time factor, rates, rendering, tracking, emulator errors,
+                            another clock or markers publisher (1 Hz wall)
+
+Rendered frames go to a frame worker thread (ordered_worker.py) that tracks and publishes them
+in order while the loop steps and renders on; it never drops one (the loop waits for it).
 
 The simulated servo controller is a pseudo-terminal speaking the Maestro protocol at
 `maestro_port`: the real servo_driver drives the simulated arm through pyserial exactly as it
