@@ -46,8 +46,8 @@ def shell(tmp_path_factory):
                       "--server-timeout", "30", "--timeout", "120")
         listing = run("s2l-topic", "list", "--wait", "5")
         echo = run("s2l-topic", "echo", "/s2l/task/state", "-n", "1")
-        # averaged over the whole 3 s: the sim paces itself against the wall clock and catches up
-        # after a stall under load, so a 1 s window can see a burst
+        # averaged over the whole 3 s of send stamps: the sim paces itself against the wall clock
+        # and catches up (at most 0.25 s) after a stall under load
         hz = run("s2l-topic", "hz", "/s2l/bending/raw", "--duration", "3", "--window", "1000")
         viz_qos = {i.node_name: i.qos_profile
                    for i in session._node.get_subscriptions_info_by_topic("/s2l/bending/raw")}

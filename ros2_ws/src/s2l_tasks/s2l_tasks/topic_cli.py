@@ -7,7 +7,7 @@
     s2l-topic hz /s2l/bending/raw           message rate every second (Ctrl-C ends)
     s2l-topic hz /s2l/bending/raw --duration 5
 
-hz times each message when the middleware received it (DDS receive timestamp), so a busy shell
+hz times each message by when its publisher sent it (the DDS source timestamp), so a busy shell
 process does not distort the rate. echo and hz subscribe with the topic table's QoS (latched
 topics transient local, so the last state and estimate print at once); other topics with what
 their publishers offer. Works on the PyPI setup and on a full ROS install.
@@ -155,7 +155,7 @@ def cmd_echo(a, node, executor) -> int:
 
 
 def rate_line(stamps: list) -> str:
-    """'average rate: 50.012 Hz  min 0.019 s max 0.021 s std 0.0004 s window 100' of receive times [s]."""
+    """'average rate: 50.012 Hz  min 0.019 s max 0.021 s std 0.0004 s window 100' of send times [s]."""
     if len(stamps) < 2:
         return "no rate yet (fewer than 2 messages)"
     dt = np.diff(np.asarray(stamps))
@@ -168,9 +168,10 @@ def cmd_hz(a, node, executor) -> int:
     stamps: list = []
 
     def on_message(_msg, info: dict) -> None:
-        # the middleware's receive time, not the callback's: a busy s2l-topic process runs its
-        # callbacks in bursts, which would show as a rate the topic never had
-        stamps.append((info.get("received_timestamp") or time.time_ns()) * 1e-9)
+        # when the publisher sent it (DDS source timestamp), not when this process got to it: a
+        # busy s2l-topic process (its callbacks and its middleware threads alike) takes a queue
+        # in one burst, which would show as a rate the topic never had
+        stamps.append((info.get("source_timestamp") or time.time_ns()) * 1e-9)
 
     node.create_subscription(cls, a.topic, on_message, _qos_for(node, a.topic), raw=True)
     start = time.monotonic()
