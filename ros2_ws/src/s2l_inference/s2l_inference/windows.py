@@ -49,6 +49,18 @@ SENSINGS = (BENDING, CAMERA)
 #: code at +-10 V reads 9.9997 V.
 SATURATION_V = 9.99
 
+#: The sample rates a SensorBlock may declare [Hz]: beyond any strain-gauge DAQ either way. A
+#: ring of ``buffer_s`` is allocated at the rate, and sample times are ``index / rate``.
+MIN_SAMPLE_RATE_HZ, MAX_SAMPLE_RATE_HZ = 1e-3, 1e6
+
+
+def rate_problem(rate: float) -> str | None:
+    """Why a SensorBlock's ``sample_rate_hz`` cannot be used, or None."""
+    if not (math.isfinite(rate) and MIN_SAMPLE_RATE_HZ <= rate <= MAX_SAMPLE_RATE_HZ):
+        return (f"sample_rate_hz is {rate!r} (a rate is {MIN_SAMPLE_RATE_HZ:g} to "
+                f"{MAX_SAMPLE_RATE_HZ:g} Hz)")
+    return None
+
 
 def marker_channel_names(marker_ids: Sequence[str]) -> list[str]:
     """Channel names of a MarkerFrame's interleaved ``xy``: ``m00_x, m00_y, m01_x, ...``.
@@ -91,9 +103,8 @@ def ingest_block(ring: SampleRing, msg: Any) -> Ingested:
     """
     first, n = int(msg.first_sample_index), int(msg.num_samples)
     rate = float(msg.sample_rate_hz)
-    if not (math.isfinite(rate) and rate > 0):
-        reason = f"sample_rate_hz is {rate!r}"
-    else:
+    reason = rate_problem(rate)
+    if not reason:
         try:
             samples = unpack(msg)
         except ValueError as exc:
@@ -291,6 +302,7 @@ def cut_window(ring: SampleRing, start: int, n: int, *, saturation_v: float = SA
 
 
 __all__ = [
-    "BENDING", "CAMERA", "SENSINGS", "SATURATION_V", "marker_channel_names", "window_samples",
+    "BENDING", "CAMERA", "SENSINGS", "SATURATION_V", "MIN_SAMPLE_RATE_HZ", "MAX_SAMPLE_RATE_HZ", "rate_problem",
+    "marker_channel_names", "window_samples",
     "Ingested", "ingest_block", "ingest_frame", "Problem", "Window", "layout_problem", "cut_window",
 ]

@@ -12,7 +12,6 @@ overlap (two sources on one topic).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ import numpy as np
 from s2l_common.contract import stamp_to_ns
 
 from ..sample_ring import SampleRing
-from ..windows import BENDING, ingest_block, ingest_frame
+from ..windows import BENDING, ingest_block, ingest_frame, rate_problem
 from .errors import BagContentError, ChannelMismatchError
 
 
@@ -98,7 +97,7 @@ class StreamCollector:
         """
         if self.sensing == BENDING:
             names, rate = tuple(msg.channel_names), float(msg.sample_rate_hz)
-            rate = rate if math.isfinite(rate) and rate > 0 else None  # a bad rate: the cutter drops it
+            rate = None if rate_problem(rate) else rate  # a bad rate: the cutter drops the block
             if self.layout is None or self.layout[1] is None:
                 self.layout, self.unit = (names, rate), msg.unit
             elif names != self.layout[0] or rate is not None and rate != self.layout[1]:
@@ -123,7 +122,7 @@ class StreamCollector:
         if self.sensing == BENDING:
             n, channels = int(msg.num_samples), len(msg.channel_names)
             rate = float(msg.sample_rate_hz)
-            ok = channels and math.isfinite(rate) and rate > 0 and len(msg.data) == n * channels
+            ok = channels and not rate_problem(rate) and len(msg.data) == n * channels
             return n if ok else 0
         ids = len(msg.marker_ids)
         return 1 if ids and len(msg.xy) == 2 * ids and len(msg.visible) == ids else 0
