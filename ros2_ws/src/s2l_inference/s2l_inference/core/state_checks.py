@@ -53,13 +53,25 @@ def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
+#: the largest count a field may give: JSON integers have no limit, floats (and so every
+#: computation with a count) end at 2**53
+MAX_COUNT = 2**53
+
+
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:   # an integer no float can hold
+        return False
 
 
 def _int(field: str, value: Any, minimum: int) -> int:
     if not _is_int(value) or value < minimum:
         raise _bad(field, f"must be an integer >= {minimum}, got {value!r}")
+    if value > MAX_COUNT:
+        raise _bad(field, f"must be an integer <= 2**53, got {value!r}")
     return value
 
 
