@@ -5,6 +5,7 @@ An override file replaces what a trial's events say; fields given win, others st
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -14,6 +15,13 @@ import yaml
 from s2l_common.labels import label_value
 
 from .errors import LabelFileError
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error in one line: the problem and where (PyYAML's message spans several lines)."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else problem
 
 
 def read_label_file(path: str | Path) -> dict[str, dict[str, Any]]:
@@ -52,37 +60,53 @@ def read_label_file(path: str | Path) -> dict[str, dict[str, Any]]:
             raise LabelFileError(f"{p}{where}: unknown field(s) {unknown}; allowed: trial_id, "
                                  f"{', '.join(sorted(allowed))}")
         entry: dict[str, Any] = {}
-        if row.get("label") not in (None, ""):
-            entry["label"] = label_value(row["label"])
+        label = row.get("label")
+        if label is not None and (not isinstance(label, (str, int)) or isinstance(label, bool)):
+            raise LabelFileError(f"{p}{where}: label {label!r} is not a label; give text (coor1, +3) "
+                                 "or an integer bar offset")
+        if label not in (None, "") and label_value(label) != "":
+            entry["label"] = label_value(label)
         if row.get("container") not in (None, ""):
             entry["container"] = str(row["container"]).strip()
         if row.get("payload_mass_g") not in (None, ""):
             try:
-                entry["payload_mass_g"] = float(row["payload_mass_g"])
-            except (TypeError, ValueError):
+                mass = float(row["payload_mass_g"])
+            except (TypeError, ValueError, OverflowError):
+                mass = math.nan
+            if not (math.isfinite(mass) and mass >= 0):
                 raise LabelFileError(f"{p}{where}: payload_mass_g {row['payload_mass_g']!r} is not "
-                                     "a number (grams)") from None
+                                     "a mass (a number of grams >= 0)")
+            entry["payload_mass_g"] = mass
         if not entry:
             raise LabelFileError(f"{p}{where}: trial {tid!r} has neither label, container nor mass")
         out[tid] = entry
 
     if p.suffix.lower() == ".csv":
-        with p.open(newline="") as f:
-            reader = csv.DictReader(f)
-            cols = [c.strip() for c in (reader.fieldnames or [])]
-            if "trial_id" not in cols or "label" not in cols:
-                raise LabelFileError(f"{p}: a label CSV needs a header row with columns trial_id,label "
-                                     f"(optional: container,payload_mass_g); got {cols}")
-            for n, row in enumerate(reader, start=2):
-                row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in row.items() if k}
-                add(row.pop("trial_id"), row, f" line {n}")
+        try:
+            with p.open(newline="", encoding="utf-8") as f:
+                reader = csv.DictReader(f)
+                cols = [c.strip() for c in (reader.fieldnames or [])]
+                if "trial_id" not in cols or "label" not in cols:
+                    raise LabelFileError(f"{p}: a label CSV needs a header row with columns trial_id,label "
+                                         f"(optional: container,payload_mass_g); got {cols}")
+                for n, row in enumerate(reader, start=2):
+                    row = {k.strip(): (v.strip() if isinstance(v, str) else v) for k, v in row.items() if k}
+                    add(row.pop("trial_id"), row, f" line {n}")
+        except UnicodeDecodeError as exc:
+            raise LabelFileError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start}); save it as "
+                                 "UTF-8 CSV") from None
+        except csv.Error as exc:
+            raise LabelFileError(f"{p}: not a valid CSV file ({exc})") from None
         return out
     if p.suffix.lower() not in (".yaml", ".yml", ".json"):
         raise LabelFileError(f"{p}: unknown label file type {p.suffix!r}; use .csv, .yaml, .yml or .json")
     try:
-        doc = yaml.safe_load(p.read_text())
+        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise LabelFileError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start}); save it as "
+                             "UTF-8") from None
     except yaml.YAMLError as exc:
-        raise LabelFileError(f"{p}: not valid YAML/JSON ({exc})") from None
+        raise LabelFileError(f"{p}: not valid YAML/JSON ({_yaml_problem(exc)})") from None
     if isinstance(doc, dict) and set(doc) == {"trials"}:
         doc = doc["trials"]
     if isinstance(doc, dict):
