@@ -203,3 +203,18 @@ def test_numbers_no_float_can_hold_are_refused_in_one_line(saved, scratch, field
     with pytest.raises(ModelFileError) as e:
         Readout.load(scratch)
     assert one_line(str(e.value)) and "inconsistent model file" in str(e.value)
+
+
+def test_weights_that_overflow_give_no_output(saved, scratch):
+    """Found by the array property: a re-signed file with a weight of 1.29e308 (finite, so it
+    loads) made predict return inf; the readout refuses to give a non-finite output."""
+    path, blob, arrays, meta, win = saved
+    coef = arrays["coef"].copy()
+    coef.reshape(-1)[2] = 1.2899587898468897e308
+    _write(scratch, dict(arrays, coef=coef), meta, sign_arrays=True, sign_model=True)
+    ro = Readout.load(scratch)
+    with pytest.raises(S2LError, match="output is not finite"):
+        ro.predict(win)
+    z = (ro.features(win)[:, 0] - ro.params.mean[0]) / ro.params.scale[0]
+    with pytest.raises(S2LError, match="output is not finite"):
+        ro.predict_one(win[int(np.abs(z).argmax())])

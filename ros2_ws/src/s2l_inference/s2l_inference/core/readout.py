@@ -92,6 +92,16 @@ class LinearParams:
         return self.coef[0] + ((f - self.mean) / self.scale) @ self.coef[1:]
 
 
+def _finite(predict: Any, f: np.ndarray) -> np.ndarray:
+    """``predict(f)``, refused when an output overflowed: never an estimate of inf or NaN."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = predict(f)
+    if not np.isfinite(y).all():
+        raise S2LDataError("the readout's output is not finite (it overflowed: the model's weights or "
+                           "the trial's values are far out of range); check the model file and the input")
+    return y
+
+
 def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Apply the constant-feature rule -> (scale, active)."""
     active = std > CONSTANT_RTOL * maxabs
@@ -432,16 +442,24 @@ class Readout:
         return np.array([raw_frames(p).mean(axis=0) for p in prep])
 
     def predict(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
-        """Trial outputs ybar, shape (N, k)."""
+        """Trial outputs ybar, shape (N, k).
+
+        Raises:
+            S2LDataError: an output is not finite (weights or values far out of range).
+        """
         F = self.features(trials, check_length=check_length)
-        return self.params.predict(F)
+        return _finite(self.params.predict, F)
 
     def predict_one(self, trial: Any, *, check_length: bool = True) -> np.ndarray:
-        """Output of one trial, shape (k,) - the live-node path (no list building)."""
+        """Output of one trial, shape (k,) - the live-node path (no list building).
+
+        Raises:
+            S2LDataError: an output is not finite (weights or values far out of range).
+        """
         params = self.params
         p = prepare_one(trial)
         self._check_input(p, 0, check_length)
-        return params.predict(self._features_prepared([p]))[0]
+        return _finite(params.predict, self._features_prepared([p]))[0]
 
     def decode(self, outputs: Any, candidates: Sequence[Any] | None = None) -> Decoding:
         """Nearest-target decoding of ``outputs`` with the stored scheme."""
