@@ -11,12 +11,18 @@ import copy
 import math
 from typing import Any
 
-from hypothesis import settings, strategies as st
+from hypothesis import Phase, settings, strategies as st
 
 
-def examples(n: int) -> settings:
-    """Settings running ``n`` examples under the "s2l" profile (scaled by the current one)."""
-    return settings(max_examples=max(1, n * settings.default.max_examples // 100))
+def examples(n: int, *, shrink: bool = True) -> settings:
+    """Settings running ``n`` examples under the "s2l" profile (scaled by the current one).
+
+    ``shrink=False`` reports a failing example as found, without minimising it: for a property
+    expected to fail until another branch is merged (minimising a failing bag takes minutes).
+    """
+    phases = None if shrink else [Phase.explicit, Phase.reuse, Phase.generate]
+    return settings(max_examples=max(1, n * settings.default.max_examples // 100),
+                    **({"phases": phases} if phases else {}))
 
 
 def one_line(text: str) -> bool:
@@ -26,29 +32,34 @@ def one_line(text: str) -> bool:
 
 # -- bytes -------------------------------------------------------------------------------------
 
-@st.composite
-def damaged_bytes(draw, blob: bytes, max_edits: int = 3) -> bytes:
-    """``blob`` after 1..max_edits random edits: truncation, flipped bits, overwritten, inserted,
-    deleted or repeated byte ranges (what a bad disk, a killed copy or a hand edit leaves)."""
+#: one edit of a byte string: (what, where as a fraction of the length, a number, bytes)
+byte_edit = st.tuples(st.sampled_from(["truncate", "flip", "overwrite", "insert", "delete", "repeat"]),
+                      st.floats(0.0, 1.0), st.integers(0, 255), st.binary(min_size=1, max_size=32))
+
+#: 1..3 edits (what a bad disk, a killed copy or a hand edit leaves); apply with damage()
+byte_edits = st.lists(byte_edit, min_size=1, max_size=3)
+
+
+def damage(blob: bytes, edits) -> bytes:
+    """``blob`` after ``edits`` (:data:`byte_edits`): truncated, a bit flipped, bytes overwritten,
+    inserted, deleted, or a range repeated. Drawn as edits, not as bytes, so that a failing
+    example prints short."""
     out = bytearray(blob)
-    for _ in range(draw(st.integers(1, max_edits))):
+    for op, where, k, junk in edits:
         n = len(out)
-        op = draw(st.sampled_from(["truncate", "flip", "overwrite", "insert", "delete", "repeat"]))
-        at = draw(st.integers(0, max(n - 1, 0)))
+        at = min(int(where * n), max(n - 1, 0))
         if op == "truncate":
             del out[at:]
         elif op == "flip" and n:
-            out[at] ^= 1 << draw(st.integers(0, 7))
+            out[at] ^= 1 << (k % 8)
         elif op == "overwrite" and n:
-            junk = draw(st.binary(min_size=1, max_size=16))
             out[at:at + len(junk)] = junk
         elif op == "insert":
-            out[at:at] = draw(st.binary(min_size=1, max_size=64))
+            out[at:at] = junk
         elif op == "delete":
-            del out[at:at + draw(st.integers(1, 64))]
+            del out[at:at + k + 1]
         elif op == "repeat" and n:
-            piece = out[at:at + draw(st.integers(1, 256))]
-            out[at:at] = piece
+            out[at:at] = out[at:at + 4 * k + 1]
     return bytes(out)
 
 
@@ -124,4 +135,5 @@ def edited_document(draw, doc: Any, max_edits: int = 3) -> Any:
     return doc
 
 
-__all__ = ["examples", "one_line", "damaged_bytes", "numbers", "scalars", "values", "edited_document"]
+__all__ = ["examples", "one_line", "byte_edit", "byte_edits", "damage", "numbers", "scalars", "values",
+           "edited_document"]

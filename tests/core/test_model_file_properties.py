@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from mutations import damaged_bytes, edited_document, examples, numbers, one_line
+from mutations import byte_edits, damage, edited_document, examples, numbers, one_line
 from s2l_inference.core import ModelFileError, Readout, S2LError, Trial, window_trials
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
@@ -114,10 +114,10 @@ def _predicts(ro, win):
 
 
 @examples(200)
-@given(data=st.data())
-def test_damaged_model_file_loads_the_saved_model_or_is_refused_in_one_line(saved, scratch, data):
+@given(edits=byte_edits)
+def test_damaged_model_file_loads_the_saved_model_or_is_refused_in_one_line(saved, scratch, edits):
     path, blob, arrays, meta, _ = saved
-    scratch.write_bytes(data.draw(damaged_bytes(blob)))
+    scratch.write_bytes(damage(blob, edits))
     ro = load_or_refuse(scratch)
     if ro is not None:
         _same_model(ro, arrays, meta)

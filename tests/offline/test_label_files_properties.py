@@ -16,7 +16,7 @@ import pytest
 import yaml
 from hypothesis import example, given, strategies as st
 
-from mutations import damaged_bytes, edited_document, examples, one_line, values
+from mutations import byte_edits, damage, edited_document, examples, one_line, values
 from s2l_inference.offline.errors import LabelFileError
 from s2l_inference.offline.label_files import read_label_file
 
@@ -68,8 +68,8 @@ def _file(folder, suffix, content):
 @examples(150)
 @given(suffix=st.sampled_from(SUFFIXES), blob=st.one_of(
     st.binary(max_size=300),
-    damaged_bytes(VALID_CSV.encode()), damaged_bytes(yaml.safe_dump(VALID_YAML).encode()),
-    damaged_bytes(json.dumps(VALID_MAPPING).encode())))
+    st.tuples(st.sampled_from([VALID_CSV, yaml.safe_dump(VALID_YAML), json.dumps(VALID_MAPPING)]), byte_edits).map(
+        lambda v: damage(v[0].encode(), v[1]))))
 @example(suffix=".yaml", blob=b"T-000: \xff\xfe")    # found: not UTF-8 (UnicodeDecodeError)
 @example(suffix=".csv", blob=b"trial_id,label\nT-000,\xe9\n")
 @example(suffix=".yaml", blob=b"T-000: [coor1\nT-001: coor2")  # found: PyYAML's message spans 7 lines
