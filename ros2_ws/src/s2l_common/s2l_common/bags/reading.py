@@ -24,7 +24,14 @@ from .typestore import typestore
 
 
 class BagReadError(ValueError):
-    """A path is not a readable bag; the message names it, the reason and what to do."""
+    """A path is not a readable bag; the message names it, the reason and what to do.
+
+    The message is one line: a reason quoted from a library (a YAML parser's error spans
+    several lines) has its line breaks replaced by spaces.
+    """
+
+    def __init__(self, message: str):
+        super().__init__(re.sub(r"\s*\n\s*", " ", str(message)).strip())
 
 
 def check_bag_folder(path: str | os.PathLike) -> Path:
