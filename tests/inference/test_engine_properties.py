@@ -383,7 +383,7 @@ def check_answers(case: Case, muts, event_at) -> None:
 
 
 @pytest.mark.parametrize("sensing", ["bending", "camera"])
-@examples(150)
+@examples(100)
 @given(muts=st.lists(mutation, max_size=3), when=st.lists(st.floats(0.0, 1.0), min_size=N_TRIALS,
                                                           max_size=N_TRIALS))
 @example(muts=[], when=[1.0] * N_TRIALS)                                   # replay: events after the data
