@@ -69,10 +69,16 @@ class LiveSession:
         self.exit_codes = self.runner.stop()
 
     def kill(self, name: str) -> None:
-        """SIGKILL one node (crash-safety tests)."""
+        """SIGKILL one node (a crash) and wait for it; it is not a failure of the graph until it is
+        started again (``restart``, ``runner.start_node``)."""
+        self.runner.kill(name)
+
+    def restart(self, name: str, limits: dict | None = None, sig: int | None = None):
+        """Kill one node (or stop it with ``sig``) and start it again, as a supervisor does;
+        ``limits``: resource limits of the new process (``GraphRunner.start_node``)."""
         import signal
 
-        self.runner.procs[name].send_signal(signal.SIGKILL)
+        return self.runner.restart(name, signal.SIGKILL if sig is None else sig, limits)
 
     # --- waiting ------------------------------------------------------------------------
     def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
