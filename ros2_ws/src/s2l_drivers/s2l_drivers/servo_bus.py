@@ -70,7 +70,7 @@ class ServoBus:
     def __init__(self, servos: dict[str, Servo], port_path: str, timeout_s: float = 0.05,
                  min_backoff_s: float = 0.2, max_backoff_s: float = 5.0,
                  open_port: Callable | None = None, log: Callable[[str], None] = print,
-                 clock: Callable[[], float] = time.monotonic, read_attempts: int = 4):
+                 clock: Callable[[], float] = time.monotonic, read_attempts: int = 10):
         self.servos = servos
         self.port_path = port_path
         self.timeout_s = timeout_s

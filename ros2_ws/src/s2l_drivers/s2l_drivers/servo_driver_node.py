@@ -36,7 +36,7 @@ PARAMS = ParamSchema(
     Param("control_rate_hz", 100.0, "rate at which trajectory targets are sent", min=1.0, max=1000.0,
           read_only=True),
     Param("read_timeout_s", 0.05, "serial read timeout", min=0.001, max=2.0, read_only=True),
-    Param("read_attempts", 4, "read timeouts a query waits for its answer before the board counts as "
+    Param("read_attempts", 10, "read timeouts a query waits for its answer before the board counts as "
           "lost (writes time out after read_timeout_s x read_attempts)", min=1, max=100, read_only=True),
     Param("reconnect_min_s", 0.2, "first reconnect delay (doubles up to reconnect_max_s)", min=0.01, max=60.0),
     Param("reconnect_max_s", 5.0, "longest reconnect delay", min=0.01, max=600.0),
