@@ -59,14 +59,6 @@ def test_trajectory_reaches_the_wire_and_state_is_published(ros, tmp_path):
         board.unplug()
 
 
-def test_invalid_parameter_refuses_to_start_naming_it(ros):
-    proc = ros.launch("s2l_drivers", "servo_driver", state_rate_hz=0.0)
-    proc.wait(timeout=30)
-    out = proc.stdout.read()
-    assert proc.returncode == 2
-    assert "state_rate_hz" in out and "[1, 500]" in out
-
-
 def test_bus_diagnostics_at_once_when_the_board_goes_and_comes_back(ros, tmp_path):
     """The bus status is published the moment the connection is lost or made (not only at the
     1 Hz report), with the driver's fully qualified name, "connected" and its connect count: what
@@ -105,3 +97,11 @@ def test_bus_diagnostics_at_once_when_the_board_goes_and_comes_back(ros, tmp_pat
         assert proc.returncode == 0, output
     finally:
         board.unplug()
+
+
+def test_invalid_parameter_refuses_to_start_naming_it(ros):
+    proc = ros.launch("s2l_drivers", "servo_driver", state_rate_hz=0.0)
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2
+    assert "state_rate_hz" in out and "[1, 500]" in out

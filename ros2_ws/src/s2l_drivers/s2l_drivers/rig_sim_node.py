@@ -66,8 +66,8 @@ from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 
+from . import rig_faults
 from .maestro import MaestroEmulator, decode_errors
-from .rig_faults import FaultError, FaultInjector, parse_channels
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
 from .sim.cli import load_params
 from .sim.params import ARM_VARIANTS, CONTAINERS, SimParamError, TrialSpec, format_bar_label
@@ -210,18 +210,18 @@ class RigSimNode(Node):
     # ------------------------------------------------------------------ fault injection
     def _setup_faults(self) -> None:
         """The rig_sim/fault/... services (rig_faults.py; docs/drivers.md "Fault injection")."""
-        self.faults = FaultInjector(self.channel_names, self.p.block_samples)
+        self.faults = rig_faults.FaultInjector(self.channel_names, self.p.block_samples)
         try:
-            parse_channels(self.p.fault_nan_channels, self.channel_names)
-        except FaultError as exc:
+            rig_faults.parse_channels(self.p.fault_nan_channels, self.channel_names)
+        except rig_faults.FaultError as exc:
             raise ParameterError(f"parameter {exc}") from None
 
         def check_channels(changes):
             for change in changes:
                 if change.name == "fault_nan_channels" and isinstance(change.value, str):
                     try:
-                        parse_channels(change.value, self.channel_names)
-                    except FaultError as exc:
+                        rig_faults.parse_channels(change.value, self.channel_names)
+                    except rig_faults.FaultError as exc:
                         return SetParametersResult(successful=False, reason=f"parameter {exc}")
             return SetParametersResult(successful=True)
 
@@ -238,9 +238,9 @@ class RigSimNode(Node):
         samples = int(round(length / self.dt)) if kind == "unplug_maestro" else int(length)
         try:
             if self.error:
-                raise FaultError(f"{kind}: {self.error}")
+                raise rig_faults.FaultError(f"{kind}: {self.error}")
             fault = self.faults.request(kind, samples, self.get_parameter("fault_nan_channels").value)
-        except FaultError as exc:
+        except rig_faults.FaultError as exc:
             response.success, response.message = False, str(exc)
             self.get_logger().error(f"fault injection refused: {exc}")
             return response
