@@ -102,6 +102,7 @@ class FaultInjector:
         self._active: list[Fault] = []         # drop / NaN ranges not yet published past
         self.unplugged_until: int | None = None  # sample index of the replug while unplugged
         self.counts = {"unplugs": 0, "samples_dropped": 0, "nan_samples": 0}
+        self.replug_error = ""                  # why the board could not be plugged back
 
     # -- requests (any thread) -------------------------------------------------------------------
 

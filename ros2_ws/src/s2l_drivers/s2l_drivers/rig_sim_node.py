@@ -231,6 +231,15 @@ class RigSimNode(Node):
         self.create_service(Trigger, "rig_sim/fault/drop_samples", lambda _rq, rs: self._inject("drop_samples", rs))
         self.create_service(Trigger, "rig_sim/fault/nan_burst", lambda _rq, rs: self._inject("nan_burst", rs))
 
+    def _replug(self) -> None:
+        """The end of an injected unplug: a new pty behind maestro_port. If that fails (the path
+        was taken meanwhile) the simulation goes on without a board and the diagnostics say so."""
+        try:
+            self.board.replug()
+        except OSError as exc:
+            self.faults.replug_error = f"Maestro not replugged after the injected unplug: {exc}"
+            self.get_logger().error(self.faults.replug_error)
+
     def _inject(self, kind: str, response):
         """One fault-injection service call: the fault's length from its parameter; the answer
         names its sample range and sim-time stamps (Fault.describe)."""
@@ -299,7 +308,7 @@ class RigSimNode(Node):
                     if board == "unplug":
                         self.board.unplug()
                     else:
-                        self.board.replug()
+                        self._replug()
                 self._apply_servo_commands()
                 n = min(p.clock_period_ms, p.block_samples - pending_n)
                 out = sim.step(n, render=self.rendering)
@@ -397,6 +406,8 @@ class RigSimNode(Node):
             del self.board.received_at[:-1000]
         slow = self.p.rate_factor > 0 and rtf < 0.9 * self.p.rate_factor
         unplugged = self.faults.unplugged_until
+        if self.faults.replug_error and not self.error:
+            self.error = self.faults.replug_error
         clock = self.clock_pub.topic_name
         other_clocks = self.count_publishers(clock) - 1
         if self.error:
