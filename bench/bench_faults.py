@@ -368,7 +368,11 @@ def run_campaign(args, readout: Path, out: Path, faults: list[Fault]):
         c = Campaign(session, faults, window)
         c.rate_factor = args.rate_factor
         session.wait_until_recorded()
+        # the campaign's own sim clock (its node's /clock may come after the recorder's)
+        if not session.spin_until(lambda: c.now_ns() > 0, 30):
+            raise SystemExit("the campaign's node received no /clock within 30 s")
         c.t0_ns = c.now_ns()
+        stalled = 0
         while len(c.trial_ids) < args.trials:
             count = min(args.batch, args.trials - len(c.trial_ids))
             before = len(c.trial_ids)
@@ -384,6 +388,10 @@ def run_campaign(args, readout: Path, out: Path, faults: list[Fault]):
             say(f"trials {before + 1}..{len(c.trial_ids)}: {result.collected} collected"
                 f"{'; ' + result.message if result.collected < count else ''} "
                 f"({time.monotonic() - t_wall:.0f} s)")
+            stalled = stalled + 1 if len(c.trial_ids) == before else 0
+            if stalled >= 3:   # the trial count check below then fails
+                say("three goals in a row started no trial: the graph did not return to service; stopping")
+                break
         # the last windows' estimates, then what a supervisor still has pending (a restart)
         session.spin_until(lambda: not c.pending and all(f.end_ns is not None or f.error for f in faults
                                                          if f.start_ns is not None), 60)
@@ -466,12 +474,14 @@ def outcome(row: TrialRow) -> str:
 
 
 # ------------------------------------------------------------------------------------ bags
-def check_bags(bag_dir: Path) -> list[dict]:
-    """Recover every recording that needs it, then read each one back with rosbags."""
+def check_bags(bag_dir: Path, ns: str) -> list[dict]:
+    """Recover every recording that needs it, then read each one back with rosbags (every
+    message deserialized; kept: what the loss table needs)."""
     from ament_index_python.packages import get_package_prefix
     from rosbags.highlevel import AnyReader
 
     tool = os.path.join(get_package_prefix("s2l_tasks"), "lib", "s2l_tasks", "s2l-bag")
+    keep = {f"{ns}/{t}" for t in ("trial/events", "com/estimate", "sim/truth", "task/goals")}
     out = []
     for folder in sorted(p for p in bag_dir.iterdir() if p.is_dir()):
         row = {"bag": folder.name, "state": "closed", "valid": False, "messages": 0, "topics": {}, "error": ""}
@@ -480,21 +490,23 @@ def check_bags(bag_dir: Path) -> list[dict]:
             rec = subprocess.run([tool, "recover", str(folder)], capture_output=True, text=True)
             row["state"] = "recovered" if rec.returncode == 0 else "unrecoverable"
             if rec.returncode != 0:
-                row["error"] = (rec.stdout + rec.stderr).strip().splitlines()[-1:]
+                row["error"] = ((rec.stdout + rec.stderr).strip().splitlines() or [""])[-1]
                 out.append(row)
                 continue
             row["recover"] = rec.stdout.strip().splitlines()
         try:
             with AnyReader([folder]) as reader:
-                msgs: dict[str, list] = {}
-                for conn, t, raw in reader.messages():
-                    msgs.setdefault(conn.topic, []).append((t, conn, raw))
-                row["topics"] = msgs
-                row["messages"] = sum(len(v) for v in msgs.values())
-                row["decoded"] = {topic: [reader.deserialize(raw, conn.msgtype) for _, conn, raw in v]
-                                  for topic, v in msgs.items() if topic.rsplit("/", 1)[-1] not in ("raw",)}
-                row["blocks"] = [reader.deserialize(raw, conn.msgtype) for _, conn, raw in msgs.get(
-                    next((t for t in msgs if t.endswith("bending/raw")), ""), [])]
+                counts: dict[str, int] = {}
+                decoded: dict[str, list] = {}
+                blocks = set()
+                for conn, _t, raw in reader.messages():
+                    msg = reader.deserialize(raw, conn.msgtype)    # every message decodes
+                    counts[conn.topic] = counts.get(conn.topic, 0) + 1
+                    if conn.topic == f"{ns}/bending/raw":
+                        blocks.add(msg.first_sample_index)
+                    elif conn.topic in keep:
+                        decoded.setdefault(conn.topic, []).append(msg)
+                row.update(topics=counts, messages=sum(counts.values()), decoded=decoded, blocks=blocks)
             row["valid"] = True
         except Exception as exc:   # a bag rosbags cannot read is what this check is for
             row["error"] = f"{type(exc).__name__}: {exc}"
@@ -533,6 +545,8 @@ def losses(c: Campaign, bags: list[dict]) -> dict[str, dict]:
     first_index, first_ns = c.first_block
     epoch = first_ns - first_index * 1_000_000
     lo, hi = (span[0] - epoch) // 1_000_000, (span[1] - epoch) // 1_000_000
+    if not 0 <= hi - lo <= 10**8:
+        raise ValueError(f"campaign span {span} does not fit the sim clock (epoch {epoch})")
     inj = FaultInjector(["x"], 20)
     inj._active = [RigFault("drop_samples", f.first_sample, f.end_sample) for f in c.faults
                    if f.kind == "gap" and f.first_sample is not None]
@@ -540,7 +554,7 @@ def losses(c: Campaign, bags: list[dict]) -> dict[str, dict]:
     for start in range(first_index + ((lo - first_index) // 20 + 1) * 20, hi, 20):
         for first, _ in inj.apply(start, np.zeros((20, 1), np.float32)):
             expected[first] = epoch + first * 1_000_000
-    blocks = {b.first_sample_index for bag in bags if bag["valid"] for b in bag.get("blocks", [])}
+    blocks = {i for bag in bags if bag["valid"] for i in bag.get("blocks", ())}
     res["bending/raw"] = table("bending/raw", expected, blocks)
     inside = lambda t: span[0] <= t <= span[1]  # noqa: E731
     ev = {(e.trial_id, e.kind): _ns(e.header.stamp) for e in c.events if inside(_ns(e.header.stamp))}
@@ -673,7 +687,7 @@ def main() -> int:
     print()
     c = run_campaign(args, readout, run, faults)
     rows = judge(c)
-    bags = check_bags(run / "bags")
+    bags = check_bags(run / "bags", c.s.graph.namespace.rstrip("/"))
     lost = losses(c, bags)
     ok = report(args, c, rows, bags, lost)
     print(f"logs and bags: {run}")
