@@ -201,6 +201,20 @@ def test_files_that_metadata_does_not_list_are_named(tmp_path):
     assert f"s2l-bag recover {bag}" in summary.unlisted_warning()
 
 
+@pytest.mark.parametrize("field,value", [("name", None), ("name", ""), ("type", 7)])
+def test_a_topic_without_a_name_or_type_in_metadata_is_a_bag_read_error(tmp_path, field, value):
+    """Found by the property tests: a topic named null made the callers' error messages fail
+    to sort the topic names (TypeError) instead of refusing the bag."""
+    bag = tmp_path / "bag"
+    write_sample_bag(bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    meta["rosbag2_bagfile_information"]["topics_with_message_count"][0]["topic_metadata"][field] = value
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    with pytest.raises(BagReadError, match="both must be non-empty strings") as info:
+        bag_summary(bag)
+    assert "\n" not in str(info.value)
+
+
 def test_qos_between_the_table_the_bag_and_rclpy():
     from s2l_common.topics import qos_profile
 

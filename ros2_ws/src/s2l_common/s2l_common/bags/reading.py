@@ -164,6 +164,9 @@ def bag_summary(path: str | os.PathLike) -> BagSummary:
         try:
             topics: dict[str, BagTopic] = {}
             for c in reader.connections:
+                if not (isinstance(c.topic, str) and c.topic) or not (isinstance(c.msgtype, str) and c.msgtype):
+                    raise ValueError(f"metadata.yaml lists a topic with name {c.topic!r} and type "
+                                     f"{c.msgtype!r}; both must be non-empty strings")
                 t = topics.get(c.topic)
                 if t is None:
                     qos = [_offered(q) for q in getattr(c.ext, "offered_qos_profiles", []) or []]
