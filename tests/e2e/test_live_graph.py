@@ -208,10 +208,7 @@ def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path
         r = results[ns]
         assert r.success, (ns, r.message)
         side = 1 if rigs[ns]["payload_position"].startswith("+") else -1
-        # its own payload's side, well off the centre: crosstalk with the other rig (payload on the
-        # other side) would pull the estimate across; how close to the cell is the paper
-        # experiments' business (one live trial decoded -3 as -1.96 in CI)
-        assert side * r.offset > 1.0, f"{ns} decoded {r.label} ({r.offset:+.2f}) for {rigs[ns]['payload_position']}"
+        assert side * r.offset > 2.0, f"{ns} decoded {r.label} ({r.offset:+.2f}) for {rigs[ns]['payload_position']}"
         assert [e.trial_id for e in session.estimates] == [r.trial_id], (ns, [e.trial_id for e in session.estimates])
         assert set(session.exit_codes.values()) == {0}, (ns, session.exit_codes)
 
