@@ -178,3 +178,44 @@ def test_bad_servo_map_names_the_problem(tmp_path):
         load_servo_map(bad)
     with pytest.raises(ServoMapError, match="not found"):
         load_servo_map(tmp_path / "missing.yaml")
+
+
+class _LatePort:
+    """A port whose answers arrive `late` read timeouts after the query (a busy board/emulator)."""
+
+    def __init__(self, late: int):
+        self.late = late
+        self.pending = b""
+        self.wait = 0
+
+    def write(self, data):
+        if data[0] == GET_POSITION:
+            self.pending, self.wait = bytes((0x70, 0x17)), self.late   # 6000 quarter-us = 1500 us
+        elif data[0] == GET_ERRORS:
+            self.pending, self.wait = b"\x00\x00", 0
+        return len(data)
+
+    def read(self, n):
+        if self.wait:
+            self.wait -= 1
+            return b""          # this read timed out
+        out, self.pending = self.pending[:n], self.pending[n:]
+        return out
+
+    def close(self):
+        pass
+
+
+@pytest.mark.parametrize("late, attempts, survives", [(1, 4, True), (3, 4, True), (4, 4, False), (1, 1, False)])
+def test_a_late_answer_is_waited_for_not_taken_for_a_lost_board(servos, late, attempts, survives):
+    """An answer one or a few read timeouts late is read by its own query (the board stays
+    connected, no trajectory is dropped; counted in slow_answers); only a query unanswered for
+    read_attempts timeouts counts as a lost board."""
+    bus = ServoBus(servos, "fake", open_port=lambda _path: _LatePort(late), read_attempts=attempts)
+    readback = bus.read()
+    assert (readback is not None) == survives and bus.connected == survives
+    if survives:
+        assert all(abs(v - servos[n].us_to_angle(1500.0)) < 1e-9 for n, v in readback.items())
+        assert bus.stats.slow_answers == len(servos) and bus.stats.timeouts == 0 and bus.stats.connects == 1
+    else:
+        assert bus.stats.timeouts == 1 and "did not answer 0x90" in bus.stats.last_error

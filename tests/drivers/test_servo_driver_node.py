@@ -59,6 +59,46 @@ def test_trajectory_reaches_the_wire_and_state_is_published(ros, tmp_path):
         board.unplug()
 
 
+def test_bus_diagnostics_at_once_when_the_board_goes_and_comes_back(ros, tmp_path):
+    """The bus status is published the moment the connection is lost or made (not only at the
+    1 Hz report), with the driver's fully qualified name, "connected" and its connect count: what
+    the sequencer aborts a trial on."""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    board = MaestroEmulator(str(tmp_path / "ttyACM0"))
+    got = []   # (receive time, values) of servo_driver: bus
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name == "servo_driver: bus":
+                got.append((time.monotonic(), {kv.key: kv.value for kv in s.values}))
+    from s2l_common.topics import qos_profile
+    ros.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos_profile("/diagnostics"))
+    try:
+        proc = ros.launch("s2l_drivers", "servo_driver", port=board.path, reconnect_min_s=0.05,
+                          reconnect_max_s=0.1)
+        assert ros.spin_until(lambda: got and got[-1][1]["connected"] == "True", timeout=30), ros.stop(proc)
+        assert got[-1][1]["node"] == "/s2l/servo_driver" and got[-1][1]["connects"] == "1"
+        ros.spin_for(0.5)
+        t_unplug = time.monotonic()
+        board.unplug()
+        assert ros.spin_until(lambda: got[-1][1]["connected"] == "False", timeout=10), ros.stop(proc)
+        lost = next(t for t, v in got if t > t_unplug and v["connected"] == "False")
+        board.replug()
+        t_replug = time.monotonic()
+        assert ros.spin_until(lambda: got[-1][1]["connected"] == "True", timeout=10), ros.stop(proc)
+        back = next((t, v) for t, v in got if t > t_replug and v["connected"] == "True")
+        assert back[1]["connects"] == "2"
+        # at once: well inside the 1 s between periodic reports (the reconnect backoff is 0.1 s)
+        assert lost - t_unplug < 0.6 and back[0] - t_replug < 0.6, (lost - t_unplug, back[0] - t_replug)
+        output = ros.stop(proc)
+        assert proc.returncode == 0, output
+    finally:
+        board.unplug()
+
+
 def test_invalid_parameter_refuses_to_start_naming_it(ros):
     proc = ros.launch("s2l_drivers", "servo_driver", state_rate_hz=0.0)
     proc.wait(timeout=30)

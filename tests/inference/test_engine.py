@@ -444,3 +444,28 @@ def test_windows_of_a_dead_stream_are_answered_not_kept_forever(bar, models, hel
         out += eng.event(bar.event(tr, SHAKE_END, f"t{i}"))
     assert [r.trial_id for r in out] == ["t0", "t1"] and len(eng.open) == MAX_OPEN_WINDOWS
     assert out[0].status.startswith("window never completed") and "bending stream" in out[0].status
+
+
+def test_a_restarted_node_does_not_answer_the_latched_history_again(bar, models, held_out):
+    """A node started late gets old trials' SHAKE_END / ABORTED from trial/events' latched
+    history: windows wholly before its first sample are closed without an answer (the node
+    that ran then answered them), a window its stream reaches into is answered with the reason."""
+    paths, _ = models
+    old, cut, live = held_out[0], held_out[1], held_out[2]
+    eng = engine(paths)
+    assert eng.event(bar.event(old, SHAKE_END, "old")) == []     # history, before any sample
+    assert eng.event(bar.event(old, ABORTED, "old-aborted", detail="x")) == []
+    eng.event(bar.event(old, SHAKE_END, "aborted-later"))
+    assert eng.event(bar.event(old, ABORTED, "aborted-later", detail="servo bus lost")) == []
+    eng.event(bar.event(cut, SHAKE_END, "cut"))
+    blocks = list(bar.blocks(cut))
+    k = window_start_block(cut) + 50          # the node's stream begins 1 s into cut's window
+    results = feed(eng, blocks[k:])
+    assert [r.trial_id for r in results] == ["cut"]
+    assert results[0].status.startswith("window starts before the oldest buffered bending sample")
+    assert eng.counters.trials_before_start == 2 and not eng.open
+    eng.event(bar.event(live, SHAKE_END, "live"))             # from now on, as always
+    (res,) = feed(eng, bar.blocks(live))
+    assert res.trial_id == "live" and res.status == "ok"
+    (again,) = eng.event(bar.event(live, SHAKE_END, "again"))  # a window inside the stream it saw
+    assert again.status == "ok" and eng.counters.trials_before_start == 2

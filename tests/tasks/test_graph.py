@@ -1,6 +1,7 @@
 """The graph description and the process runner (s2l-graph)."""
 from __future__ import annotations
 
+import pathlib
 import signal
 import subprocess
 import time
@@ -154,3 +155,70 @@ nodes:
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 0, out
+
+
+def _max_file_size(pid: int) -> str:
+    """The soft RLIMIT_FSIZE of a process, as /proc/<pid>/limits spells it."""
+    lines = pathlib.Path(f"/proc/{pid}/limits").read_text().splitlines()
+    line = next(x for x in lines if x.startswith("Max file size"))
+    return line[len("Max file size"):].split()[0]
+
+
+@pytest.mark.ros
+def test_runner_kills_and_restarts_one_node_with_resource_limits(tmp_path):
+    """The supervisor side of the runner: a required node killed on purpose (kill) or stopped
+    (stop_node) is no failure of the graph until it is started again; restart() brings it back
+    with a new process, its log continued; limits apply to the new process only (RLIMIT_FSIZE,
+    read back from /proc); unknown nodes and limits are refused by name."""
+    import resource
+
+    from s2l_tasks.graph import GraphError
+
+    path = _graph(tmp_path, """
+arguments: {}
+nodes:
+  - {name: seq, package: s2l_tasks, executable: sequencer_node, required: true}
+  - {name: other, package: s2l_tasks, executable: sequencer_node,
+     parameters: {tick_rate_hz: 10.0}}
+""")
+    runner = GraphRunner.for_graph(read_graph(path), output=str(tmp_path / "logs"))
+    runner.start()
+
+    def ready(name, count=1):
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if runner.log_tail(name, 200).count("sequencer ready") >= count:
+                return True
+            time.sleep(0.1)
+        return False
+    try:
+        assert ready("seq") and ready("other")
+        first = runner.procs["seq"].pid
+        assert runner.kill("seq") == -signal.SIGKILL
+        assert runner.poll() is None                     # killed on purpose: the graph goes on
+        with pytest.raises(GraphError, match="'other' is running"):
+            runner.start_node("other")
+        proc = runner.start_node("seq", limits={"RLIMIT_FSIZE": 3_000_000})
+        assert proc.pid != first and runner.starts["seq"] == 2 and ready("seq", 2)
+        own = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        own = "unlimited" if own == resource.RLIM_INFINITY else str(own)
+        assert own != "3000000"
+        assert _max_file_size(proc.pid) == "3000000" and _max_file_size(runner.procs["other"].pid) == own
+        log = (tmp_path / "logs" / "seq.log").read_text()
+        assert log.count("sequencer ready") == 2
+        assert "--- s2l-graph: start 2 of seq with {'RLIMIT_FSIZE': 3000000}" in log
+
+        restarted = runner.restart("seq", sig=signal.SIGINT)
+        assert restarted.pid != proc.pid and ready("seq", 3) and runner.poll() is None
+        assert _max_file_size(restarted.pid) == own     # no limits given: the runner's own
+        assert runner.stop_node("other", timeout=10) == 0 and runner.poll() is None   # not required anyway
+        with pytest.raises(GraphError, match="no node 'nope'.*seq, other"):
+            runner.restart("nope")
+        with pytest.raises(GraphError, match="unknown resource limit 'FSIZE'"):
+            runner.start_node("other", limits={"FSIZE": 1})
+        restarted.kill()                                  # a crash nobody asked for
+        restarted.wait()
+        assert runner.poll() == f"required node 'seq' exited with status {-signal.SIGKILL}"
+    finally:
+        codes = runner.stop()
+    assert set(codes) == {"seq", "other"}

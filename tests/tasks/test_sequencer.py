@@ -122,3 +122,46 @@ def test_bad_primitives_files_name_the_problem(tmp_path):
         load_primitives(bad)
     with pytest.raises(PrimitivesError, match="not found"):
         load_primitives(tmp_path / "nope.yaml")
+
+
+def test_servo_bus_lost_during_a_goal_aborts_the_trial(prims):
+    """servo_driver lost the Maestro (its trajectory was dropped): the running trial is ABORTED
+    with the reason, never completed as if the arm had moved."""
+    from s2l_tasks.sequencer import ServoBus
+
+    seq = Sequencer(prims)
+    seq.on_servo_bus(ServoBus(True, 1, "connected"))
+    actions = seq.start_collect(0.0, ["a", "b"])
+    t, log = run(seq, actions, 0.0, 3.0)           # into the first trial's motions
+    assert seq.busy and seq.trial_id == "a"
+    seq.on_servo_bus(ServoBus(False, 1, "disconnected: Maestro write failed: [Errno 5] Input/output error"))
+    t, more = run(seq, [], t, t + 1.0)
+    assert seq.state == "ABORT" and "servo bus lost: disconnected: Maestro write failed" in seq.detail
+    aborted = [e for e in more if isinstance(e, PublishEvent) and e.kind == "ABORTED"]
+    assert [e.trial_id for e in aborted] == ["a"] and "servo bus lost" in aborted[0].detail
+    assert isinstance(more[-1], Finished) and not more[-1].success and seq.outcome.completed == []
+
+
+def test_servo_bus_reconnected_between_reports_aborts_too(prims):
+    """A loss shorter than the reports' spacing still shows as a new connect: abort."""
+    from s2l_tasks.sequencer import ServoBus
+
+    seq = Sequencer(prims)
+    seq.on_servo_bus(ServoBus(True, 3, "connected"))
+    t, log = run(seq, seq.start_collect(0.0, ["a"]), 0.0, 8.0)   # past the ringdown's start
+    seq.on_servo_bus(ServoBus(True, 4, "connected"))
+    t, more = run(seq, [], t, t + 1.0)
+    assert seq.state == "ABORT" and "reconnected during the goal (1 reconnect(s))" in seq.detail
+
+
+def test_a_bus_back_before_the_goal_or_never_reported_is_fine(prims):
+    from s2l_tasks.sequencer import ServoBus
+
+    seq = Sequencer(prims)
+    seq.on_servo_bus(ServoBus(False, 1, "disconnected"))
+    seq.on_servo_bus(ServoBus(True, 2, "connected"))          # lost and back while idle
+    _, log = run(seq, seq.start_collect(0.0, ["a", "b"]), 0.0, 120.0)
+    assert seq.state == "DONE" and seq.outcome.completed == ["a", "b"]
+    unwatched = Sequencer(prims)                               # no servo_driver: not watched
+    _, log = run(unwatched, unwatched.start_collect(0.0, ["a"]), 0.0, 60.0)
+    assert unwatched.state == "DONE" and unwatched.bus_problem() is None

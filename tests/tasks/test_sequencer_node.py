@@ -140,3 +140,58 @@ def test_bad_primitives_file_refuses_to_start(ros, tmp_path):
     proc.wait(timeout=30)
     out = proc.stdout.read()
     assert proc.returncode == 2 and "primitives" in out and "version: 1" in out
+
+
+@pytest.mark.flaky(reruns=2)  # an action request can be lost while DDS discovery settles under load
+def test_servo_bus_lost_aborts_the_trial_and_a_goal_waits_for_it(ros, tmp_path):
+    """The test plays servo_driver's bus diagnostics: the bus lost during CollectTrials ABORTs the
+    running trial with the reason; a goal sent while the bus is down waits for it (servo_wait_s)
+    and runs once it is back; one whose bus never comes back is aborted saying so."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.action import ActionClient
+
+    from s2l_msgs.action import CollectTrials
+    from s2l_msgs.msg import TaskState, TrialEvent
+
+    bus = {"connected": True, "connects": 1}
+    diag = ros.publisher(DiagnosticArray, "/diagnostics")
+
+    def report():
+        values = {"connected": str(bus["connected"]), "connects": str(bus["connects"]), "node": "/s2l/servo_driver"}
+        diag.publish(DiagnosticArray(status=[DiagnosticStatus(
+            name="servo_driver: bus", message="connected" if bus["connected"] else "disconnected: unplugged",
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])]))
+    ros.node.create_timer(0.1, report)
+    events = ros.collect(TrialEvent, "/s2l/trial/events")
+    states = ros.collect(TaskState, "/s2l/task/state")
+    ros.launch("s2l_tasks", "sequencer_node", primitives=fast_primitives(tmp_path), servo_wait_s=2.0)
+    client = ActionClient(ros.node, CollectTrials, "/s2l/collect_trials")
+    goal = CollectTrials.Goal(count=3, container="bar", payload_mass_g=60.0, label="+3")
+
+    def unplug_in_second_trial(_handle):
+        assert ros.spin_until(lambda: len({s.trial_id for s in states if s.state == "APPROACH"}) >= 2
+                              and states[-1].state == "GRASP", timeout=30)
+        bus["connected"] = False
+    ros.spin_for(1.0)   # the sequencer has the bus report
+    result, _ = _send_goal(ros, client, goal, [], while_running=unplug_in_second_trial)
+    assert result.status == 6 and "servo bus lost: disconnected: unplugged" in result.result.message
+    assert result.result.collected == 1
+    assert ros.spin_until(lambda: any(e.kind == TrialEvent.ABORTED for e in events), timeout=5)
+    aborted = [e for e in events if e.kind == TrialEvent.ABORTED]
+    assert len(aborted) == 1 and aborted[0].trial_id == states[-1].trial_id and "servo bus lost" in aborted[0].detail
+
+    # sent while the bus is down: waits, then runs once servo_driver is connected again
+    def replug(_handle):
+        ros.spin_for(0.8)
+        assert not any(s.state == "APPROACH" and s.trial_id not in {e.trial_id for e in events} for s in states[-3:])
+        bus.update(connected=True, connects=2)
+    result, _ = _send_goal(ros, client, CollectTrials.Goal(count=1, container="bar", payload_mass_g=60.0, label="+3"),
+                           [], while_running=replug)
+    assert result.status == 4 and result.result.collected == 1, result.result.message
+
+    bus["connected"] = False       # and never back: aborted after servo_wait_s, saying why
+    ros.spin_for(0.5)
+    one = CollectTrials.Goal(count=1, container="bar", payload_mass_g=60.0, label="+3")
+    result, _ = _send_goal(ros, client, one, [])
+    assert result.status == 6 and result.result.collected == 0
+    assert "servo bus not connected after 2 s: disconnected: unplugged" in result.result.message

@@ -117,6 +117,12 @@ SERVICES: dict[str, Service] = {s.name: s for s in [
     Service("/s2l/recorder/stop", "std_srvs/srv/Trigger", "recorder", "close the recording"),
     Service("/s2l/recorder/split", "std_srvs/srv/Trigger", "recorder",
             "continue the recording in its next .mcap file"),
+    Service("/s2l/rig_sim/fault/unplug_maestro", "std_srvs/srv/Trigger", "rig_sim",
+            "fault injection: unplug the simulated Maestro for fault_unplug_s, then replug it"),
+    Service("/s2l/rig_sim/fault/drop_samples", "std_srvs/srv/Trigger", "rig_sim",
+            "fault injection: leave out the next fault_gap_samples gauge samples (an index gap)"),
+    Service("/s2l/rig_sim/fault/nan_burst", "std_srvs/srv/Trigger", "rig_sim",
+            "fault injection: fault_nan_samples NaN gauge samples on fault_nan_channels"),
 ]}
 
 TOPICS: dict[str, Topic] = {t.name: t for t in [

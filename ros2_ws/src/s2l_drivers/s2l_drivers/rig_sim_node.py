@@ -29,6 +29,17 @@ The simulated servo controller is a pseudo-terminal speaking the Maestro protoco
 drives the board. Each step chunk takes the board's (ramped) pulse widths, maps them to angles
 with the servo map and feeds them to the simulated hobby servos.
 
+Fault injection (s2l_drivers.rig_faults; docs/drivers.md "Fault injection"), std_srvs/Trigger
+services whose answer names the fault's sample range and sim-time stamps; the lengths are
+parameters that may be set while running:
+
+    rig_sim/fault/unplug_maestro    the Maestro's pty closed for fault_unplug_s [s of sim time],
+                                    then a new one behind the same path (servo_driver reconnects)
+    rig_sim/fault/drop_samples      the next fault_gap_samples samples not published, from the
+                                    next block on: a first_sample_index gap (a DAQ overrun)
+    rig_sim/fault/nan_burst         fault_nan_samples samples NaN on fault_nan_channels (empty:
+                                    all), from the next sample on (an open bridge)
+
     ros2 run s2l_drivers rig_sim --ros-args -p container:=bar -p payload_position:=+4
     ros2 run s2l_drivers servo_driver --ros-args -p port:=/tmp/s2l_rig_sim/maestro -p use_sim_time:=true
 """
@@ -45,10 +56,12 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Image
+from std_srvs.srv import Trigger
 
 from s2l_common.blocks import pack
 from s2l_common.contract import set_stamp
@@ -59,6 +72,7 @@ from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import CLOCK, DIAGNOSTICS, qos_profile, topic
 from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 
+from . import rig_faults
 from .maestro import MaestroEmulator, decode_errors
 from .ordered_worker import OrderedWorker
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
@@ -103,7 +117,24 @@ PARAMS = ParamSchema(
           "(a symlink; give it to servo_driver as port); a file or folder already there is refused, "
           "never replaced", read_only=True),
     Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
+    # fault injection (rig_sim/fault/... services; docs/drivers.md): settable while running
+    Param("fault_unplug_s", 2.0, "rig_sim/fault/unplug_maestro: how long the Maestro stays unplugged "
+          "[s of sim time]", min=0.001, max=600.0),
+    Param("fault_gap_samples", 100, "rig_sim/fault/drop_samples: gauge samples left out (a gap in "
+          "first_sample_index, from the next block on)", min=1, max=600_000),
+    Param("fault_nan_samples", 100, "rig_sim/fault/nan_burst: gauge samples that read NaN (from the "
+          "next sample on)", min=1, max=600_000),
+    Param("fault_nan_channels", "", "rig_sim/fault/nan_burst: comma-separated gauge channels that read "
+          "NaN (an open bridge); empty = every channel"),
 )
+
+#: The fault-injection services (std_srvs/Trigger; relative names) and the fault each one injects.
+FAULT_SERVICES = {"rig_sim/fault/unplug_maestro": "unplug_maestro",
+                  "rig_sim/fault/drop_samples": "drop_samples",
+                  "rig_sim/fault/nan_burst": "nan_burst"}
+#: The parameter that gives each fault's length.
+FAULT_LENGTH = {"unplug_maestro": "fault_unplug_s", "drop_samples": "fault_gap_samples",
+                "nan_burst": "fault_nan_samples"}
 
 
 def stamp(ns: int) -> Time:
@@ -177,6 +208,7 @@ class RigSimNode(Node):
             raise StartupError(f"cannot create the simulated Maestro at maestro_port "
                                f"{self.p.maestro_port}: {exc}") from None
         self.targets_received = 0
+        self._setup_faults()
 
         self.frames = {name: topic(name).frame_id for name in ("bending/raw", "camera/image_raw",
                                                                "camera/markers", "sim/truth")}
@@ -218,6 +250,57 @@ class RigSimNode(Node):
         log.info(f"rig_sim: {self.p.arm} arm, {self.p.container} with {self.p.payload_mass_g:g} g at "
                  f"{self.p.payload_position}; Maestro at {self.p.maestro_port}; rendering "
                  f"{self.render_reason}; rate_factor {self.p.rate_factor:g}")
+
+    # ------------------------------------------------------------------ fault injection
+    def _setup_faults(self) -> None:
+        """The rig_sim/fault/... services (rig_faults.py; docs/drivers.md "Fault injection")."""
+        self.faults = rig_faults.FaultInjector(self.channel_names, self.p.block_samples)
+        try:
+            rig_faults.parse_channels(self.p.fault_nan_channels, self.channel_names)
+        except rig_faults.FaultError as exc:
+            raise ParameterError(f"parameter {exc}") from None
+
+        def check_channels(changes):
+            for change in changes:
+                if change.name == "fault_nan_channels" and isinstance(change.value, str):
+                    try:
+                        rig_faults.parse_channels(change.value, self.channel_names)
+                    except rig_faults.FaultError as exc:
+                        return SetParametersResult(successful=False, reason=f"parameter {exc}")
+            return SetParametersResult(successful=True)
+
+        self.add_on_set_parameters_callback(check_channels)
+        self.create_service(Trigger, "rig_sim/fault/unplug_maestro",
+                            lambda _rq, rs: self._inject("unplug_maestro", rs))
+        self.create_service(Trigger, "rig_sim/fault/drop_samples", lambda _rq, rs: self._inject("drop_samples", rs))
+        self.create_service(Trigger, "rig_sim/fault/nan_burst", lambda _rq, rs: self._inject("nan_burst", rs))
+
+    def _replug(self) -> None:
+        """The end of an injected unplug: a new pty behind maestro_port. If that fails (the path
+        was taken meanwhile) the simulation goes on without a board and the diagnostics say so."""
+        try:
+            self.board.replug()
+        except OSError as exc:
+            self.faults.replug_error = f"Maestro not replugged after the injected unplug: {exc}"
+            self.get_logger().error(self.faults.replug_error)
+
+    def _inject(self, kind: str, response):
+        """One fault-injection service call: the fault's length from its parameter; the answer
+        names its sample range and sim-time stamps (Fault.describe)."""
+        length = self.get_parameter(FAULT_LENGTH[kind]).value
+        samples = int(round(length / self.dt)) if kind == "unplug_maestro" else int(length)
+        try:
+            if self.error:
+                raise rig_faults.FaultError(f"{kind}: {self.error}")
+            fault = self.faults.request(kind, samples, self.get_parameter("fault_nan_channels").value)
+        except rig_faults.FaultError as exc:
+            response.success, response.message = False, str(exc)
+            self.get_logger().error(f"fault injection refused: {exc}")
+            return response
+        response.success = True
+        response.message = fault.describe(self.sim.params.epoch_ns, self.sim.dt_ns)
+        self.get_logger().warning(f"fault injected: {response.message}")
+        return response
 
     def _yaml_typed_overrides_as_text(self) -> None:
         """ROS parses `-p name:=value` as YAML: `payload_position:=+4` arrives as the integer 4
@@ -270,13 +353,19 @@ class RigSimNode(Node):
         self._publish_clock()
         try:
             while not self._stop.is_set():
+                for board in self.faults.step(sim.sample, pending_first + (p.block_samples if pending_n else 0)):
+                    if board == "unplug":
+                        self.board.unplug()
+                    else:
+                        self._replug()
                 self._apply_servo_commands()
                 n = min(p.clock_period_ms, p.block_samples - pending_n)
                 out = sim.step(n, render=self.rendering)
                 pending.append(out.gauges)
                 pending_n += n
                 if pending_n == p.block_samples:
-                    self._publish_block(pending_first, np.concatenate(pending))
+                    for first, data in self.faults.apply(pending_first, np.concatenate(pending)):
+                        self._publish_block(first, data)
                     pending, pending_first, pending_n = [], sim.sample, 0
                 for frame in out.frames:
                     if frame.image is None:
@@ -384,6 +473,9 @@ class RigSimNode(Node):
             del self.board.received[:-1000]
             del self.board.received_at[:-1000]
         slow = self.p.rate_factor > 0 and rtf < 0.9 * self.p.rate_factor
+        unplugged = self.faults.unplugged_until
+        if self.faults.replug_error and not self.error:
+            self.error = self.faults.replug_error
         clock = self.clock_pub.topic_name
         other_clocks = self.count_publishers(clock) - 1
         markers = self.marker_pub.topic_name if self.marker_pub is not None else ""
@@ -404,9 +496,10 @@ class RigSimNode(Node):
             message = (f"{other_clocks} other publisher(s) of {clock}: another simulated rig or a "
                        "player? give each rig its own clock (s2l-graph sim_graph namespace:=/rig2 "
                        "clock_topic:=/rig2/clock)")
-        elif slow or sat or board_errors or (self.p.render != "off" and not self.rendering):
+        elif slow or sat or board_errors or unplugged or (self.p.render != "off" and not self.rendering):
             level = "warn"
             message = "; ".join(x for x in (
+                f"Maestro unplugged (fault injection) until sample {unplugged}" if unplugged else "",
                 f"slower than requested (real-time factor {rtf:.2f} < {self.p.rate_factor:g})" if slow else "",
                 "saturated: " + ", ".join(sat) if sat else "",
                 "Maestro errors: " + ", ".join(board_errors) if board_errors else "",
@@ -435,7 +528,10 @@ class RigSimNode(Node):
              "holding": t.get("holding", False), "label": t.get("label", ""),
              "grasp_cell": t.get("grasp_cell", ""), "tilt_deg": f"{t.get('tilt_deg', math.nan):.2f}",
              "grasps_clamped_to_bar_end": self.sim.grasp_clamped, "clock_topic": clock,
-             "other_clock_publishers": other_clocks})))
+             "other_clock_publishers": other_clocks, "faults_injected": len(self.faults.faults),
+             "fault_unplugs": self.faults.counts["unplugs"], "maestro_plugged": unplugged is None,
+             "fault_samples_dropped": self.faults.counts["samples_dropped"],
+             "fault_nan_samples": self.faults.counts["nan_samples"]})))
 
     def close(self) -> None:
         self._stop.set()

@@ -26,6 +26,35 @@ class BusStats:
     board_errors: list = field(default_factory=list)
     last_error: str = ""
     targets_sent: int = 0
+    slow_answers: int = 0      # queries answered only after more than one read timeout
+
+
+class PatientReads:
+    """A serial port whose ``read(n)`` waits up to ``attempts`` read timeouts for a slow answer.
+
+    One late answer is not a lost board: giving up after a single timeout would tear the
+    connection down (and drop the running trajectory) whenever the board, or the simulated rig's
+    emulator on a loaded machine, answers a little late; and an answer read after giving up
+    would be taken for the next query's. The late bytes are read by the query they belong to.
+    """
+
+    def __init__(self, port, attempts: int, on_slow: Callable[[], None] = lambda: None):
+        self.port = port
+        self.attempts = max(1, int(attempts))
+        self._on_slow = on_slow
+
+    def read(self, n: int) -> bytes:
+        data = self.port.read(n)
+        tries = 1
+        while len(data) < n and tries < self.attempts:
+            data += self.port.read(n - len(data))
+            tries += 1
+        if tries > 1 and len(data) == n:
+            self._on_slow()
+        return data
+
+    def __getattr__(self, name):   # write, close, reset_input_buffer, ...: the port's own
+        return getattr(self.port, name)
 
 
 class ServoBus:
@@ -34,16 +63,18 @@ class ServoBus:
     All I/O failures are caught: the bus marks itself disconnected, records the reason, and
     `ensure_connected()` retries with exponential backoff (min_backoff .. max_backoff seconds).
     After a reconnect nothing stale is replayed: targets not sent while disconnected are dropped,
-    and the next `send()` carries only the newest values.
+    and the next `send()` carries only the newest values. A query counts as unanswered (the board
+    lost) only after `read_attempts` read timeouts of `timeout_s` (writes time out after as long).
     """
 
     def __init__(self, servos: dict[str, Servo], port_path: str, timeout_s: float = 0.05,
                  min_backoff_s: float = 0.2, max_backoff_s: float = 5.0,
                  open_port: Callable | None = None, log: Callable[[str], None] = print,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, read_attempts: int = 10):
         self.servos = servos
         self.port_path = port_path
         self.timeout_s = timeout_s
+        self.read_attempts = max(1, int(read_attempts))
         self.min_backoff_s, self.max_backoff_s = min_backoff_s, max_backoff_s
         self._open_port = open_port or self._open_serial
         self.log = log
@@ -59,7 +90,8 @@ class ServoBus:
     def _open_serial(self, path: str):
         import serial  # pyserial
 
-        return serial.Serial(path, baudrate=115200, timeout=self.timeout_s, write_timeout=self.timeout_s)
+        return serial.Serial(path, baudrate=115200, timeout=self.timeout_s,
+                             write_timeout=self.timeout_s * self.read_attempts)
 
     # --- connection -------------------------------------------------------------------
     @property
@@ -74,7 +106,7 @@ class ServoBus:
             return False
         try:
             self._port = self._open_port(self.port_path)
-            client = MaestroClient(self._port)
+            client = MaestroClient(PatientReads(self._port, self.read_attempts, self._count_slow))
             client.get_errors()           # a real round trip proves the board is there
             for servo in self.servos.values():
                 client.set_speed(servo.channel, servo.speed)
@@ -89,6 +121,9 @@ class ServoBus:
         self.stats.connects += 1
         self.log(f"Maestro connected at {self.port_path}" + (" (reconnected)" if self.stats.connects > 1 else ""))
         return True
+
+    def _count_slow(self) -> None:
+        self.stats.slow_answers += 1
 
     def _fail(self, reason: str, now: float | None = None) -> None:
         now = self.clock() if now is None else now

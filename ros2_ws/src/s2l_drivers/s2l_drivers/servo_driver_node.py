@@ -6,8 +6,10 @@ joints `shake, bend_left, bend_right, gripper` [rad]: servo/state the read-back 
 board's ramped pulses; nothing is published while the board does not answer) and
 servo/commanded the commanded ones (the trajectory's current targets). Targets outside the
 servo map's limits are clamped with a warning. A missing or unplugged port is a diagnostic and a
-retry with backoff, never a crash; nothing stale is replayed after a reconnect. Names are
-relative: /s2l/servo/... in the default namespace.
+retry with backoff, never a crash; nothing stale is replayed after a reconnect. The bus
+diagnostics are published at 1 Hz and at once when the connection is lost or made (the
+sequencer aborts a trial whose motions the board did not get). Names are relative:
+/s2l/servo/... in the default namespace.
 
     ros2 run s2l_drivers servo_driver --ros-args -p port:=/dev/ttyACM0
 """
@@ -36,7 +38,9 @@ PARAMS = ParamSchema(
     Param("state_rate_hz", 50.0, "rate of servo/state and servo/commanded", min=1.0, max=500.0, read_only=True),
     Param("control_rate_hz", 100.0, "rate at which trajectory targets are sent", min=1.0, max=1000.0,
           read_only=True),
-    Param("read_timeout_s", 0.05, "serial read/write timeout", min=0.001, max=2.0, read_only=True),
+    Param("read_timeout_s", 0.05, "serial read timeout", min=0.001, max=2.0, read_only=True),
+    Param("read_attempts", 10, "read timeouts a query waits for its answer before the board counts as "
+          "lost (writes time out after read_timeout_s x read_attempts)", min=1, max=100, read_only=True),
     Param("reconnect_min_s", 0.2, "first reconnect delay (doubles up to reconnect_max_s)", min=0.01, max=60.0),
     Param("reconnect_max_s", 5.0, "longest reconnect delay", min=0.01, max=600.0),
 )
@@ -51,7 +55,7 @@ class ServoDriver(Node):
         except ServoMapError as exc:
             raise ParameterError(f"parameter 'servo_map': {exc}") from None
         clock = lambda: self.get_clock().now().nanoseconds * 1e-9  # noqa: E731 - sim time aware
-        self.bus = ServoBus(servos, self.p.port, timeout_s=self.p.read_timeout_s,
+        self.bus = ServoBus(servos, self.p.port, timeout_s=self.p.read_timeout_s, read_attempts=self.p.read_attempts,
                             min_backoff_s=self.p.reconnect_min_s, max_backoff_s=self.p.reconnect_max_s,
                             log=self.get_logger().warning)
         self.player = TrajectoryPlayer()
@@ -64,6 +68,7 @@ class ServoDriver(Node):
         self.create_timer(1.0 / self.p.control_rate_hz, self.on_control)
         self.create_timer(1.0 / self.p.state_rate_hz, self.on_state)
         self.create_timer(1.0, self.on_diagnostics)
+        self._reported_connected: bool | None = None
         self.bus.ensure_connected()
         self.get_logger().info(f"servo_driver on {self.p.port}: {', '.join(servos)}")
 
@@ -88,6 +93,12 @@ class ServoDriver(Node):
             # Disconnected: drop the running trajectory instead of replaying it late.
             self.player.cancel()
             self.get_logger().warning("trajectory dropped: Maestro not connected")
+        self._report_connection_change()
+
+    def _report_connection_change(self) -> None:
+        """Diagnostics at once when the bus was lost or made, not at the next 1 Hz report."""
+        if self.bus.stats.connected != self._reported_connected:
+            self.on_diagnostics()
 
     def on_state(self) -> None:
         """Publish the commanded positions, and the read-back ones when the board answered."""
@@ -102,10 +113,12 @@ class ServoDriver(Node):
             state.header.stamp = stamp
             self.state_pub.publish(state)
             self.state_rate.tick()
+        self._report_connection_change()
 
     def on_diagnostics(self) -> None:
         s = self.bus.stats
         errors = self.bus.poll_errors()
+        self._reported_connected = s.connected
         level = "ok" if s.connected and not errors else ("error" if not s.connected else "warn")
         message = ("connected" if s.connected else f"disconnected: {s.last_error}") + \
                   (f"; board errors: {', '.join(errors)}" if errors else "")
@@ -113,7 +126,8 @@ class ServoDriver(Node):
             status_name(self, "bus"), self.p.port, level, message,
             {"state_rate_hz": f"{self.state_rate.rate():.1f}", "connects": s.connects,
              "serial_errors": s.serial_errors, "timeouts": s.timeouts, "clamped": s.clamped,
-             "targets_sent": s.targets_sent})))
+             "targets_sent": s.targets_sent, "slow_answers": s.slow_answers, "connected": s.connected,
+             "node": self.get_fully_qualified_name()})))
 
     def close(self) -> None:
         self.bus.close()

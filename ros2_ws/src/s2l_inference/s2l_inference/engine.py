@@ -12,6 +12,13 @@ behaves identically live, in replay and under sim time:
   has the readout's training length per stream; it is complete when the sample index of its
   last sample has been reached (a later sample also counts, so a lost last sample does not
   stall it). No wall-clock time is involved anywhere;
+* a window that lies wholly before the first sample this engine received (its trial ended
+  before the node started: a restarted node gets the trials of the last minutes again from
+  trial/events' latched history) is closed without an answer, counted in
+  ``trials_before_start``: the node that ran then answered it, and a second, contradicting
+  answer ("window starts before the oldest buffered sample") would only muddle the record. A
+  window the node's stream reaches into is answered as always; so is a trial ABORTED once the
+  stream runs;
 * a complete window is cut and checked (``windows.cut_window``: buffer, gaps, dropped
   blocks, channels and rate against the readout, invisible markers, saturation) and decoded
   (``Readout.predict_one`` + the model's target scheme, restricted to the candidates).
@@ -95,6 +102,7 @@ class Counters:
     frames_dropped: int = 0
     trials_estimated: int = 0
     trials_failed: int = 0
+    trials_before_start: int = 0     # windows wholly before the first sample: not answered
     last_compute_ms: float = math.nan
 
 
@@ -231,6 +239,10 @@ class InferenceEngine:
         self._finish(trial_id)  # a SHAKE_END arriving after the abort is ignored
         if w is None:
             return []
+        if all(self.rings[s].empty and not self.rings[s].resets for s in w.readout.sensings):
+            # latched history from before this node's stream began: answered by the node then
+            self.counters.trials_before_start += 1
+            return []
         self.counters.trials_failed += 1
         ar = w.readout
         return [WindowResult(trial_id, "aborted" + (f": {detail}" if detail else ""), t,
@@ -251,8 +263,18 @@ class InferenceEngine:
             if self._complete(w):
                 del self.open[w.trial_id]
                 self._finish(w.trial_id)
+                if self._before_first_sample(w):
+                    self.counters.trials_before_start += 1
+                    continue
                 done.append(self.evaluate(w))
         return done
+
+    def _before_first_sample(self, w: OpenWindow) -> bool:
+        """The whole window lies before the first sample of each of its streams (received since
+        start-up, with no restart of the stream in between)."""
+        return all((ring := self.rings[s]).first_index is not None and not ring.resets
+                   and w.starts[i] + w.readout.n_frames[i] <= ring.first_index
+                   for i, s in enumerate(w.readout.sensings))
 
     def _complete(self, w: OpenWindow) -> bool:
         ar = w.readout

@@ -155,6 +155,7 @@ class InferenceNode(Node):
              "gaps": bend.gaps + cam.gaps, "samples_lost": bend.samples_lost + cam.samples_lost,
              "index_jumps": bend.index_jumps + cam.index_jumps,
              "trials_estimated": c.trials_estimated, "trials_without_estimate": c.trials_failed,
+             "trials_before_start": c.trials_before_start,
              "last_compute_ms": f"{c.last_compute_ms:.3f}", "open_windows": len(e.open),
              "model_id": e.active.model_id if e.active else "",
              **_latency_stats(self.latencies_ms)})))

@@ -15,7 +15,10 @@ equal).
 
 The runner prefixes every output line with the node's name (or writes it to a log file per
 node), forwards SIGINT/SIGTERM to the nodes, and stops the whole graph when a `required` node
-exits.
+exits. As a supervisor it can also stop, kill and (re)start one node of the graph
+(`stop_node`, `kill`, `start_node`, `restart`), optionally under resource limits (e.g. a
+recorder with RLIMIT_FSIZE: a disk that fills up); a node stopped that way does not count as
+failed until it is started again.
 
     s2l-graph config/sim_graph.yaml payload_position:=+3 rate_factor:=2.0
     s2l-graph sim_graph --show-args
@@ -25,6 +28,7 @@ from __future__ import annotations
 import os
 import pathlib
 import re
+import resource
 import signal
 import subprocess
 import sys
@@ -267,6 +271,8 @@ class GraphRunner:
         self._threads: list[threading.Thread] = []
         self._logs: dict[str, Any] = {}
         self._lock = threading.Lock()
+        self.down: set[str] = set()        # stopped on purpose (stop_node / kill): not a failure
+        self.starts: dict[str, int] = {}   # times each node was started
 
     @classmethod
     def for_graph(cls, graph: Graph, extra_nodes: list[NodeSpec] | None = None, **kwargs) -> GraphRunner:
@@ -292,21 +298,90 @@ class GraphRunner:
 
     def start(self) -> None:
         for spec in self.nodes:
-            cmd = self.command(spec)
-            if self.output == "screen":
-                stdout = subprocess.PIPE
-            else:
-                pathlib.Path(self.output).mkdir(parents=True, exist_ok=True)
-                stdout = self._logs[spec.name] = open(pathlib.Path(self.output) / f"{spec.name}.log", "w")
-            # own process group: a Ctrl-C in the terminal reaches the runner, which stops the
-            # nodes in order, instead of every node at once
-            proc = subprocess.Popen(cmd, env=self.env, stdout=stdout, stderr=subprocess.STDOUT,
-                                    text=True, bufsize=1, start_new_session=True)
-            self.procs[spec.name] = proc
-            if self.output == "screen":
-                t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
-                t.start()
-                self._threads.append(t)
+            self.start_node(spec.name)
+
+    def _spec(self, name: str) -> NodeSpec:
+        for spec in self.nodes:
+            if spec.name == name:
+                return spec
+        raise GraphError(f"no node '{name}' in the graph (nodes: {', '.join(s.name for s in self.nodes)})")
+
+    def start_node(self, name: str, limits: dict | None = None) -> subprocess.Popen:
+        """Start one node of the graph: at ``start()``, or again after ``stop_node``/``kill``.
+
+        Args:
+            name: the node's name in the graph.
+            limits: resource limits of its process, by ``resource`` name or constant, e.g.
+                ``{"RLIMIT_FSIZE": 2_000_000}`` (the soft limit, at most the hard one, which
+                is kept). None: the runner's own limits.
+
+        Returns:
+            The process. A restarted node's log continues the same ``<node>.log``.
+
+        Raises:
+            GraphError: no such node, it is still running, or an unknown limit.
+        """
+        spec = self._spec(name)
+        old = self.procs.get(name)
+        if old is not None and old.poll() is None:
+            raise GraphError(f"node '{name}' is running (pid {old.pid}): stop_node() it first")
+        cmd = self.command(spec)
+        n = self.starts.get(name, 0) + 1
+        if self.output == "screen":
+            stdout = subprocess.PIPE
+        else:
+            pathlib.Path(self.output).mkdir(parents=True, exist_ok=True)
+            if name in self._logs:
+                self._logs[name].close()
+            stdout = self._logs[name] = open(pathlib.Path(self.output) / f"{name}.log", "w" if n == 1 else "a")
+            if n > 1:
+                stdout.write(f"--- s2l-graph: start {n} of {name}"
+                             f"{' with ' + str(limits) if limits else ''} ---\n")
+                stdout.flush()
+        # own process group: a Ctrl-C in the terminal reaches the runner, which stops the
+        # nodes in order, instead of every node at once
+        proc = subprocess.Popen(cmd, env=self.env, stdout=stdout, stderr=subprocess.STDOUT,
+                                text=True, bufsize=1, start_new_session=True,
+                                preexec_fn=_set_limits(limits) if limits else None)
+        self.procs[name] = proc
+        self.starts[name] = n
+        self.down.discard(name)
+        if self.output == "screen":
+            t = threading.Thread(target=self._pump, args=(name, proc), daemon=True)
+            t.start()
+            self._threads.append(t)
+        return proc
+
+    def stop_node(self, name: str, sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:
+        """Stop one node with ``sig`` (SIGKILL after ``timeout`` s) and wait for it; until
+        ``start_node`` it is not a failed node for ``poll()``, whether it is required or not.
+
+        Returns:
+            Its exit status (None if it was never started).
+        """
+        self._spec(name)
+        proc = self.procs.get(name)
+        self.down.add(name)
+        if proc is None:
+            return None
+        if proc.poll() is None:
+            proc.send_signal(sig)
+            try:
+                proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        return proc.returncode
+
+    def kill(self, name: str) -> int | None:
+        """SIGKILL one node (a crash) and wait for it; see ``stop_node``."""
+        return self.stop_node(name, signal.SIGKILL)
+
+    def restart(self, name: str, sig: int = signal.SIGKILL, limits: dict | None = None) -> subprocess.Popen:
+        """Stop one node with ``sig`` (default: kill it, as a crash) and start it again, as a
+        supervisor does; ``limits`` as for ``start_node``."""
+        self.stop_node(name, sig)
+        return self.start_node(name, limits)
 
     def _pump(self, name: str, proc: subprocess.Popen) -> None:
         for line in proc.stdout:
@@ -318,7 +393,7 @@ class GraphRunner:
         """The name of a required node that has exited (the graph must stop), else None."""
         for spec in self.nodes:
             proc = self.procs.get(spec.name)
-            if spec.required and proc is not None and proc.poll() is not None:
+            if spec.required and proc is not None and spec.name not in self.down and proc.poll() is not None:
                 self.failed = f"required node '{spec.name}' exited with status {proc.returncode}"
                 return self.failed
         return None
@@ -351,6 +426,23 @@ class GraphRunner:
             return ""
         path = pathlib.Path(self.output) / f"{name}.log"
         return "\n".join(path.read_text(errors="replace").splitlines()[-lines:]) if path.exists() else ""
+
+
+def _set_limits(limits: dict):
+    """A preexec_fn that sets the resource limits in the child (before exec)."""
+    pairs = []
+    for key, value in limits.items():
+        res = getattr(resource, key, None) if isinstance(key, str) else key
+        if not isinstance(res, int) or (isinstance(key, str) and not key.startswith("RLIMIT_")):
+            raise GraphError(f"unknown resource limit {key!r} (e.g. RLIMIT_FSIZE)")
+        _soft, hard = resource.getrlimit(res)
+        soft = int(value) if hard == resource.RLIM_INFINITY else min(int(value), hard)
+        pairs.append((res, (soft, hard)))
+
+    def preexec() -> None:   # only the setrlimit calls: nothing that takes a lock
+        for res, soft_hard in pairs:
+            resource.setrlimit(res, soft_hard)
+    return preexec
 
 
 def main(argv=None) -> int:

@@ -2,13 +2,18 @@
 
     STANDBY -> APPROACH -> GRASP -> LIFT -> SHAKE -> RINGDOWN -> INFER -> RELEASE
             -> REPOSITION (bend toward the inferred COM) -> REGRASP -> LIFT -> DONE
-    any state --(timeout, error, cancel)--> ABORT (safe hold: shake to neutral, others hold)
+    any state --(timeout, error, cancel, servo bus lost)--> ABORT (safe hold: shake to neutral, others hold)
 
 `collect` runs STANDBY..RINGDOWN -> RELEASE `count` times (labelled training trials).
 
 The class never sleeps and never reads a clock: the node calls `tick(now)` (node clock, so sim
 time and replay work) and feeds `on_estimate()` / `on_tilt()`; every call returns the actions
 the node must carry out (send a motion, publish a TrialEvent, report a state, finish).
+
+The servo bus is watched through ``on_servo_bus()`` (servo_driver's connection and its count of
+connects): a goal's motions are only played if the bus stays connected from the goal's start,
+so a trial during which the Maestro was lost (a trajectory servo_driver dropped) is ABORTED,
+never completed as if the arm had moved. Without any report (no servo_driver) nothing is watched.
 """
 from __future__ import annotations
 
@@ -66,6 +71,14 @@ class Estimate:
 
 
 @dataclass
+class ServoBus:
+    """What the sequencer needs from servo_driver's bus diagnostics."""
+    connected: bool
+    connects: int          # times the driver (re)connected since it started
+    detail: str = ""
+
+
+@dataclass
 class Outcome:
     label: str = ""
     offset: float = math.nan
@@ -94,6 +107,8 @@ class Sequencer:
         self._tilt = math.nan
         self._trial_queue: list[str] = []
         self.busy = False
+        self.bus: ServoBus | None = None        # the latest servo bus report (None: never seen)
+        self._bus_connects: int | None = None   # its connect count when the goal started
 
     # --- starting ----------------------------------------------------------------------
     def start_regrasp(self, now: float, trial_id: str) -> list:
@@ -116,6 +131,7 @@ class Sequencer:
                 raise ValueError(f"timeout of {state} ({self.p.timeouts[state]} s) is shorter than its motion "
                                  f"({need:.2f} s)")
         self.busy = True
+        self._bus_connects = self.bus.connects if self.bus is not None else None
         self.outcome = Outcome(trial_ids=list(trial_ids))
         self._trial_queue = list(trial_ids)
         self._plan, self._step = plan, -1
@@ -130,6 +146,22 @@ class Sequencer:
     def on_tilt(self, tilt_deg: float) -> None:
         self._tilt = tilt_deg
 
+    def on_servo_bus(self, bus: ServoBus) -> None:
+        """servo_driver's latest bus report; a lost bus ABORTs the running goal at the next tick."""
+        self.bus = bus
+
+    def bus_problem(self) -> str | None:
+        """Why the servo bus cannot be trusted for the running goal (None: fine or not watched)."""
+        bus = self.bus
+        if bus is None:
+            return None
+        if not bus.connected:
+            return f"servo bus lost: {bus.detail or 'servo_driver not connected to the Maestro'}"
+        if self._bus_connects is not None and bus.connects != self._bus_connects:
+            return (f"servo bus lost and reconnected during the goal ({bus.connects - self._bus_connects} "
+                    "reconnect(s)): the arm did not follow every motion")
+        return None
+
     def cancel(self, now: float, reason: str = "cancelled") -> list:
         return self._abort(now, reason) if self.busy else []
 
@@ -137,6 +169,9 @@ class Sequencer:
     def tick(self, now: float) -> list:
         if not self.busy:
             return []
+        problem = self.bus_problem()
+        if problem:
+            return self._abort(now, problem)
         if now - self._entered > self.p.timeouts.get(self.state, math.inf):
             return self._abort(now, f"timeout in {self.state} after {self.p.timeouts[self.state]:g} s")
         if self.state == "INFER":

@@ -5,8 +5,11 @@ Action servers `regrasp` (s2l_msgs/action/Regrasp: the paper's Task III) and `co
 (std_srvs/Trigger). Publishes task/state, trial/events, servo/command and task/goals (a
 GoalEvent when a goal is accepted, rejected or finished, with its goal and result, so that a
 recording holds them); listens to com/estimate and, in simulation, sim/truth for the bar's tilt.
-Names are relative (/s2l/... in the default namespace). The machine is ticked on the node clock,
-so it runs on sim time under use_sim_time.
+It watches servo_driver's bus on /diagnostics (`<servo_driver>: bus`, its "connected" and
+"connects" values): a goal waits up to `servo_wait_s` for a disconnected bus, and the bus lost
+or reconnected during a goal ABORTs it ("servo bus lost: ..."), so that no trial whose motions
+the Maestro did not get is completed. Names are relative (/s2l/... in the default namespace).
+The machine is ticked on the node clock, so it runs on sim time under use_sim_time.
 
     ros2 run s2l_tasks sequencer_node --ros-args -p primitives:=my_primitives.yaml
 """
@@ -17,6 +20,7 @@ import time
 
 from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration as DurationMsg
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.node import Node
 from rclpy.task import Future
@@ -27,12 +31,12 @@ from s2l_common.contract import NS_PER_S, TRIAL_EVENT_KINDS, set_stamp
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.plain import flow_yaml, message_plain
-from s2l_common.topics import qos_profile
+from s2l_common.topics import DIAGNOSTICS, qos_profile
 from s2l_msgs.action import CollectTrials, Regrasp
 from s2l_msgs.msg import ComEstimate, GoalEvent, SimTruth, TaskState, TrialEvent
 
 from .primitives import PrimitivesError, load_primitives
-from .sequencer import Estimate, Finished, PublishEvent, SendMotion, Sequencer, StateChange
+from .sequencer import Estimate, Finished, Outcome, PublishEvent, SendMotion, Sequencer, ServoBus, StateChange
 
 PARAMS = ParamSchema(
     Param("primitives", "", "motion primitives YAML (empty: the package's config/primitives.yaml)",
@@ -41,6 +45,10 @@ PARAMS = ParamSchema(
           read_only=True),
     Param("state_rate_hz", 1.0, "rate of task/state while a state lasts", min=0.1, max=100.0,
           read_only=True),
+    Param("servo_driver", "servo_driver", "name of the servo_driver node (in this namespace) whose "
+          "'<name>: bus' diagnostics are watched; empty = the servo bus is not watched", read_only=True),
+    Param("servo_wait_s", 10.0, "how long a goal waits for a disconnected servo bus before it is "
+          "aborted [s]", min=0.0, max=600.0, read_only=True),
 )
 
 def _to_time_msg(t: float):
@@ -65,6 +73,12 @@ class SequencerNode(Node):
         self.goal_pub = self.create_publisher(GoalEvent, "task/goals", qos_profile("task/goals"))
         self.create_subscription(ComEstimate, "com/estimate", self.on_estimate, qos_profile("com/estimate"))
         self.create_subscription(SimTruth, "sim/truth", self.on_truth, qos_profile("sim/truth"))
+        self._servo_fqn = (f"{self.get_namespace().rstrip('/')}/{self.p.servo_driver}"
+                           if self.p.servo_driver else "")
+        self._bus_wait: tuple[Future, float] | None = None   # a goal waiting for the servo bus
+        if self._servo_fqn:
+            self.create_subscription(DiagnosticArray, DIAGNOSTICS.name, self.on_diagnostics,
+                                     qos_profile(DIAGNOSTICS.name))
         self.create_service(Trigger, "sequencer/abort", self.on_abort)
         self._goal = None            # the running goal handle
         self._done: Future | None = None
@@ -100,6 +114,17 @@ class SequencerNode(Node):
 
     def on_truth(self, msg: SimTruth) -> None:
         self.seq.on_tilt(msg.tilt_deg)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """servo_driver's bus status -> the machine (its own servo_driver: by fully qualified name)."""
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if values.get("node") != self._servo_fqn or "connects" not in values:
+                continue
+            bus = ServoBus(values.get("connected") == "True", int(values["connects"]), status.message)
+            if self.seq.bus is None or (bus.connected, bus.connects) != (self.seq.bus.connected, self.seq.bus.connects):
+                self.get_logger().info(f"servo bus: {status.message} ({bus.connects} connect(s))")
+            self.seq.on_servo_bus(bus)
 
     def on_goal(self, action_type, goal) -> GoalResponse:
         if self.seq.busy:
@@ -166,6 +191,17 @@ class SequencerNode(Node):
         if not self._clock_ready.done():
             self.get_logger().info("goal waits for the clock (/clock under use_sim_time)")
             await self._clock_ready
+        bus = self.seq.bus
+        if bus is not None and not bus.connected:
+            self.get_logger().warning(f"goal waits up to {self.p.servo_wait_s:g} s for the servo bus ({bus.detail})")
+            self._bus_wait = (Future(), self.now() + self.p.servo_wait_s)
+            if not await self._bus_wait[0]:
+                goal_handle.abort()
+                self._goal = None
+                message = f"servo bus not connected after {self.p.servo_wait_s:g} s: {self.seq.bus.detail}"
+                self.seq.outcome = Outcome(message=message)
+                self.get_logger().error(f"goal aborted: {message}")
+                return False, message
         try:
             self.carry_out(start(self.now()))
         except (RuntimeError, ValueError) as exc:
@@ -186,6 +222,12 @@ class SequencerNode(Node):
             if self.now() <= 0.0:
                 return
             self._clock_ready.set_result(True)
+        if self._bus_wait is not None:
+            waiting, deadline = self._bus_wait
+            if self.seq.bus.connected or self.now() > deadline:
+                self._bus_wait = None
+                waiting.set_result(self.seq.bus.connected)
+            return
         if self._goal is not None and self._goal.is_cancel_requested and self.seq.busy:
             self.carry_out(self.seq.cancel(self.now(), "goal cancelled"))
             return

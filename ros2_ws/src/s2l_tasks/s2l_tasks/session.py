@@ -38,6 +38,7 @@ class LiveSession:
         self.estimates: list = []
         self.exit_codes: dict = {}
         self._node = None
+        self._watchers: list[Callable[[], None]] = []
 
     # --- lifecycle ----------------------------------------------------------------------
     def __enter__(self) -> LiveSession:
@@ -69,12 +70,29 @@ class LiveSession:
         self.exit_codes = self.runner.stop()
 
     def kill(self, name: str) -> None:
-        """SIGKILL one node (crash-safety tests)."""
+        """SIGKILL one node (a crash) and wait for it; it is not a failure of the graph until it is
+        started again (``restart``, ``runner.start_node``)."""
+        self.runner.kill(name)
+
+    def restart(self, name: str, limits: dict | None = None, sig: int | None = None):
+        """Kill one node (or stop it with ``sig``) and start it again, as a supervisor does;
+        ``limits``: resource limits of the new process (``GraphRunner.start_node``)."""
         import signal
 
-        self.runner.procs[name].send_signal(signal.SIGKILL)
+        return self.runner.restart(name, signal.SIGKILL if sig is None else sig, limits)
 
     # --- waiting ------------------------------------------------------------------------
+    def watch(self, fn: Callable[[], None]) -> None:
+        """Call ``fn()`` between spins whenever the session waits (``spin_until``, a goal): e.g.
+        a fault campaign injecting faults at sim times, or a supervisor restarting a node."""
+        self._watchers.append(fn)
+
+    @property
+    def node(self):
+        """The session's own rclpy node (in the graph's namespace, on sim time): for extra
+        subscriptions and service clients; it is spun whenever the session waits."""
+        return self._node
+
     def spin_until(self, predicate: Callable[[], bool], timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -85,7 +103,10 @@ class LiveSession:
         return predicate()
 
     def _check_graph(self) -> None:
-        """Raise SessionError (with the node's log tail) when a required node has exited."""
+        """Run the watchers; raise SessionError (with the node's log tail) when a required node has
+        exited."""
+        for fn in list(self._watchers):
+            fn()
         failed = self.runner.poll()
         if failed:
             name = failed.split("'")[1]
