@@ -2,7 +2,6 @@
 readout's state export / import that the file stores."""
 
 import datetime as dt
-import hashlib
 import io
 import json
 import os
@@ -13,6 +12,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from model_checksums import array_digest, members, model_digest
 from s2l_inference.core import (
     MODEL_FORMAT_VERSION,
     ModelCompatibilityError,
@@ -35,33 +35,18 @@ def fitted(synth):
     return Readout("summary").fit_labels(win, None, "cross"), win
 
 
-def _array_digest(a):
-    """The format's array checksum: SHA-256 over dtype, shape and bytes (docs/readout.md)."""
-    h = hashlib.sha256(f"{a.dtype.str}|{a.shape}|".encode())
-    h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
-
-
-def _model_digest(meta):
-    """The format's model checksum: SHA-256 of the canonical JSON of every other field."""
-    doc = {k: v for k, v in meta.items() if k != "model_sha256"}
-    return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
 def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
     """Copy a model file, optionally editing metadata/arrays; unless keep_digests, re-sign it
     (the array checksums and, in a format 2 file, the model checksum) as a writer would."""
-    with np.load(src, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    meta = json.loads(arrays.pop("metadata").tobytes())
+    arrays, meta = members(src)
     if edit_arrays:
         edit_arrays(arrays)
     if not keep_digests:
-        meta["arrays_sha256"] = {k: _array_digest(v) for k, v in arrays.items()}
+        meta["arrays_sha256"] = {k: array_digest(v) for k, v in arrays.items()}
     if edit_meta:
         edit_meta(meta)
     if not keep_digests and meta.get("format_version") == 2:
-        meta["model_sha256"] = _model_digest(meta)
+        meta["model_sha256"] = model_digest(meta)
     arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(dst, "wb") as fh:
         np.savez(fh, **arrays)
@@ -266,13 +251,13 @@ def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
     what the file holds, and saving that state again gives the same arrays and metadata, in
     the current format with its model checksum."""
     arrays, meta = read_model_file(FIXTURES / name)
-    assert meta["format_version"] == 1 and meta["model_sha256"] == _model_digest(meta)
+    assert meta["format_version"] == 1 and meta["model_sha256"] == model_digest(meta)
     ro = Readout.load(FIXTURES / name)
     state = ro.state()
     _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta[k] for k in state["metadata"]}})
     again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
     assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 2
-    assert again_meta["model_sha256"] == _model_digest(again_meta) != meta["model_sha256"]
+    assert again_meta["model_sha256"] == model_digest(again_meta) != meta["model_sha256"]
     same = {"saved_by_library_version": __version__, "format_version": MODEL_FORMAT_VERSION,
             "model_sha256": again_meta["model_sha256"]}
     _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
@@ -314,7 +299,7 @@ def test_model_checksum_recipe_and_a_re_signed_edit(tmp_path, fitted):
     ro, _ = fitted
     p = ro.save(tmp_path / "m.npz")
     _, meta = read_model_file(p)
-    assert meta["model_sha256"] == _model_digest(meta) and len(meta["model_sha256"]) == 64
+    assert meta["model_sha256"] == model_digest(meta) and len(meta["model_sha256"]) == 64
     q = _rewrite(p, tmp_path / "later.npz", edit_meta=lambda m: m["window"].update(delay_s=0.1))
     back = Readout.load(q)
     assert back.window.delay_s == 0.1 and back.metadata["model_sha256"] != meta["model_sha256"]
@@ -325,7 +310,7 @@ def test_version_1_file_is_read_with_its_rule_and_gets_a_model_checksum(tmp_path
     checksum computed on reading differs for an edited file (the model id follows it)."""
     src = FIXTURES / "live_readout.npz"
     _, meta = read_model_file(src)
-    assert meta["format_version"] == 1 and meta["model_sha256"] == _model_digest(meta)
+    assert meta["format_version"] == 1 and meta["model_sha256"] == model_digest(meta)
     q = _rewrite(src, tmp_path / "v1-delay.npz", edit_meta=lambda m: m["window"].update(delay_s=0.25))
     edited = Readout.load(q)
     assert edited.window.delay_s == 0.25 and edited.metadata["model_sha256"] != meta["model_sha256"]

@@ -9,7 +9,6 @@ id in the inference node), and it predicts finite outputs or refuses the trial w
 """
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
+from model_checksums import array_digest, members, model_digest
 from mutations import byte_edits, damage, edited_document, examples, numbers, one_line
 from s2l_inference.core import ModelFileError, Readout, S2LError, Trial, window_trials
 
@@ -49,7 +49,7 @@ def saved(tmp_path_factory):
     win = _trials()
     ro = Readout("summary").fit_labels(win, None, "cross")
     path = ro.save(tmp_path_factory.mktemp("model") / "m.npz")
-    arrays, meta = _members(path)
+    arrays, meta = members(path)
     return Saved((path, path.read_bytes(), arrays, meta, win))
 
 
@@ -59,30 +59,13 @@ def scratch(tmp_path_factory):
     return tmp_path_factory.mktemp("edited") / "m.npz"
 
 
-def _members(path):
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    return arrays, json.loads(arrays.pop("metadata").tobytes())
-
-
-def _array_digest(a):
-    h = hashlib.sha256(f"{a.dtype.str}|{a.shape}|".encode())
-    h.update(np.ascontiguousarray(a).tobytes())
-    return h.hexdigest()
-
-
-def _model_digest(meta):
-    doc = {k: v for k, v in meta.items() if k != "model_sha256"}
-    return hashlib.sha256(json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
-
-
 def _write(dst, arrays, meta, *, sign_arrays: bool, sign_model: bool):
     """A model file as a writer would leave it: the checksums signed again, or not."""
     meta = json.loads(json.dumps(meta))
     if sign_arrays and isinstance(meta, dict):
-        meta["arrays_sha256"] = {k: _array_digest(v) for k, v in arrays.items()}
+        meta["arrays_sha256"] = {k: array_digest(v) for k, v in arrays.items()}
     if sign_model and isinstance(meta, dict):
-        meta["model_sha256"] = _model_digest(meta)
+        meta["model_sha256"] = model_digest(meta)
     blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(dst, "wb") as fh:
         np.savez(fh, **arrays, metadata=blob)
@@ -175,7 +158,7 @@ def test_arrays_replaced_and_signed_again_are_refused_or_predict_finite(saved, s
 @given(data=st.data())
 def test_edited_format_1_file_gets_another_model_checksum(scratch, data):
     """Format 1 files carry no model checksum: an edited one that loads must get another."""
-    arrays, meta = _members(FIXTURES / "live_readout.npz")
+    arrays, meta = members(FIXTURES / "live_readout.npz")
     original = Readout.load(FIXTURES / "live_readout.npz").metadata["model_sha256"]
     edited = data.draw(edited_document(meta))
     written = _write(scratch, arrays, edited, sign_arrays=False, sign_model=False)

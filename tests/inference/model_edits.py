@@ -1,10 +1,11 @@
 """Model files edited after saving, as a hand edit or a damaged writer would leave them."""
 from __future__ import annotations
 
-import hashlib
 import json
 
 import numpy as np
+
+from model_checksums import members, model_digest
 
 
 def edited_copy(src, dst, edit, resign: bool):
@@ -13,14 +14,10 @@ def edited_copy(src, dst, edit, resign: bool):
     ``resign`` also recomputes the model checksum (docs/readout.md's recipe), as the writer of a
     deliberately different model would; without it the copy is a tampered file.
     """
-    with np.load(src, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    meta = json.loads(arrays.pop("metadata").tobytes())
+    arrays, meta = members(src)
     edit(meta)
     if resign:
-        doc = {k: v for k, v in meta.items() if k != "model_sha256"}
-        canonical = json.dumps(doc, sort_keys=True, separators=(",", ":")).encode()
-        meta["model_sha256"] = hashlib.sha256(canonical).hexdigest()
+        meta["model_sha256"] = model_digest(meta)
     arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     dst.parent.mkdir(parents=True, exist_ok=True)
     with open(dst, "wb") as fh:
