@@ -32,9 +32,10 @@ from s2l_drivers.sim.stepper import RigSim
 BATCH_TARGET = 100   #: trials/s on this project's 2-core reference machine
 
 
-def bench_batch(n: int, threads: int | None) -> tuple[float, float]:
-    """(trials/s wall clock, CPU seconds per trial over all threads)."""
-    p = SimParams.default("bending")
+def bench_batch(n: int, threads: int | None, p: SimParams | None = None) -> tuple[float, float]:
+    """(trials/s wall clock, CPU seconds per trial over all threads) of rig ``p`` (default: the
+    calibrated bending rig)."""
+    p = p or SimParams.default("bending")
     specs = [TrialSpec.make("cross", 40, CROSS_LABELS[i % 4]) for i in range(n)]
     with BatchSimulator(p, "cross", nthread=threads) as sim:
         sim.simulate(specs[:8], seed=0)  # warm-up (thread pool, caches)
@@ -82,10 +83,20 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--stepper-seconds", type=float, default=10.0)
     ap.add_argument("--frames", type=int, default=120)
+    ap.add_argument("--set", nargs="+", default=[], metavar="NAME=VALUE", dest="settings",
+                    help="batch benchmark of the rig with these parameters changed, e.g. "
+                         "timing.physics_dt=0.003 arm.torsion_damping=0.0005 (as s2l-sim calibrate --set)")
     a = ap.parse_args(argv)
+    from s2l_tasks.paper.calibrate import parse_settings, with_settings
+    try:
+        rig = with_settings(parse_settings(a.settings))[0] if a.settings else None
+    except ValueError as exc:
+        ap.error(f"--set: {exc}")
+    if a.settings:
+        print("rig: calibrated defaults with " + " ".join(a.settings))
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     ok = True
-    tps, cpu = bench_batch(a.trials, a.threads)
+    tps, cpu = bench_batch(a.trials, a.threads, rig)
     r = tps >= BATCH_TARGET
     ok &= r
     print(f"batch (rollout, gauges + markers, 3.3 s trials): {tps:7.1f} trials/s   target >= {BATCH_TARGET}  "

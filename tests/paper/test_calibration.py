@@ -186,3 +186,46 @@ def test_a_record_from_another_rig_is_not_replayed(monkeypatch, tmp_path):
     assert len(calls) > n
     assert "measured on another rig" in log.read_text()
     assert len(rec.read_text().splitlines()) > len(rows)      # the old rows are kept
+
+
+def test_settings_are_checked_and_an_arm_change_retunes_the_tilt():
+    with pytest.raises(ValueError, match="not NAME=VALUE"):
+        calibrate.parse_settings(["arm.no_such_thing=1"])
+    with pytest.raises(ValueError, match="not a number"):
+        calibrate.parse_settings(["arm.tendon_slack=wide"])
+    assert calibrate.parse_settings(["arm.tendon_slack=0.02"]) == {"arm.tendon_slack": 0.02}
+    pb, pc = calibrate.with_settings({"arm.grasp_drop": 0.0})
+    assert pb.arm.grasp_drop == pc.arm.grasp_drop == 0.0
+    assert pb.arm.grasp_pitch_stiffness != SimParams.default("bending").arm.grasp_pitch_stiffness
+    assert calibrate.static_tilts(pb) == pytest.approx((43.15, 21.51), abs=0.3)
+    # variability cannot move the static tilt: nothing is re-tuned
+    pv, _ = calibrate.with_settings({"variability.gauge_offset_v": 0.0})
+    assert pv.arm.grasp_pitch_stiffness == SimParams.default("bending").arm.grasp_pitch_stiffness
+    with pytest.raises(SimParamError, match="tendon_slack"):
+        calibrate.with_settings({"arm.tendon_slack": -1.0})
+
+
+def test_ablation_switches_off_one_source_at_a_time(monkeypatch):
+    """Each variant gets exactly its own source(s) at 0 and every other value as calibrated (the
+    metrics are replaced by a record of the parameters they were measured on)."""
+    seen = []
+    base = SimParams.default("bending").variability
+
+    def fake_bar(sim, seed_set):
+        seen.append(sim.params.variability)
+        return {k: 0.0 for k in ("t2_pm2_summary", "t2_pm2_raw", "t2_pm3_summary", "t2_pm3_raw",
+                                 "t2_interp_summary", "t3_heavy", "t3_exact", "t3_ybar", "f6a_exact",
+                                 "f6a_sigma")} | {"f6b_acc": [0.0] * len(calibrate.FIG6B_WINDOWS)}
+
+    monkeypatch.setattr(calibrate, "bar_metrics", fake_bar)
+    monkeypatch.setattr(calibrate, "task1_metrics", lambda sims, s, masses: {"t1_bending_20": 0.5, "t1_camera_20": 0.5})
+    import io
+    out = io.StringIO()
+    rows = calibrate.ablation_table([1], file=out)
+    assert [r["variant"] for r in rows] == ["calibrated defaults", *calibrate.ABLATIONS]
+    assert seen[0] == base
+    for v, (name, params) in zip(seen[1:], calibrate.ABLATIONS.items()):
+        names = {p.split(".")[1] for p in params}
+        for f in type(base).__dataclass_fields__:
+            assert getattr(v, f) == (0.0 if f in names else getattr(base, f)), (name, f)
+    assert out.getvalue().count("\n") == 2 + len(rows)

@@ -158,12 +158,16 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
     g = [t.window_gauges().astype(float)[:, ch] for t in tr]
     bias = [x.mean(0) - g[0].mean(0) for x in g]
     drift = [x[-1000:].mean(0) - x[:1000].mean(0) for x in g]
+    # the empty bar's late - early difference is the ringdown's own residual (the ~1 Hz swing
+    # does not average out over 1 s); the creep adds to it, toward the bias, in proportion to it
+    creep = [d - drift[0] for d in drift]
     for k in (1, 2):
         c = np.argmax(np.abs(bias[k]))  # strongest creeping channel
-        assert drift[k][c] * bias[k][c] > 0, (k, drift[k][c], bias[k][c])
-        assert 0.02 < abs(drift[k][c] / bias[k][c]) < 0.5
-    # the empty bar: only the ringdown's own early/late residual, no creep
-    assert np.max(np.abs(drift[0])) < 0.3 * np.max(np.abs(drift[1]))
+        assert creep[k][c] * bias[k][c] > 0, (k, creep[k][c], bias[k][c])
+        assert 0.02 < abs(creep[k][c] / bias[k][c]) < 0.5
+    # mirror payloads creep by mirror amounts
+    c = np.argmax(np.abs(bias[1]))
+    assert creep[1][c] == pytest.approx(-creep[2][c], rel=0.2)
     # no creep hinges at creep_fraction = 0 (the elastic rig of earlier versions)
     p0 = bend_params.copy()
     p0.arm.creep_fraction = 0.0
@@ -277,3 +281,40 @@ def test_samples_between_physics_steps_follow_the_1_ms_physics(bend_params):
     assert np.sqrt(np.mean((g2 - g1) ** 2)) < 0.05 * g1.std(0).mean()
     assert np.nanmax(np.abs(m2 - m1)) < 0.5    # px
     assert tilt2 == pytest.approx(tilt1, abs=0.05)
+
+
+@pytest.mark.parametrize("container, mass_g, label", [("bar", 60, "+4"), ("bar", 60, "-4"),
+                                                      ("cross", 100, "coor1"), ("cross", 100, "coor3")])
+def test_the_side_tendons_stay_slack_while_the_arm_holds_and_rings(bend_params, container, mass_g, label):
+    """With the side servos at 0 neither Kevlar tendon may go taut: grasp, lift, shake and the
+    whole ringdown of the largest moments the tasks use. A taut tendon is a hard stop that clamps
+    the arm's bending (at 4 mm of slack it did from o = +3 on the bar, and flattened the response)."""
+    from s2l_drivers.sim.stepper import RigSim
+    sim = RigSim(bend_params, container, seed=0, noise=False)
+    sim.set_object(mass_g, label)
+    slack_end = sim.rig.tendon_rest[:2] + bend_params.arm.tendon_slack   # taut beyond this length
+    longest = np.full(2, -np.inf)
+    sim.set_targets(gripper=sim.gripper_closed)
+    for _ in range(150):                       # grasp + lift + 1.5 s of swing and creep
+        sim.step(10)
+        longest = np.maximum(longest, sim.d.ten_length[:2])
+    sim.start_impulse()
+    for _ in range(320):                       # the shake and the 3 s ringdown
+        sim.step(10)
+        longest = np.maximum(longest, sim.d.ten_length[:2])
+    sim.close()
+    assert np.all(longest < slack_end - 1e-3), (longest - slack_end)
+
+
+def test_the_bias_grows_with_the_offset_out_to_the_last_cell(bend_params):
+    """Task III extrapolates from o = +-3 to +4: the arm's window-mean response must still grow
+    from +3 to +4 (the cos(tilt) lever makes it sublinear, but no hard stop may flatten it): the
+    last cell's step is at least half the mean step of the cells before it."""
+    labels = ["0", "+1", "+2", "+3", "+4"]
+    with BatchSimulator(bend_params, "bar", nthread=1) as sim:
+        trials = sim.simulate([TrialSpec.make("bar", 60, lab) for lab in labels], seed=1, nominal=True,
+                              sensors=("gauges",))
+    means = np.array([t.window_gauges().astype(float).mean(axis=0) for t in trials])
+    dist = np.linalg.norm(means - means[0], axis=1)
+    assert np.all(np.diff(dist) > 0), dist
+    assert dist[4] - dist[3] > 0.5 * dist[3] / 3, dist

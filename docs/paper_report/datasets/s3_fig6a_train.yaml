@@ -158,7 +158,7 @@ params:
     torsion_stiffness: 1.6
     bend_damping: 0.00015
     torsion_damping: 0.00015
-    drag_rate: 0.12079
+    drag_rate: 0.114297
     mount_length: 0.025
     mount_mass: 0.02
     shake_axis_deg: 60.0
@@ -166,7 +166,7 @@ params:
     gripper_mass: 0.045
     jaw_mass: 0.006
     jaw_travel: 0.018
-    grasp_pitch_stiffness: 0.0420367
+    grasp_pitch_stiffness: 0.0432197
     grasp_roll_stiffness: 0.08
     grasp_damping: 0.0003
     grasp_drop: 0.012
@@ -175,16 +175,16 @@ params:
     shake_armature: 0.0027
     shake_speed: 6.2
     bend_speed: 6.2
-    bend_horn_radius: 0.018
+    bend_horn_radius: 0.025
     tendon_kp: 400.0
     tendon_force: 15.0
     tendon_anchor_x: 0.09
-    tendon_slack: 0.004
+    tendon_slack: 0.015
     gripper_speed: 10.5
     gripper_closed_angle: 1.2
     jaw_kp: 60.0
-    creep_fraction: 4.17705
-    creep_tau_s: 3.76014
+    creep_fraction: 4.3568
+    creep_tau_s: 3.92412
     creep_modules: 2
     creep_armature: 0.008
   container:
@@ -192,7 +192,7 @@ params:
     cross_arm_length: 0.07
     cross_outer_radius: 0.06
     cross_near_radius: 0.03
-    bar_mass: 0.0133007
+    bar_mass: 0.0124865
     bar_cells: 9
     bar_cell_pitch: 0.02
     payload_radius: 0.008
@@ -244,27 +244,27 @@ params:
   variability:
     build_stiffness_spread: 0.06
     build_grasp_spread: 0.05
-    impulse_amplitude_rel: 0.03
+    impulse_amplitude_rel: 0.0580251
     impulse_latency_max_s: 0.02
     impulse_duration_jitter_s: 0.004
     trial_stiffness_rel: 0.01
     grasp_position_jitter: 0.0003
-    cross_grasp_position_jitter: 0.00505894
-    container_yaw_jitter_deg: 2.14826
-    residual_angle_rad: 0.00193611
-    residual_rate_rad_s: 0.0193611
-    gauge_offset_v: 0.347547
+    cross_grasp_position_jitter: 0.00550043
+    container_yaw_jitter_deg: 2.3217
+    residual_angle_rad: 0.00267648
+    residual_rate_rad_s: 0.0267648
+    gauge_offset_v: 0.341124
     gauge_common_offset_v: 0.015
-    gauge_drift_v_per_s: 0.000716528
-    gauge_gain_rel: 0.01
-    camera_shift_px: 1.30467
+    gauge_drift_v_per_s: 0.000833207
+    gauge_gain_rel: 0.00359916
+    camera_shift_px: 1.36459
     camera_marker_offset_px: 0.2
     camera_drift_px_per_s: 0.1
     camera_outlier_prob: 0.08
-    camera_outlier_px: 7.67672
+    camera_outlier_px: 8.27588
     gauge_outlier_prob: 0.0
     gauge_outlier_v: 1.0
-    load_age_jitter_s: 0.15
+    load_age_jitter_s: 0.0352273
   epoch_ns: 1796083200000000000
   regrasp_cells: 2.0
   rig_seed: 20261201

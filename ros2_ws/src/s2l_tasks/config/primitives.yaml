@@ -31,19 +31,20 @@ primitives:
 # Bend toward the inferred COM before the regrasp, per inferred bar offset o (cells): the
 # gripper moves 2 cells toward the heavy side for |o| >= 3 and 1 cell for |o| <= 2 (o = 0: stay).
 # The side-servo angle that moves the gripper by n cells is `s2l-sim regrasp-table` (default rig:
-# 1 cell = 0.7006 rad, 2 cells = 1.3812 rad; more than 2.27 cells is beyond the servo map's range).
+# 1 cell = 0.8771 rad, 2 cells = 1.1628 rad: the first 0.6 rad take up the tendon's 15 mm slack;
+# more than about 3.1 cells is beyond the servo map's range).
 # The bend happens with the gripper open (after RELEASE); REGRASP closes it there and LIFT
 # straightens the arm again.
 reposition:
-  "-4": [{t: 1.5, bend_left: 1.3814, bend_right: 0.0}]
-  "-3": [{t: 1.5, bend_left: 1.3814, bend_right: 0.0}]
-  "-2": [{t: 1.5, bend_left: 0.7007, bend_right: 0.0}]
-  "-1": [{t: 1.5, bend_left: 0.7007, bend_right: 0.0}]
+  "-4": [{t: 1.5, bend_left: 1.1628, bend_right: 0.0}]
+  "-3": [{t: 1.5, bend_left: 1.1628, bend_right: 0.0}]
+  "-2": [{t: 1.5, bend_left: 0.8771, bend_right: 0.0}]
+  "-1": [{t: 1.5, bend_left: 0.8771, bend_right: 0.0}]
   "0":  [{t: 1.5, bend_left: 0.0, bend_right: 0.0}]
-  "+1": [{t: 1.5, bend_left: 0.0, bend_right: 0.7006}]
-  "+2": [{t: 1.5, bend_left: 0.0, bend_right: 0.7006}]
-  "+3": [{t: 1.5, bend_left: 0.0, bend_right: 1.3812}]
-  "+4": [{t: 1.5, bend_left: 0.0, bend_right: 1.3812}]
+  "+1": [{t: 1.5, bend_left: 0.0, bend_right: 0.8771}]
+  "+2": [{t: 1.5, bend_left: 0.0, bend_right: 0.8771}]
+  "+3": [{t: 1.5, bend_left: 0.0, bend_right: 1.1628}]
+  "+4": [{t: 1.5, bend_left: 0.0, bend_right: 1.1628}]
   # the cross is regrasped where it is (the paper regrasps only the bar)
   coor1: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]
   coor2: [{t: 0.5, bend_left: 0.0, bend_right: 0.0}]

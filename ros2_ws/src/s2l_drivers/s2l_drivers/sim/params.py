@@ -94,11 +94,14 @@ class ArmParams:
     shake_armature: float = 2.7e-3
     shake_speed: float = 6.2            #: MG996R no-load speed 0.17 s/60 deg [rad/s]
     bend_speed: float = 6.2             #: side MG996R speed [rad/s]
-    bend_horn_radius: float = 0.018     #: tendon spool radius on the side servos [m]
+    bend_horn_radius: float = 0.025     #: tendon spool radius on the side servos [m]
     tendon_kp: float = 400.0            #: tendon servo stiffness (position actuator) [N/m]
     tendon_force: float = 15.0          #: max tendon tension [N]
     tendon_anchor_x: float = 0.09       #: side servos at x = -/+ this on the frame [m]
-    tendon_slack: float = 0.004         #: tendon slack at servo angle 0 [m]
+    #: tendon slack at servo angle 0 [m]: enough that neither tendon goes taut under any payload's
+    #: static bend and ringdown (the arm must ring freely; at 4 mm the far tendon went taut from
+    #: o = +3 on the bar and clamped the arm, a hard stop that flattened the response to the COM)
+    tendon_slack: float = 0.015
     gripper_speed: float = 10.5         #: MG90S 0.1 s/60 deg [rad/s]
     gripper_closed_angle: float = 1.2   #: MG90S angle at which the jaw is closed [rad]
     jaw_kp: float = 60.0                #: jaw position gain [N/m]

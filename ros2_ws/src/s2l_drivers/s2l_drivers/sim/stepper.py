@@ -522,6 +522,7 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
     d = mujoco.MjData(sim.m)
     x0 = sim.grasp_x()
     q_rest = sim.d.qpos.copy()
+    solved: dict[str, dict[float, np.ndarray]] = {}   # servo -> {angle: rest qpos}
 
     def dx(servo: str, angle: float) -> float:
         """Grasp-point displacement at rest with the servo at angle.
@@ -530,11 +531,16 @@ def side_servo_table(params: SimParams | None = None, container: str = "bar",
         pose is found: beyond any cell.
         """
         servos = {"shake": 0.0, "bend_left": 0.0, "bend_right": 0.0, "gripper": 0.0, servo: angle}
+        # start from the rest pose of the nearest angle solved so far: the tension-only tendon
+        # is a kink in the forces where it goes taut, and a Newton step from the unbent rest
+        # pose across that kink can fail to converge for a pose that exists
+        near = min(solved.get(servo, {}).items(), key=lambda kv: abs(kv[0] - angle), default=(0.0, q_rest))
         try:
             q = static_equilibrium(sim.m, d, sim.rig.ctrl_from_servo(*(servos[n] for n in SERVO_NAMES)),
-                                   q_rest)
+                                   near[1])
         except RuntimeError:
             return math.copysign(math.inf, 1.0 if servo == "bend_right" else -1.0)
+        solved.setdefault(servo, {})[angle] = q.copy()
         d.qpos[:] = q
         mujoco.mj_kinematics(sim.m, d)
         return float(d.xpos[sim._grasp_body][0]) - x0

@@ -38,7 +38,7 @@ import numpy as np
 
 from s2l_common.labels import BAR_LABELS, CROSS_LABELS
 from s2l_drivers.sim.batch import BatchSimulator
-from s2l_drivers.sim.params import SimParams, TrialSpec
+from s2l_drivers.sim.params import SimParamError, SimParams, TrialSpec
 
 from .targets import (
     PAPER_TASK1,
@@ -279,6 +279,9 @@ FIT_PARAMETERS = (
     ("variability.container_yaw_jitter_deg", 0.5, 6.0),     # yaw of the container in the fingers [deg]
     ("variability.camera_shift_px", 0.1, 2.0),              # per-trial image shift (tripod, tracker) [px]
     ("variability.camera_outlier_px", 1.0, 20.0),           # a bad camera trial's extra shift [px]
+    ("variability.load_age_jitter_s", 0.01, 0.2),           # grasp-to-shake time scatter of the primitives [s]
+    ("variability.gauge_gain_rel", 0.001, 0.02),            # per-trial bridge gain change (temperature) [-]
+    ("variability.impulse_amplitude_rel", 0.01, 0.2),       # shake servo's throw, trial to trial [-]
 )
 CALIBRATED_FILE = "config/sim_calibrated.yaml"
 FAILED_LOSS = 1.0e6   #: the loss of a candidate the simulator cannot run (recorded with the reason)
@@ -441,6 +444,96 @@ def write_calibrated(row: dict, path, command: str) -> None:
     Path(path).write_text(header + yaml.safe_dump(d, sort_keys=True))
 
 
+#: The per-trial variability sources ``--ablate`` switches off one at a time (name: parameters
+#: set to 0). The rig build's asymmetries stay: they are the same rig for every trial.
+ABLATIONS = {
+    "bridge offsets": ("variability.gauge_offset_v", "variability.gauge_common_offset_v"),
+    "bridge drift": ("variability.gauge_drift_v_per_s",),
+    "bridge gain change": ("variability.gauge_gain_rel",),
+    "grasp-to-shake time": ("variability.load_age_jitter_s",),
+    "sway at the grasp": ("variability.residual_angle_rad", "variability.residual_rate_rad_s"),
+    "container yaw": ("variability.container_yaw_jitter_deg",),
+    "grasp point (bar)": ("variability.grasp_position_jitter",),
+    "grasp point (cross)": ("variability.cross_grasp_position_jitter",),
+    "impulse": ("variability.impulse_amplitude_rel", "variability.impulse_latency_max_s",
+                "variability.impulse_duration_jitter_s"),
+    "stiffness change": ("variability.trial_stiffness_rel",),
+    "camera shift and outliers": ("variability.camera_shift_px", "variability.camera_outlier_px"),
+}
+
+
+def parse_settings(items: Sequence[str]) -> dict[str, float]:
+    """``NAME=VALUE`` items (dotted parameter names of :class:`SimParams`) as a dict.
+
+    Raises:
+        ValueError: naming the item that is not NAME=NUMBER or not a parameter.
+    """
+    p = SimParams.default("bending")
+    out = {}
+    for item in items:
+        name, eq, val = item.partition("=")
+        sec, _, field = name.partition(".")
+        if not eq or not hasattr(getattr(p, sec, None), field or "-"):
+            raise ValueError(f"{item!r} is not NAME=VALUE with NAME a parameter such as arm.tendon_slack "
+                             "(s2l-sim params lists them)")
+        try:
+            out[name] = float(val)
+        except ValueError:
+            raise ValueError(f"{item!r}: {val!r} is not a number") from None
+    return out
+
+
+def with_settings(settings: dict[str, float]) -> tuple[SimParams, SimParams]:
+    """(bending, camera) calibrated defaults with ``settings`` applied; the Task III tilt is
+    re-tuned when a setting changes the arm or the container (variability cannot move it)."""
+    out = []
+    for arm in ("bending", "camera"):
+        p = SimParams.default(arm)
+        for name, v in settings.items():
+            _set(p, name, v)
+        p.validate()
+        out.append(p)
+    if any(n.startswith(("arm.", "container.")) for n in settings):
+        k, bm, _ = tune_tilt(out[0])
+        for p in out:
+            p.arm.grasp_pitch_stiffness, p.container.bar_mass = float(k), float(bm)
+    return out[0], out[1]
+
+
+def ablation_table(seed_sets: Sequence[int], settings: dict[str, float] | None = None, file=sys.stdout) -> list[dict]:
+    """Which variability source limits which result: the bar's rows and Task I at 20 g with each
+    source of :data:`ABLATIONS` off in turn (mean over the tuning seed sets), as a markdown table.
+
+    Returns:
+        One dict per variant: ``variant`` and its mean metrics.
+    """
+    from tqdm import tqdm
+    variants = {"calibrated defaults": ()} | ABLATIONS
+    rows = []
+    print("| switched off | Task I 20 g bending / camera [%] | II +-2 / +-3 summary (raw) | II interp. | "
+          "III heavy / +4 / ybar | 6A exact / sigma | 6B 0.5 / 1 / 3 s [%] |", file=file)
+    print("|---|---|---|---|---|---|---|", file=file)
+    for name, params in tqdm(variants.items(), desc="ablation", unit="variant", file=sys.stderr):
+        pb, pc = with_settings({**(settings or {}), **{n: 0.0 for n in params}})
+        per = []
+        with BatchSimulator(pb, "cross") as sb, BatchSimulator(pc, "cross") as sc, BatchSimulator(pb, "bar") as sbar:
+            for s in seed_sets:
+                m = task1_metrics({"bending": sb, "camera": sc}, s, masses=(20,))
+                m.update(bar_metrics(sbar, s))
+                per.append(m)
+        m = {k: np.mean([np.asarray(r[k], float) for r in per], axis=0) for k in per[0]}
+        f6 = np.asarray(m["f6b_acc"]) * 100
+        w = list(FIG6B_WINDOWS)
+        print(f"| {'-' if not params else name} | {100 * m['t1_bending_20']:.0f} / {100 * m['t1_camera_20']:.0f} | "
+              f"{m['t2_pm2_summary']:.1f} ({m['t2_pm2_raw']:.1f}) / "
+              f"{m['t2_pm3_summary']:.1f} ({m['t2_pm3_raw']:.1f}) | "
+              f"{m['t2_interp_summary']:.1f} | {m['t3_heavy']:.1f} / {m['t3_exact']:.1f} / {m['t3_ybar']:+.2f} | "
+              f"{100 * m['f6a_exact']:.0f} % / {m['f6a_sigma']:.2f} | "
+              f"{f6[w.index(0.5)]:.0f} / {f6[w.index(1.0)]:.0f} / {f6[w.index(3.0)]:.0f} |", file=file, flush=True)
+        rows.append({"variant": name, **{k: v.tolist() for k, v in m.items()}})
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="s2l-sim calibrate",
                                  description="Calibrate the simulated rig against the paper: the Task I "
@@ -453,6 +546,12 @@ def main(argv=None) -> int:
     ap.add_argument("--tilt", action="store_true", help="also re-derive the Task III tilt parameters")
     ap.add_argument("--table", action="store_true",
                     help="the whole target table (every row of the paper) for the current defaults")
+    ap.add_argument("--ablate", action="store_true",
+                    help="which variability source limits which result: the bar's rows and Task I at 20 g "
+                         "with each per-trial source switched off in turn (tuning seed sets)")
+    ap.add_argument("--set", nargs="+", default=[], metavar="NAME=VALUE", dest="settings",
+                    help="--table/--ablate: measure the defaults with these parameters changed "
+                         "(e.g. arm.torsion_damping=0.001 timing.physics_dt=0.003); nothing is written")
     ap.add_argument("--fit", action="store_true",
                     help="joint fit of FIT_PARAMETERS against the whole target table (scipy Nelder-Mead)")
     ap.add_argument("--seed-sets", type=int, nargs="+", default=[1, 2, 3],
@@ -472,6 +571,20 @@ def main(argv=None) -> int:
         ap.error(f"--seed-sets must be >= 0, got {a.seed_sets}")
     if a.write and Path(a.write).exists():
         ap.error(f"--write {a.write} exists; give a new file (or --write alone for the package's defaults)")
+    try:
+        settings = parse_settings(a.settings)
+    except ValueError as exc:
+        ap.error(f"--set: {exc}")
+    if settings and (a.fit or not (a.table or a.ablate)):
+        ap.error("--set goes with --table or --ablate (--fit starts from --start)")
+    if a.ablate:
+        try:
+            with_settings(settings)
+        except SimParamError as exc:
+            ap.error(f"--set: {exc}")
+        ablation_table(a.seed_sets, settings)
+        print(f"tuning seed sets {a.seed_sets}; Fig. 6B: the bar's summary LOO accuracy per window")
+        return 0
     if a.fit or a.table:
         from .targets import mean_metrics, table, total_loss
         if a.fit:
@@ -505,7 +618,10 @@ def main(argv=None) -> int:
                 write_calibrated(best, path, "s2l-sim calibrate " + " ".join(args))
                 print(f"wrote {path}")
             return 0
-        pb, pc = SimParams.default("bending"), SimParams.default("camera")
+        try:
+            pb, pc = with_settings(settings)
+        except SimParamError as exc:
+            ap.error(f"--set: {exc}")
         per_seed = table_metrics(pb, pc, a.seed_sets, progress=lambda s: print(f"  {s}", file=sys.stderr))
         m = mean_metrics(per_seed)
         print(table(m))

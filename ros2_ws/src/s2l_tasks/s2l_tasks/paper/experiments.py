@@ -240,8 +240,9 @@ def static_tilts(regrasp_cells: float) -> dict[str, Any]:
 
 def live_demo(readout: Readout, seed: int) -> dict[str, Any]:
     """The Task III demo on the step-wise simulator: 60 g at o=+4, grasp at the bar's centre,
-    shake, infer o with the readout, release, regrasp ``regrasp_cells`` toward the inferred side;
-    the settled tilt before and after, and the static tilt of that regrasp (batch)."""
+    shake at the live graph's grasp-to-shake time, infer o with the readout, release, regrasp
+    ``regrasp_cells`` toward the inferred side; the tilt at the end of the ringdown (when the
+    sequencer reads it) and settled after the regrasp, and the static tilt of that regrasp (batch)."""
     p = SimParams.default("bending")
     sim = RigSim(p, "bar", seed=seed)
 
@@ -256,11 +257,17 @@ def live_demo(readout: Readout, seed: int) -> dict[str, Any]:
     try:
         sim.set_object(BAR_MASS_G, "+4", grasp_cell=0.0)
         sim.set_targets(gripper=sim.gripper_closed)
-        tilt1 = settle_tilt()
+        while not sim.holding:        # the fingers close (the MG90S slews)
+            sim.step(1)
+        # the shake comes when it comes in the live graph and in every generated trial: the
+        # grasp-to-shake time (the lift and the settle), then the trial's rest before the impulse
+        sim.step(int(round((p.timing.load_age_s + p.timing.rest_s) / p.timing.timestep)))
         ev = sim.start_impulse()
         out = sim.step(ev.window_end_sample - sim.sample + 20)
         i0 = ev.shake_end_sample - out.first_sample_index
         win = out.gauges[i0:i0 + 3000]
+        # the tilt before the regrasp: at the end of the ringdown, as the sequencer reads it
+        tilt1 = float(sim.truth()["tilt_deg"])
         trial = Trial(win, p.gauges.rate_hz, p.gauge_channel_names(), trial_id="demo", sensing="bending")
         ybar = readout.predict_one(trial)
         decoded = readout.decode(ybar[None, :], candidates=BAR_ALL).labels[0]
