@@ -71,13 +71,14 @@ def live(readout, tmp_path_factory):
 
 
 def test_regrasp_reaches_done_with_the_right_estimate(live):
-    """The unseen +4 (trained on -3/+3 only) is decoded on the heavy side, more than a cell off the
-    centre, and the regrasp moves toward it. Which cell exactly is make paper's and make
-    demo-check's measurement over many draws, not one live trial's: the simulated rig decodes +4
-    beyond +2.5 in about 9 of 10 trials (Task III), and one live CI trial read +1.91."""
+    """The unseen +4 (trained on -3/+3 only) is decoded beyond +2.5, the class that calls for the
+    2-cell regrasp, and the regrasp moves toward it. The simulated rig decodes +4 beyond +2.5 in
+    10/10 trials of every evaluation seed set (make paper, Task III) and live ybar was +3.63..+6.70
+    in make demo-check's ten runs; which cell exactly (+3 or +4, the same move) is their
+    measurement over many draws, not one live trial's."""
     r = live["regrasp"]
     assert r.success, r.message
-    assert r.offset > 1.0, f"live trial decoded as {r.label} (offset {r.offset:+.2f})"
+    assert r.offset > 2.5, f"live trial decoded as {r.label} (offset {r.offset:+.2f})"
     est = next(e for e in live["estimates"] if e.trial_id == r.trial_id)
     assert est.status == "ok" and est.label == r.label and est.margin > 0
     states = [f.state for f in live["feedback"]]
