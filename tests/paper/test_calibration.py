@@ -229,3 +229,11 @@ def test_ablation_switches_off_one_source_at_a_time(monkeypatch):
         for f in type(base).__dataclass_fields__:
             assert getattr(v, f) == (0.0 if f in names else getattr(base, f)), (name, f)
     assert out.getvalue().count("\n") == 2 + len(rows)
+
+
+def test_a_set_rig_that_diverges_is_one_line_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        calibrate.main(["--table", "--seed-sets", "1", "--set", "timing.physics_dt=0.003"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("s2l-sim calibrate: error: the physics diverged"), err

@@ -171,6 +171,17 @@ def test_cli_generate_and_errors(tmp_path, capsys):
         assert msg in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["generate", "--container", "box", "--out", str(tmp_path / "w")])
+    # a rig whose physics diverges (too large a step): one line, exit 2, no half-written bag
+    assert cli.main(["params", "--arm", "bending"]) == 0
+    bad = tmp_path / "unstable.yaml"
+    bad.write_text(capsys.readouterr().out.replace("physics_dt: 0.002", "physics_dt: 0.003"))
+    assert "physics_dt: 0.003" in bad.read_text()
+    argv = ["generate", "--container", "bar", "--mass", "60", "--positions", "+3", "--trials", "1",
+            "--params", str(bad), "--out", str(tmp_path / "v"), "--no-progress"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "diverged" in err and "physics_dt = 3 ms" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "v").exists()
 
 
 def test_bad_parameters_raise_clear_errors(bend):

@@ -318,3 +318,23 @@ def test_the_bias_grows_with_the_offset_out_to_the_last_cell(bend_params):
     dist = np.linalg.norm(means - means[0], axis=1)
     assert np.all(np.diff(dist) > 0), dist
     assert dist[4] - dist[3] > 0.5 * dist[3] / 3, dist
+
+
+def test_a_diverging_physics_is_an_error_not_garbage(bend_params):
+    """MuJoCo resets a diverged state and goes on; the simulator must say so. At 3 ms the lightly
+    damped torsion (118 Hz) is unstable: batch and step-wise simulation both refuse, naming the
+    step. (At the default 2 ms every other test runs without a reset.)"""
+    from s2l_drivers.sim.params import SimParamError
+    from s2l_drivers.sim.stepper import RigSim
+    p = bend_params.copy()
+    p.timing.physics_dt = 0.003
+    with BatchSimulator(p, "bar", nthread=1) as sim, pytest.raises(SimParamError, match="physics_dt = 3 ms"):
+        sim.simulate([TrialSpec.make("bar", 60, "+3")], seed=0)
+    sim = RigSim(p, "bar", seed=0, noise=False)
+    sim.set_object(60, "+3")
+    sim.set_targets(gripper=sim.gripper_closed)
+    with pytest.raises(SimParamError, match="diverged"):
+        sim.step(3000)
+        sim.start_impulse()
+        sim.step(3000)
+    sim.close()

@@ -36,7 +36,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _gl  # noqa: F401
-from .model import RigModel, equilibrium_jacobian, set_holding_masses, static_equilibrium, static_equilibrium_chord
+from .model import (
+    RigModel,
+    check_stable,
+    equilibrium_jacobian,
+    set_holding_masses,
+    static_equilibrium,
+    static_equilibrium_chord,
+)
 from .params import SimParams, TrialSpec, check
 from .resample import hermite, linear, step_position
 from .sensors import GaugeModel, PinholeCamera, marker_order
@@ -233,6 +240,7 @@ class BatchSimulator:
             out = np.empty((len(models), k - done, self.rig.nstate))
             ctrl = np.tile(self.rest_ctrl(), (len(models), k - done, 1))
             self._pool.rollout(models, self._datas, states, ctrl, nstep=k - done, state=out)
+            check_stable(self._datas, t.physics_dt)
             states = out[:, -1].copy()
             done = k
         for m in models:   # lifted: the arm carries all of it
@@ -388,6 +396,7 @@ class BatchSimulator:
         sens = self._buffer(slot, 1, (n, nphys, models[0].nsensordata))
         self._pool.rollout(models, self._datas, states, ctrl, nstep=nphys, state=state_out,
                            sensordata=sens)
+        check_stable(self._datas, t.physics_dt)
         return {"lifted": lifted, "state": state_out, "sens": sens}
 
     def _buffer(self, slot: int, which: int, shape: tuple) -> np.ndarray:

@@ -18,6 +18,7 @@ import; every other subcommand is :func:`main` here (also ``python -m s2l_driver
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -95,6 +96,11 @@ def cmd_generate(a) -> int:
     try:
         res = generate_bag(out, p, specs, seed=a.seed, progress=bar.update if bar else None,
                            nthread=a.threads, sensors=tuple(a.sensors))
+    except SimParamError:
+        # the rig could not be simulated (e.g. its physics diverged): the folder is this
+        # command's own, new above, and holds no usable bag
+        shutil.rmtree(out, ignore_errors=True)
+        raise
     finally:
         if bar is not None:
             bar.close()

@@ -474,6 +474,31 @@ def _sensor_qpos_map(m: mujoco.MjModel, sensors: slice) -> np.ndarray:
     return g
 
 
+#: MuJoCo's warnings for a state it had to reset because it diverged (non-finite or huge)
+_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
+
+
+def check_stable(datas, physics_dt: float) -> None:
+    """Raise if the physics diverged in any of ``datas`` since the last check (and clear it).
+
+    MuJoCo does not stop a diverging integration: it resets the state to the model's rest pose
+    and goes on, so an unstable rig gives finite, plausible-looking garbage. Its warning counters
+    are the one trace; they are cleared here so that each check sees only its own steps.
+
+    Raises:
+        SimParamError: naming the step and what to change.
+    """
+    bad = 0
+    for d in datas:
+        for w in _DIVERGED:
+            bad += d.warning[w].number
+            d.warning[w].number = 0
+    check(bad == 0, f"the physics diverged ({bad} state reset(s) by MuJoCo): timing.physics_dt = "
+                    f"{physics_dt * 1000:g} ms is too large for this rig's stiffest lightly damped mode "
+                    "(the modules' torsion at ~118 Hz needs < 2.7 ms with the default arm.torsion_damping; "
+                    "the defaults use 2 ms)")
+
+
 def static_equilibrium(m: mujoco.MjModel, d: mujoco.MjData, ctrl, qpos0=None,
                        iters: int = 60, tol: float = 1e-9, max_step: float = 0.1) -> np.ndarray:
     """Joint positions at rest (qvel = 0, qacc = 0) under gravity and the controls (Newton's method).

@@ -46,7 +46,7 @@ import numpy as np
 
 from . import _gl  # noqa: F401
 from .batch import BatchSimulator  # noqa: F401  (re-exported convenience)
-from .model import RigModel, set_holding_masses, static_equilibrium
+from .model import RigModel, check_stable, set_holding_masses, static_equilibrium
 from .params import SERVO_NAMES, SimParams, TrialSpec, bar_label, check
 from .resample import hermite, linear
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
@@ -339,6 +339,8 @@ class RigSim:
         self._q0 = (d.qpos.copy(), d.qvel.copy())
         self._step_sample = s
         mujoco.mj_step(m, d)
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            check_stable((d,), self._h)
         self._mk0 = d.sensordata[self.rig.layout.markers].copy()   # sensors: the pre-step state
         self._mk1 = None
         self._g1 = self._gauge_state()

@@ -582,7 +582,10 @@ def main(argv=None) -> int:
             with_settings(settings)
         except SimParamError as exc:
             ap.error(f"--set: {exc}")
-        ablation_table(a.seed_sets, settings)
+        try:
+            ablation_table(a.seed_sets, settings)
+        except SimParamError as exc:   # e.g. a --set rig whose physics diverges
+            ap.exit(2, f"s2l-sim calibrate: error: {exc}\n")
         print(f"tuning seed sets {a.seed_sets}; Fig. 6B: the bar's summary LOO accuracy per window")
         return 0
     if a.fit or a.table:
@@ -622,7 +625,10 @@ def main(argv=None) -> int:
             pb, pc = with_settings(settings)
         except SimParamError as exc:
             ap.error(f"--set: {exc}")
-        per_seed = table_metrics(pb, pc, a.seed_sets, progress=lambda s: print(f"  {s}", file=sys.stderr))
+        try:
+            per_seed = table_metrics(pb, pc, a.seed_sets, progress=lambda s: print(f"  {s}", file=sys.stderr))
+        except SimParamError as exc:   # e.g. a --set rig whose physics diverges
+            ap.exit(2, f"s2l-sim calibrate: error: {exc}\n")
         m = mean_metrics(per_seed)
         print(table(m))
         print(f"loss {total_loss(m):.4g} (0 = every target met), tuning seed sets {a.seed_sets}")
