@@ -237,3 +237,30 @@ def test_a_set_rig_that_diverges_is_one_line_exit_2(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("s2l-sim calibrate: error: the physics diverged"), err
+
+
+def test_fit_only_moves_the_named_parameters_and_records_the_whole_vector(monkeypatch, tmp_path):
+    seen = []
+
+    def fake_table(pb, pc, seed_sets, progress=None):
+        seen.append((pb.variability.gauge_offset_v, pb.variability.camera_marker_offset_px))
+        return [_metrics(t1_bending_20=0.675 - abs(pb.variability.gauge_offset_v - 0.2))] * len(seed_sets)
+
+    monkeypatch.setattr(calibrate, "table_metrics", fake_table)
+    start = [(lo + hi) / 2 for _n, lo, hi in calibrate.FIT_PARAMETERS]
+    rec = tmp_path / "only.jsonl"
+    best = calibrate.fit(start, [1], budget=5, record_path=rec, file=open("/dev/null", "w"),
+                         only=["variability.gauge_offset_v"])
+    rows = [json.loads(x) for x in rec.read_text().splitlines()]
+    assert len(rows) == len(seen) >= 2 and len({v for v, _ in seen}) > 1        # it moved ...
+    i = [n for n, _, _ in calibrate.FIT_PARAMETERS].index("variability.camera_marker_offset_px")
+    assert all(r["values"][i] == start[i] and len(r["values"]) == len(start) for r in rows)   # ... alone
+    assert best["names"] == [n for n, _, _ in calibrate.FIT_PARAMETERS]
+    with pytest.raises(ValueError, match="not fitted"):
+        calibrate.fit(start, [1], budget=2, record_path=rec, file=open("/dev/null", "w"), only=["arm.nothing"])
+
+
+def test_only_without_fit_is_a_one_line_usage_error(capsys):
+    with pytest.raises(SystemExit) as e:
+        calibrate.main(["--table", "--only", "variability.gauge_offset_v"])
+    assert e.value.code == 2 and "--only goes with --fit" in capsys.readouterr().err

@@ -43,6 +43,7 @@ from s2l_drivers.sim.params import SimParamError, SimParams, TrialSpec
 from .targets import (
     PAPER_TASK1,
     PAPER_TILT as TILT_TARGETS,
+    TASK2_CANDIDATES,
     TUNING_SEED_MIN as TUNING_SEED_BASE,  # tuning dataset seeds are >= this
 )
 
@@ -149,7 +150,6 @@ def tune_tilt(params: SimParams | None = None) -> tuple[float, float, tuple[floa
 # --------------------------------------------------------------------------------------------
 # The whole target table on simulated trials (no bags: the same windows the bag path cuts)
 # --------------------------------------------------------------------------------------------
-TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 FIG6B_WINDOWS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
 BAR_MASS_G = 60.0
 
@@ -282,6 +282,7 @@ FIT_PARAMETERS = (
     ("variability.load_age_jitter_s", 0.01, 0.2),           # grasp-to-shake time scatter of the primitives [s]
     ("variability.gauge_gain_rel", 0.001, 0.02),            # per-trial bridge gain change (temperature) [-]
     ("variability.impulse_amplitude_rel", 0.01, 0.2),       # shake servo's throw, trial to trial [-]
+    ("variability.camera_marker_offset_px", 0.02, 0.5),     # per-trial centroid bias of each marker [px]
 )
 CALIBRATED_FILE = "config/sim_calibrated.yaml"
 FAILED_LOSS = 1.0e6   #: the loss of a candidate the simulator cannot run (recorded with the reason)
@@ -390,13 +391,35 @@ def evaluate_candidate(values, seed_sets, record: CalibrationRecord | None = Non
 
 
 def fit(start: Sequence[float], seed_sets: Sequence[int], budget: int, record_path,
-        file=sys.stderr) -> dict:
-    """Nelder-Mead (scipy.optimize) over FIT_PARAMETERS, scaled to [0, 1] within their bounds."""
+        file=sys.stderr, only: Sequence[str] | None = None) -> dict:
+    """Nelder-Mead (scipy.optimize) over FIT_PARAMETERS, scaled to [0, 1] within their bounds.
+
+    Args:
+        start: one value per FIT_PARAMETERS entry (the simplex's first vertex).
+        seed_sets: tuning seed sets every candidate is measured on.
+        budget: candidates to try at most (replays from the record count too).
+        record_path: the JSON-lines record (resumed from, appended to).
+        file: where the progress bar goes.
+        only: fit just these parameters (names from FIT_PARAMETERS); the others stay at ``start``.
+            Every recorded candidate still carries the whole parameter vector.
+
+    Returns:
+        The record row of the best candidate (values, loss, mean metrics).
+
+    Raises:
+        ValueError: a name in ``only`` is not a fitted parameter.
+    """
     from scipy.optimize import minimize
     from tqdm import tqdm
 
+    names = [n for n, _, _ in FIT_PARAMETERS]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise ValueError(f"{unknown} not fitted; choose from {names}")
+    free = np.array([i for i, n in enumerate(names) if not only or n in only])
     lo = np.array([b[1] for b in FIT_PARAMETERS])
     hi = np.array([b[2] for b in FIT_PARAMETERS])
+    x0 = np.asarray(start, float)
     record = CalibrationRecord(record_path)
     if record.stale:
         print(f"{record.path}: {record.stale} candidate(s) measured on another rig (other physics or "
@@ -405,7 +428,8 @@ def fit(start: Sequence[float], seed_sets: Sequence[int], budget: int, record_pa
     bar = tqdm(total=budget, desc="s2l-sim calibrate", unit="candidate", file=file)
 
     def objective(u):
-        x = lo + np.clip(u, 0.0, 1.0) * (hi - lo)
+        x = x0.copy()
+        x[free] = lo[free] + np.clip(u, 0.0, 1.0) * (hi[free] - lo[free])
         row = evaluate_candidate(x, seed_sets, record)
         if not best or row["loss"] < best["loss"]:
             best.clear()
@@ -414,7 +438,7 @@ def fit(start: Sequence[float], seed_sets: Sequence[int], budget: int, record_pa
         bar.set_postfix(loss=f"{row['loss']:.3g}", best=f"{best['loss']:.3g}")
         return row["loss"] + float(np.sum(np.clip(u - 1, 0, None) ** 2 + np.clip(-u, 0, None) ** 2))
 
-    u0 = (np.asarray(start, float) - lo) / (hi - lo)
+    u0 = (x0[free] - lo[free]) / (hi[free] - lo[free])
     simplex = [u0] + [u0 + np.eye(len(u0))[i] * (0.18 if u0[i] < 0.8 else -0.18) for i in range(len(u0))]
     minimize(objective, u0, method="Nelder-Mead",
              options={"maxfev": budget, "initial_simplex": np.array(simplex), "xatol": 0.02, "fatol": 0.05})
@@ -559,6 +583,8 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", type=int, default=40, help="--fit: candidates to try at most")
     ap.add_argument("--record", default="out/calibration/record.jsonl",
                     help="--fit: JSON-lines record of every candidate (resumes from it)")
+    ap.add_argument("--only", nargs="+", default=[], metavar="NAME",
+                    help="--fit: fit only these of FIT_PARAMETERS, the others held at their start values")
     ap.add_argument("--start", nargs="+", default=[], metavar="NAME=VALUE",
                     help="--fit: start values (e.g. arm.creep_fraction=2.5), default the current defaults")
     ap.add_argument("--write", metavar="YAML", nargs="?", const="", default=None,
@@ -575,6 +601,8 @@ def main(argv=None) -> int:
         settings = parse_settings(a.settings)
     except ValueError as exc:
         ap.error(f"--set: {exc}")
+    if a.only and not a.fit:
+        ap.error("--only goes with --fit")
     if settings and (a.fit or not (a.table or a.ablate)):
         ap.error("--set goes with --table or --ablate (--fit starts from --start)")
     if a.ablate:
@@ -602,7 +630,10 @@ def main(argv=None) -> int:
                 except ValueError:
                     ap.error(f"--start: {item!r} is not NAME=NUMBER")
             start = [min(max(given.get(n, _get(p0, n)), lo), hi) for n, lo, hi in FIT_PARAMETERS]
-            best = fit(start, a.seed_sets, a.budget, a.record)
+            try:
+                best = fit(start, a.seed_sets, a.budget, a.record, only=a.only)
+            except ValueError as exc:
+                ap.error(f"--only: {exc}")
             print("best candidate: " + ", ".join(f"{n}={v:.4g}" for n, v in zip(best["names"], best["values"])))
             print(table(best["mean"]))
             print(f"loss {best['loss']:.4g} (0 = every target met), tuning seed sets {a.seed_sets}")
