@@ -2,8 +2,8 @@
 """Benchmark of inference_node: readout compute time and last-sample -> ComEstimate latency.
 
 1. compute (in-process, s2l_inference.engine.InferenceEngine): features + readout +
-   decode of a summary readout on a 12 ch x 3000 sample window, as reported in
-   ComEstimate.compute_ms; target p99 < 1 ms.
+   decode + confidence and out-of-distribution score of a calibrated summary readout on a
+   12 ch x 3000 sample window, as reported in ComEstimate.compute_ms; target p99 < 1 ms.
 2. end to end (two processes over DDS): the benchmark publishes a trial's SensorBlocks to the
    real inference_node executable. The target (p99 < 5 ms) is the issue's measure: arrival of
    the window's last sample at the node -> ComEstimate published, as the node itself measures it
@@ -55,11 +55,15 @@ def simulate(n_per_label: int):
 
 
 def train(p, trials, path: Path) -> None:
-    from s2l_inference.core import Readout, Trial, WindowSpec, bar_scheme
+    """A summary readout calibrated as s2l-train makes it (so the compute includes the
+    confidence and the out-of-distribution score)."""
+    from s2l_inference.core import Readout, Trial, WindowSpec, bar_scheme, leave_one_out
 
     data = [Trial(t.window_gauges(), 1000.0, p.gauge_channel_names(), sensing="bending",
                   label=t.spec.label) for t in trials]
-    Readout("summary").fit_labels(data, None, bar_scheme(), window=WindowSpec(3.0, 0.0)).save(path)
+    ro = Readout("summary").fit_labels(data, None, bar_scheme(), window=WindowSpec(3.0, 0.0))
+    ro.calibrate(data, leave_one_out(data, None, bar_scheme()), level=0.8, false_alarm=0.2)
+    ro.save(path)
 
 
 class TrialStream:
@@ -161,7 +165,7 @@ def bench_e2e(stream: TrialStream, model: Path, n: int, echo: bool = False):
 
     def on_diag(msg):
         for st in msg.status:
-            if st.name == "s2l/inference_node":
+            if st.name == "inference_node: readout":   # s2l_common.diagnostics.status_name
                 node_stats.update({kv.key: kv.value for kv in st.values})
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos_profile("/diagnostics"))
     node.create_subscription(ComEstimate, "/s2l/com/estimate",

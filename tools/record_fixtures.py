@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 
+from s2l_common.plain import jsonable
 from s2l_tasks.session import LiveSession
 
 RATE = 2.0
@@ -61,10 +62,12 @@ def main(argv=None) -> int:
                 session.stop_recorder()
             assert len(result.trial_ids) == 2, result
             estimates += [{"trial_id": e.trial_id, "label": e.label, "output": list(e.output),
+                           "confidence": e.confidence, "prediction_set": list(e.prediction_set),
+                           "ood_score": e.ood_score, "ood_threshold": e.ood_threshold,
                            "status": e.status} for e in session.estimates]
         run("s2l-train", str(bags / "bar60_m3"), str(bags / "bar60_p3"), "--representation", "summary",
             "--model", str(out / "retrained.npz"), "--report", str(out / "retrained.json"), "--no-progress")
-    (out / "estimates.json").write_text(json.dumps(estimates, indent=1) + "\n")
+    (out / "estimates.json").write_text(json.dumps(jsonable(estimates), indent=1) + "\n")
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
     (out / "README.md").write_text(f"""# Integration-test fixtures (recorded by the live graph)
 
@@ -83,7 +86,10 @@ Recorded on {time.strftime('%Y-%m-%d')} with
         "2 labelled CollectTrials each, every /s2l topic, the live ComEstimates |\n"
         f"""| `estimates.json` | the live ComEstimates of the four trials (also in the bags) |
 | `retrained.npz`, `retrained.json` | `s2l-train bags/bar60_m3 bags/bar60_p3 --representation summary` |
-
+"""
+        "| `format1/` | the first model files the project wrote (model format 1), kept as the test of reading "
+        "that format; not written by this tool |\n"
+        f"""
 Total size: {size / 1e6:.2f} MB. `tests/fixtures/test_fixtures.py`: replaying the bags into a fresh
 inference_node reproduces the recorded estimates; retraining reproduces `retrained.npz` (1e-6).
 """)

@@ -22,6 +22,7 @@ from s2l_inference.core import (
     Readout,
     S2LDataError,
     __version__,
+    balanced_loo,
     read_model_file,
     window_trials,
 )
@@ -37,7 +38,7 @@ def fitted(synth):
 
 def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
     """Copy a model file, optionally editing metadata/arrays; unless keep_digests, re-sign it
-    (the array checksums and, in a format 2 file, the model checksum) as a writer would."""
+    (the array checksums and, from format 2 on, the model checksum) as a writer would."""
     arrays, meta = members(src)
     if edit_arrays:
         edit_arrays(arrays)
@@ -45,7 +46,7 @@ def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
         meta["arrays_sha256"] = {k: array_digest(v) for k, v in arrays.items()}
     if edit_meta:
         edit_meta(meta)
-    if not keep_digests and meta.get("format_version") == 2:
+    if not keep_digests and meta.get("format_version") in (2, 3):
         meta["model_sha256"] = model_digest(meta)
     arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(dst, "wb") as fh:
@@ -205,6 +206,8 @@ def test_save_unfitted_and_fused_round_trip(tmp_path, synth):
 
 # ----------------------------------------------------------------------- state export / import
 FIXTURES = pathlib.Path(__file__).resolve().parents[1] / "fixtures"
+#: the format 1 files the project wrote first, kept as the test of the format 1 reading rule
+FORMAT1 = FIXTURES / "format1"
 
 
 def _assert_same_state(a, b):
@@ -247,19 +250,20 @@ def test_state_of_an_unfitted_or_inconsistent_readout(fitted):
 
 @pytest.mark.parametrize("name", ["live_readout.npz", "retrained.npz"])
 def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
-    """The committed model files (format 1) are the format's contract: they load, their state is
-    what the file holds, and saving that state again gives the same arrays and metadata, in
-    the current format with its model checksum."""
-    arrays, meta = read_model_file(FIXTURES / name)
+    """The first committed model files (format 1, tests/fixtures/format1) are the format's
+    contract: they load, their state is what the file holds, and saving that state again gives
+    the same arrays and metadata, in the current format with its model checksum."""
+    arrays, meta = read_model_file(FORMAT1 / name)
     assert meta["format_version"] == 1 and meta["model_sha256"] == model_digest(meta)
-    ro = Readout.load(FIXTURES / name)
+    ro = Readout.load(FORMAT1 / name)
     state = ro.state()
-    _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta[k] for k in state["metadata"]}})
+    # a format 1 file has no calibration: the state says so with calibration = null
+    _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta.get(k) for k in state["metadata"]}})
     again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
-    assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 2
+    assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 3
     assert again_meta["model_sha256"] == model_digest(again_meta) != meta["model_sha256"]
     same = {"saved_by_library_version": __version__, "format_version": MODEL_FORMAT_VERSION,
-            "model_sha256": again_meta["model_sha256"]}
+            "model_sha256": again_meta["model_sha256"], "calibration": None}
     _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
                        {"arrays": arrays, "metadata": {**meta, **same}})
 
@@ -308,7 +312,7 @@ def test_model_checksum_recipe_and_a_re_signed_edit(tmp_path, fitted):
 def test_version_1_file_is_read_with_its_rule_and_gets_a_model_checksum(tmp_path):
     """Format 1 checksummed only the arrays: its arrays are still verified, and the model
     checksum computed on reading differs for an edited file (the model id follows it)."""
-    src = FIXTURES / "live_readout.npz"
+    src = FORMAT1 / "live_readout.npz"
     _, meta = read_model_file(src)
     assert meta["format_version"] == 1 and meta["model_sha256"] == model_digest(meta)
     q = _rewrite(src, tmp_path / "v1-delay.npz", edit_meta=lambda m: m["window"].update(delay_s=0.25))
@@ -411,7 +415,7 @@ def test_eleven_channel_names_for_96_features_are_refused_at_load(tmp_path):
     def eleven(m):
         m["streams"][0]["channels"] = m["streams"][0]["channels"][:11]
         m["channels"] = m["streams"][0]["channels"]
-    q = _rewrite(FIXTURES / "live_readout.npz", tmp_path / "eleven.npz", edit_meta=eleven)
+    q = _rewrite(FORMAT1 / "live_readout.npz", tmp_path / "eleven.npz", edit_meta=eleven)
     with pytest.raises(ModelFileError, match="'streams\\[0\\].channels' has 11 names but the stream has "
                                              "n_channels=12"):
         Readout.load(q)
@@ -450,3 +454,55 @@ def test_model_file_permissions_are_those_of_the_report(tmp_path, fitted):
         os.umask(old)
     assert stat.S_IMODE(model.stat().st_mode) == stat.S_IMODE(report.stat().st_mode) == 0o644
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "m.npz"]   # no temporary left
+
+
+# ------------------------------------------------------------- the calibration (format 3)
+@pytest.fixture
+def calibrated(synth):
+    labels = [f"coor{1 + i % 4}" for i in range(24)]
+    tr = synth(labels, T=120, C=3, fs=100.0, seed=23, as_trial=True, noise=0.4)
+    ro = Readout("raw").fit_labels(tr, None, "cross")
+    return ro.calibrate(tr, balanced_loo(tr, None, "cross", representation="raw")), tr
+
+
+def test_a_calibrated_readout_round_trips_its_confidence_and_ood_model(tmp_path, calibrated):
+    ro, tr = calibrated
+    back = Readout.load(ro.save(tmp_path / "cal.npz"))
+    assert back.metadata["format_version"] == 3
+    assert back.metadata["calibration"] == {"level": 0.9, "false_alarm": pytest.approx(0.05),
+                                            "protocol": "balanced_loo", "n_scores": 24}
+    assert np.array_equal(back.calibration.scores, ro.calibration.scores)
+    for t in tr[:4]:
+        dec = ro.decode(ro.predict([t]))
+        a, b = ro.assess(t, dec.distances[0], dec.candidates), back.assess(t, dec.distances[0], dec.candidates)
+        assert a == b and a.calibrated and 0 <= a.confidence < 1 and np.isfinite(a.ood_score)
+
+
+def test_an_uncalibrated_readout_assesses_nothing(fitted):
+    ro, win = fitted
+    dec = ro.decode(ro.predict(win[:1]))
+    a = ro.assess(win[0], dec.distances[0], dec.candidates)
+    assert not a.calibrated and a.prediction_set == () and not a.ood
+
+
+def test_refitting_drops_the_calibration(calibrated):
+    ro, tr = calibrated
+    ro.fit_labels(tr[:12], None, "cross")
+    assert ro.calibration is None and ro.state()["metadata"]["calibration"] is None
+
+
+def test_part_of_a_calibration_or_one_in_an_old_format_is_refused(tmp_path, calibrated):
+    ro, _ = calibrated
+    p = ro.save(tmp_path / "cal.npz")
+    with pytest.raises(ModelFileError, match="only part of a readout's calibration"):
+        Readout.load(_rewrite(p, tmp_path / "part.npz", edit_arrays=lambda a: a.pop("novelty_precision")))
+    with pytest.raises(ModelFileError, match="format version 2 has no calibration arrays"):
+        Readout.load(_rewrite(p, tmp_path / "v2.npz", edit_meta=lambda m: m.update(format_version=2)))
+    with pytest.raises(ModelFileError, match="'calibration' is null, but the calibration arrays"):
+        Readout.load(_rewrite(p, tmp_path / "null.npz", edit_meta=lambda m: m.update(calibration=None)))
+    with pytest.raises(ModelFileError, match="conformal_scores"):
+        Readout.load(_rewrite(p, tmp_path / "unsorted.npz",
+                              edit_arrays=lambda a: a.update(conformal_scores=a["conformal_scores"][::-1].copy())))
+    with pytest.raises(ModelFileError, match="calibration.level"):
+        Readout.load(_rewrite(p, tmp_path / "lvl.npz",
+                              edit_meta=lambda m: m["calibration"].update(level=1.5)))

@@ -158,8 +158,8 @@ def test_arrays_replaced_and_signed_again_are_refused_or_predict_finite(saved, s
 @given(data=st.data())
 def test_edited_format_1_file_gets_another_model_checksum(scratch, data):
     """Format 1 files carry no model checksum: an edited one that loads must get another."""
-    arrays, meta = members(FIXTURES / "live_readout.npz")
-    original = Readout.load(FIXTURES / "live_readout.npz").metadata["model_sha256"]
+    arrays, meta = members(FIXTURES / "format1" / "live_readout.npz")
+    original = Readout.load(FIXTURES / "format1" / "live_readout.npz").metadata["model_sha256"]
     edited = data.draw(edited_document(meta))
     written = _write(scratch, arrays, edited, sign_arrays=False, sign_model=False)
     ro = load_or_refuse(scratch)

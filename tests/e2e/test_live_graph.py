@@ -11,6 +11,7 @@
 """
 from __future__ import annotations
 
+import math
 import subprocess
 
 import numpy as np
@@ -51,7 +52,9 @@ def live(readout, tmp_path_factory):
     out = tmp_path_factory.mktemp("live")
     overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+4", "seed": 3,
                  "rate_factor": RATE, "render": "off", "camera": False, "readout": str(readout / "bar.npz"),
-                 "bag_dir": str(out / "bags"),
+                 # +4 was never trained: its window is out of the training distribution by
+                 # design (docs/readout.md, Confidence), so the node answers and flags it
+                 "ood_action": "warn", "bag_dir": str(out / "bags"),
                  "maestro_port": str(out / "maestro"), "viz_port": free_port()}
     killed = NodeSpec(name="recorder_killed", package="s2l_tasks", executable="recorder",
                       parameters={"bag_path": str(out / "killed"), "use_sim_time": True})
@@ -81,6 +84,11 @@ def test_regrasp_reaches_done_with_the_right_estimate(live):
     assert r.offset > 2.5, f"live trial decoded as {r.label} (offset {r.offset:+.2f})"
     est = next(e for e in live["estimates"] if e.trial_id == r.trial_id)
     assert est.status == "ok" and est.label == r.label and est.margin > 0
+    # the calibrated readout's confidence and OOD score arrive over DDS with the estimate
+    assert 0 <= est.confidence < 1 and est.prediction_level == pytest.approx(0.9)
+    assert set(est.prediction_set) <= set(est.target_labels)
+    assert math.isfinite(est.ood_score) and math.isfinite(est.ood_threshold) and est.ood_threshold > 0
+    assert est.final and est.window_s == pytest.approx(3.0)
     states = [f.state for f in live["feedback"]]
     assert states[0] == "STANDBY" and states[-1] == "DONE" and "REGRASP" in states
     assert r.tilt_after_deg < r.tilt_before_deg, (r.tilt_before_deg, r.tilt_after_deg)
@@ -160,7 +168,7 @@ def test_replay_into_inference_gives_the_live_estimate(live, readout, ros):
 
     got = ros.collect(ComEstimate, "/s2l/com/estimate")
     node = ros.launch("s2l_inference", "inference_node", readout=str(readout / "bar.npz"),
-                      use_sim_time=True)
+                      ood_action="warn", use_sim_time=True)   # as live: the unseen +4 is flagged, not rejected
 
     def inference_listens():   # this very node, not some other subscriber of the topics
         return all(any(i.node_name == "inference_node" for i in ros.node.get_subscriptions_info_by_topic(t))
@@ -197,6 +205,7 @@ def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path
         d = tmp_path / ns.strip("/")
         overrides = {"container": "bar", "payload_mass_g": 60.0, "rate_factor": 1.0, "render": "off",
                      "camera": False, "readout": str(readout / "bar.npz"), "bag_dir": str(d / "bags"),
+                     "ood_action": "warn",   # +4 is out of the training distribution by design
                      "maestro_port": str(d / "maestro"), "viz_port": free_port(), **own}
         sessions[ns] = LiveSession("sim_graph", overrides, d / "logs")
     results = {}

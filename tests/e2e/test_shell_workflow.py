@@ -35,6 +35,7 @@ def shell(tmp_path_factory):
     port = free_port()
     overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+4", "seed": 5,
                  "rate_factor": RATE, "render": "off", "camera": False, "readout": str(READOUT),
+                 "ood_action": "warn",   # the unseen +4 is out of the training distribution by design
                  "bag_dir": str(out / "bags"), "maestro_port": str(out / "maestro"), "viz_port": port}
     session = LiveSession("sim_graph", overrides, out / "logs")
     fox = FoxgloveClient(f"ws://127.0.0.1:{port}", lambda t: t.startswith("/s2l/bending/ch/") or t in WATCHED)

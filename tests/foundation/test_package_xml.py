@@ -34,6 +34,7 @@ LIBRARY_KEYS = {
     "nidaqmx": "python3-nidaqmx-pip",
     "pyarrow": "python3-pyarrow-pip",
     "foxglove": "python3-foxglove-sdk-pip",
+    "sklearn": "python3-sklearn",
 }
 #: keys that rosdep's database (ros/rosdistro rosdep/*.yaml) does not have: tools/rosdep.yaml
 KEYS_NOT_IN_ROSDEP = {"python3-mcap-pip", "python3-nidaqmx-pip", "python3-pyarrow-pip", "python3-foxglove-sdk-pip"}

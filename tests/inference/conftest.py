@@ -22,11 +22,19 @@ def models(bar, tmp_path_factory):
     d = tmp_path_factory.mktemp("models")
     train_trials = bar.trials[:N_TRAIN]
     paths = {"summary": d / "bar60_summary.npz", "raw": d / "bar60_raw.npz",
-             "fused": d / "bar60_fused.npz"}
+             "fused": d / "bar60_fused.npz", "calibrated": d / "bar60_calibrated.npz"}
     readouts = {"summary": train(bar, train_trials, paths["summary"]),
                 "raw": train(bar, train_trials, paths["raw"], representation="raw"),
-                "fused": train(bar, train_trials, paths["fused"], fused=True)}
+                "fused": train(bar, train_trials, paths["fused"], fused=True),
+                # 8 trials: 80 % sets and a 20 % false-alarm level are the finest they can calibrate
+                "calibrated": train(bar, train_trials, paths["calibrated"], calibrate=(0.8, 0.2))}
     return paths, readouts
+
+
+@pytest.fixture(scope="session")
+def empty_bar():
+    """2 trials of the bar without a payload (0 g): windows unlike the training windows."""
+    return simulate(["0", "0"], seed=12, sensors=("gauges",), mass_g=0.0)
 
 
 @pytest.fixture(scope="session")

@@ -87,13 +87,13 @@ class SimStreams:
         return self.sample_ns(trial.start_sample + trial.shake_end_step)
 
 
-def simulate(labels, seed: int, sensors=("gauges",)) -> SimStreams:
+def simulate(labels, seed: int, sensors=("gauges",), mass_g: float = 60.0) -> SimStreams:
     from s2l_drivers.sim.batch import BatchSimulator
     from s2l_drivers.sim.params import SimParams, TrialSpec
 
     p = SimParams.default("bending")
     with BatchSimulator(p, "bar") as sim:
-        trials = sim.simulate([TrialSpec.make("bar", 60, lab) for lab in labels], seed=seed,
+        trials = sim.simulate([TrialSpec.make("bar", mass_g, lab) for lab in labels], seed=seed,
                               sensors=sensors)
     return SimStreams(p, trials, p.gauge_channel_names())
 
@@ -114,12 +114,16 @@ def camera_trial(streams: SimStreams, tr):
                  sensing="camera", label=tr.spec.label, trial_id=f"train-{tr.index}")
 
 
-def train(streams: SimStreams, trials, path, representation="summary", fused=False):
-    """Fit a bar readout on the trials' 3 s windows and save it to `path`."""
-    from s2l_inference.core import Readout, WindowSpec, bar_scheme
+def train(streams: SimStreams, trials, path, representation="summary", fused=False, calibrate=None):
+    """Fit a bar readout on the trials' 3 s windows and save it to `path`; ``calibrate``: the
+    (level, false_alarm) of a confidence calibration on the trials' LOO, as s2l-train does it."""
+    from s2l_inference.core import Readout, WindowSpec, bar_scheme, leave_one_out
 
     data = [(bending_trial(streams, t), camera_trial(streams, t)) if fused else bending_trial(streams, t)
             for t in trials]
     ro = Readout(representation).fit_labels(data, None, bar_scheme(), window=WindowSpec(3.0, 0.0))
+    if calibrate is not None:
+        res = leave_one_out(data, None, bar_scheme(), representation=representation)
+        ro.calibrate(data, res, level=calibrate[0], false_alarm=calibrate[1])
     ro.save(path)
     return ro

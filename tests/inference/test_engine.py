@@ -469,3 +469,38 @@ def test_a_restarted_node_does_not_answer_the_latched_history_again(bar, models,
     assert res.trial_id == "live" and res.status == "ok"
     (again,) = eng.event(bar.event(live, SHAKE_END, "again"))  # a window inside the stream it saw
     assert again.status == "ok" and eng.counters.trials_before_start == 2
+
+
+def _estimate(eng, streams, tr, trial_id):
+    eng.event(streams.event(tr, SHAKE_END, trial_id))
+    return [r for r in feed(eng, streams.blocks(tr)) if r.trial_id == trial_id]
+
+
+def test_a_calibrated_readout_answers_with_its_confidence(bar, models, held_out):
+    paths, readouts = models
+    eng = engine(paths, "calibrated")
+    tr = held_out[0]
+    (res,) = _estimate(eng, bar, tr, "t1")
+    ro = readouts["calibrated"]
+    a = ro.assess(bending_trial(bar, tr), res.target_distances, res.target_labels)
+    assert res.ok and res.label == "-3"
+    assert (res.confidence, res.prediction_level, res.prediction_set) == (a.confidence, 0.8, a.prediction_set)
+    assert res.ood_score == pytest.approx(a.ood_score) and res.ood_score <= res.ood_threshold
+    assert res.window_s == 3.0 and res.final
+    plain = engine(paths, "summary")                  # no calibration: NaN, nothing flagged
+    (res,) = _estimate(plain, bar, tr, "t2")
+    assert res.ok and math.isnan(res.confidence) and res.prediction_set == () and math.isnan(res.ood_score)
+
+
+@pytest.mark.parametrize("reject", [True, False])
+def test_a_window_unlike_the_training_windows_is_rejected_or_flagged(bar, models, empty_bar, reject):
+    """No payload in the bar: the readout would still name a cell; the OOD flag says it is a guess."""
+    paths, _ = models
+    eng = engine(paths, "calibrated", reject_ood=reject)
+    (res,) = _estimate(eng, empty_bar, empty_bar.trials[0], "empty")
+    assert res.ood_score > res.ood_threshold and len(res.output) == 2
+    if reject:
+        assert res.status.startswith("ood: score ") and "unlike the readout's training windows" in res.status
+        assert res.label == "" and eng.counters.trials_failed == 1
+    else:
+        assert res.ok and res.label in ("-3", "+3")

@@ -58,6 +58,14 @@ def test_train_cross_bag_end_to_end(cross_bag, tmp_path):
     # the saved model is fitted on all trials: it reproduces a fit done here
     direct = Readout("raw").fit_labels(ex.trials, None, "cross")
     np.testing.assert_allclose(ro.predict(ex.trials), direct.predict(ex.trials), atol=1e-12)
+    # calibrated on the protocol's held-out outputs: one score per trial, ||ybar - c_true||
+    from s2l_inference.core import cross_scheme
+    want = np.sort(np.linalg.norm(ref.outputs - cross_scheme().targets_for(ref.labels), axis=1))
+    np.testing.assert_allclose(ro.calibration.scores, want, rtol=0, atol=1e-12)
+    assert ro.novelty.n == 12 and ro.metadata["calibration"]["protocol"] == "balanced_loo"
+    cal = rep["calibration"]
+    assert cal["level"] == 0.9 and cal["n_scores"] == 12 and "confidence: 90 % sets" in p.stderr
+    assert cal["threshold"] == pytest.approx(ro.calibration.threshold())
 
 
 def test_train_test_protocol_on_two_bags(bar_bag, tmp_path):
@@ -93,6 +101,8 @@ def test_cli_errors_exit_2_with_the_fix(bar_bag, tmp_path):
     assert p.returncode == 2 and "--train-labels" in p.stderr
     p = run(path, "--model", tmp_path / "no" / "m.npz", "--no-progress")
     assert p.returncode == 2 and "does not exist" in p.stderr
+    p = run(path, "--confidence-level", "90", "--model", tmp_path / "m.npz", "--no-progress")
+    assert p.returncode == 2 and "--confidence-level must be a number in (0, 1)" in p.stderr
     assert not (tmp_path / "m.npz").exists()
 
 

@@ -17,14 +17,14 @@ def test_paper_quick_report(tmp_path):
                     command="s2l-paper --quick --seed-sets 3 4")
     readme = (out / "README.md").read_text()
     for section in ("## Summary: the target table", "## Task I", "## Task II", "## Task III", "## Figure 6A",
-                    "## Figure 6B", "## Findings", "## Datasets", "## Run"):
+                    "## Figure 6B", "## Beyond the paper", "## Findings", "## Datasets", "## Run"):
         assert section in readme
     assert readme.index("## Summary") < readme.index("## Task I")
     assert f"Tuning seeds: {T.TUNING_SEEDS_TEXT}; evaluation seed sets: 3, 4" in readme
     assert "indicative" in readme            # fewer than five seed sets
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == sorted(["task1_confusion.png", "task1_fisher.png", "task2_outputs.png", "task2_pls.png",
-                           "task3.png", "fig6a.png", "fig6b.png"])
+                           "task3.png", "fig6a.png", "fig6b.png", "coverage.png"])
     for p in out.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 200_000
         assert f"]({p.name})" in readme
@@ -41,7 +41,9 @@ def test_paper_quick_report(tmp_path):
 
     # seed sets: the first through bags, the second in memory; seeds from the mapping
     assert saved["sources"] == {"3": "bags", "4": "memory"}
-    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22
+    # 22 of the paper, 20 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
+    # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets)
+    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 20
     for ds in saved["datasets"]:
         assert ds["seed"] == T.dataset_seed(ds["seed_set"], ds["key"])
         meta = yaml.safe_load((out / "datasets" / f"{ds['name']}.yaml").read_text())
@@ -64,6 +66,15 @@ def test_paper_quick_report(tmp_path):
         assert d["train_labels"] == {"-3": 3, "+3": 3} and abs(d["ybar"] - 3.0) > 1e-6
         assert f"{d['tilt_first']:.2f} deg" in readme and f"{d['static_first']:.2f} deg" in readme
     assert "s2l-paper --quick --seed-sets 3 4" in readme
+    # beyond the paper: every coverage curve is a share per level; the OOD table names each case
+    for s in (s3, s4):
+        b = s["beyond"]
+        for cov in b["coverage"].values():
+            assert len(cov["coverage"]) == len(cov["levels"]) and all(0 <= c <= 1 for c in cov["coverage"])
+            assert all(x <= y + 1e-12 for x, y in zip(cov["coverage"], cov["coverage"][1:]))   # grows with the level
+        assert set(b["ood"]) == {"task1_bending", "task3_bar"}
+        for case in b["ood"]["task3_bar"]["flagged"]:
+            assert f"| {case} |" in readme
     assert saved["findings"] and saved["findings"][0].startswith(f"{sum(r['met'] for r in saved['rows'])} of 10")
 
 

@@ -178,15 +178,15 @@ params:
     trial_stiffness_rel: 0.01
     grasp_position_jitter: 0.0003
     cross_grasp_position_jitter: 0.00550043
-    container_yaw_jitter_deg: 2.3217
-    residual_angle_rad: 0.00267648
-    residual_rate_rad_s: 0.0267648
+    container_yaw_jitter_deg: 3.3117
+    residual_angle_rad: 0.0018
+    residual_rate_rad_s: 0.018
     gauge_offset_v: 0.341124
     gauge_common_offset_v: 0.015
     gauge_drift_v_per_s: 0.000833207
     gauge_gain_rel: 0.00359916
     camera_shift_px: 1.36459
-    camera_marker_offset_px: 0.2
+    camera_marker_offset_px: 0.12
     camera_drift_px_per_s: 0.1
     camera_outlier_prob: 0.08
     camera_outlier_px: 8.27588

@@ -77,6 +77,15 @@ class WindowResult:
     target_distances: np.ndarray = field(default_factory=lambda: np.zeros(0))
     margin: float = math.nan
     compute_ms: float = math.nan
+    #: calibrated confidence and the out-of-distribution score (Readout.assess; NaN / empty
+    #: for a readout without a calibration)
+    confidence: float = math.nan
+    prediction_level: float = math.nan
+    prediction_set: tuple[str, ...] = ()
+    ood_score: float = math.nan
+    ood_threshold: float = math.nan
+    window_s: float = math.nan
+    final: bool = True
     #: the windows the status (and output) come from, one per model stream; empty when no
     #: window was cut (no readout, aborted, never completed)
     windows: tuple[Window, ...] = ()
@@ -122,12 +131,14 @@ class InferenceEngine:
     def __init__(self, *, buffer_s: float = 10.0, saturation_v: float = SATURATION_V,
                  window_s: float = -1.0, delay_s: float = -1.0, candidates: Sequence[str] = (),
                  camera_rate_hz: float = 30.0, warn: Callable[[str], None] = lambda msg: None,
-                 remember_trials: int = 1000):
+                 remember_trials: int = 1000, reject_ood: bool = True):
         self.buffer_s = float(buffer_s)
         self.saturation_v = float(saturation_v)
         self.window_s, self.delay_s = float(window_s), float(delay_s)
         self.candidates = tuple(candidates)
         self.camera_rate_hz = float(camera_rate_hz)
+        #: a window flagged out of distribution: status "ood: ..." and no label (else: flag only)
+        self.reject_ood = bool(reject_ood)
         self.warn = warn
         self.rings: dict[str, SampleRing] = {s: SampleRing(s, buffer_s) for s in SENSINGS}
         self.active: ActiveReadout | None = None
@@ -296,7 +307,7 @@ class InferenceEngine:
             for i, s in enumerate(ar.sensings))
         base = dict(trial_id=w.trial_id, stamp_ns=max(x.last_ns for x in windows),
                     model_id=ar.model_id, sensing=ar.sensing, representation=ar.representation,
-                    windows=windows)
+                    windows=windows, window_s=ar.window_s)
         problems = [p.text for x in windows for p in x.problems]
         if problems:
             self.counters.trials_failed += 1
@@ -310,21 +321,26 @@ class InferenceEngine:
             trials = tuple(Trial(x.data, lay.sample_rate, x.channels, trial_id=base["trial_id"],
                                  sensing=lay.sensing)
                            for x, lay in zip(windows, ro.layout))
-            y = ro.predict_one(trials[0] if len(trials) == 1 else trials)
-            dec = ar.candidates.decode(y)
+            y, dec, a = ro.estimate_one(trials[0] if len(trials) == 1 else trials, ar.candidates)
         except S2LError as exc:  # e.g. a model/stream mismatch the checks above did not foresee
             self.counters.trials_failed += 1
             return WindowResult(status=f"readout failed: {exc}", **base)
         compute_ms = (time.perf_counter() - t0) * 1e3
         c = self.counters
+        decoded = dict(output=np.asarray(y, dtype=np.float64), offset=float(y[0]) if ar.is_bar else math.nan,
+                       target_labels=dec.candidates, target_distances=dec.distances[0],
+                       margin=float(dec.margin[0]) if len(dec.candidates) > 1 else math.nan,
+                       compute_ms=compute_ms, confidence=a.confidence, prediction_level=a.level,
+                       prediction_set=a.prediction_set, ood_score=a.ood_score, ood_threshold=a.ood_threshold)
+        if a.ood and self.reject_ood:
+            # an answer for a window unlike every training window would be a guess: no label
+            c.trials_failed += 1
+            return WindowResult(status=f"ood: score {a.ood_score:.3g} > threshold {a.ood_threshold:.3g} (the window "
+                                       "is unlike the readout's training windows: another container, payload "
+                                       "mass or rig state?)", **decoded, **base)
         c.trials_estimated += 1
         c.last_compute_ms = compute_ms
-        return WindowResult(
-            status="ok", output=np.asarray(y, dtype=np.float64), label=dec.labels[0],
-            offset=float(y[0]) if ar.is_bar else math.nan, target_labels=dec.candidates,
-            target_distances=dec.distances[0],
-            margin=float(dec.margin[0]) if len(dec.candidates) > 1 else math.nan,
-            compute_ms=compute_ms, **base)
+        return WindowResult(status="ok", label=dec.labels[0], **decoded, **base)
 
 
 __all__ = ["NO_READOUT", "MAX_OPEN_WINDOWS", "WindowResult", "OpenWindow", "Counters", "InferenceEngine"]

@@ -56,6 +56,10 @@ PARAMS = ParamSchema(
     Param("camera_rate_hz", 30.0, "nominal frame rate of camera/markers [Hz] (MarkerFrame "
           "carries no rate); a camera readout must have been trained at it",
           min=1.0, max=1000.0, read_only=True),
+    Param("ood_action", "reject", "a window the calibrated readout flags out of distribution: "
+          "'reject' = status \"ood: ...\" and no label (the robot does not act on it), 'warn' = the "
+          "estimate as usual, the flag in ood_score and a warning (e.g. an extrapolation experiment)",
+          choices=("reject", "warn"), read_only=True),
 )
 
 
@@ -70,7 +74,7 @@ class InferenceNode(Node):
         self.engine = InferenceEngine(
             buffer_s=self.p.buffer_s, saturation_v=self.p.saturation_v, window_s=self.p.window_s,
             delay_s=self.p.delay_s, candidates=_labels(self.p.candidates),
-            camera_rate_hz=self.p.camera_rate_hz,
+            camera_rate_hz=self.p.camera_rate_hz, reject_ood=self.p.ood_action == "reject",
             warn=lambda msg: log.warning(msg, throttle_duration_sec=5.0))
         if self.p.readout:
             self._load(self.p.readout, at_startup=True)
@@ -131,12 +135,23 @@ class InferenceNode(Node):
             msg.target_distances = [float(v) for v in r.target_distances]
             msg.margin = float(r.margin) if math.isfinite(r.margin) else math.nan
             msg.compute_ms = float(r.compute_ms)
+            msg.confidence = float(r.confidence)
+            msg.prediction_level = float(r.prediction_level)
+            msg.prediction_set = list(r.prediction_set)
+            msg.ood_score = float(r.ood_score)
+            msg.ood_threshold = float(r.ood_threshold)
+            msg.window_s = float(r.window_s)
+            msg.final = bool(r.final)
             self.estimate_pub.publish(msg)
             # arrival of the window's last sample -> ComEstimate published (reported in /diagnostics)
             self.latencies_ms.append((time.perf_counter() - arrived) * 1e3)
             if r.ok:
-                self.get_logger().info(f"trial {r.trial_id}: {r.label} (margin {r.margin:.3f}, "
+                conf = f", confidence {r.confidence:.2f}" if math.isfinite(r.confidence) else ""
+                self.get_logger().info(f"trial {r.trial_id}: {r.label} (margin {r.margin:.3f}{conf}, "
                                        f"{r.compute_ms:.2f} ms)")
+                if r.ood_score > r.ood_threshold:   # ood_action warn
+                    self.get_logger().warning(f"trial {r.trial_id}: the window is out of the training "
+                                              f"distribution (score {r.ood_score:.3g} > {r.ood_threshold:.3g})")
             else:
                 self.get_logger().warning(f"trial {r.trial_id}: no estimate: {r.status}")
 

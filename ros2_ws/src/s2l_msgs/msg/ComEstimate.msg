@@ -38,6 +38,28 @@ float32 margin
 # Time spent computing features + readout [ms], excluding waiting for samples.
 float32 compute_ms
 
+# Calibrated confidence, from a readout calibrated by s2l-train (docs/readout.md, Confidence);
+# NaN / empty for a readout without a calibration.
+# confidence: 1 - the conformal p-value of the runner-up target, i.e. the highest coverage level
+#   at which the prediction set is the decoded label alone (in [0, 1); 1 with one candidate).
+# prediction_set: the candidates within the conformal threshold at prediction_level (a set that
+#   holds the true target with probability >= prediction_level; it may be empty).
+float32 confidence
+float32 prediction_level
+string[] prediction_set
+
+# Out-of-distribution score of the window (RMS Mahalanobis distance of its dynamic summary to the
+# training windows, in training standard deviations) and the readout's threshold for it. Above
+# the threshold the status is "ood: ..." and there is no label. NaN without a calibration.
+float32 ood_score
+float32 ood_threshold
+
+# The window length the estimate decodes [s], and whether it is the trial's final estimate
+# (every estimate is final: one window per trial).
+float32 window_s
+bool final
+
 # "ok", or the reason there is no estimate, e.g. "gap: 40 samples lost at index 1234",
-# "nan in window", "saturated: gauge_m2_b", "channels do not match readout: ...".
+# "nan in window", "saturated: gauge_m2_b", "channels do not match readout: ...",
+# "ood: score 4.1 > threshold 1.8 ...".
 string status

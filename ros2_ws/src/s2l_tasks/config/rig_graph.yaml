@@ -29,6 +29,9 @@ arguments:
   candidates:
     default: ""
     description: "comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"
+  ood_action:
+    default: reject
+    description: "a window the readout flags out of distribution: reject (no label) | warn (estimate + flag)"
   bag_dir:
     default: bags
     description: "recorder output folder (a new recording folder in it per run)"
@@ -77,6 +80,7 @@ nodes:
     parameters:
       readout: $(arg readout)
       candidates: $(arg candidates)
+      ood_action: $(arg ood_action)
 
   - name: sequencer_node
     package: s2l_tasks

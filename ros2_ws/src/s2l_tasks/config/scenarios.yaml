@@ -13,6 +13,10 @@
 #            claim that decides the exit status; exact_min = fraction decoded exactly the truth, a
 #            target that is reported; tilt_band_deg = how far the tilt after the regrasp may land
 #            from paper.tilt_deg[1]
+# ood_action: inference_node's answer to a window its calibrated readout flags out of the
+#            training distribution (docs/readout.md, Confidence): reject (default) or warn. The
+#            bar scenarios decode offsets the readout never saw (+-4, +2 from +-3): their
+#            windows are out of the training distribution by design, so they warn.
 scenarios:
   task3:
     description: "Task III (paper Sec. 3.3): 60 g hidden at o = +4 in the bar; readout trained on o = -3/+3 (14 + 14 trials)"
@@ -22,6 +26,7 @@ scenarios:
     paper: {task: "Task III (Sec. 3.3, Fig. 5)", tilt_deg: [43.15, 21.51],
             decoded: "+4 consistently decoded (the +4 condition repeated ten times)"}
     check: {right_min: 0.9, exact_min: 0.8, tilt_band_deg: 3.0}     # issue 10, item 4
+    ood_action: warn
   task3_left:
     description: "Task III mirrored: 60 g hidden at o = -4"
     rig: {arm: bending, container: bar, payload_mass_g: 60.0, payload_position: "-4", seed: 8}
@@ -30,6 +35,7 @@ scenarios:
     paper: {task: "Task III (Sec. 3.3, Fig. 5), mirrored: the paper ran o = +4 only", tilt_deg: [-43.15, -21.51],
             decoded: "+4 consistently decoded (here mirrored: -4)"}
     check: {right_min: 0.9, exact_min: 0.8, tilt_band_deg: 3.0}
+    ood_action: warn
   bar_plus2:
     description: "Interpolation: 60 g at o = +2 with the o = -3/+3 readout"
     rig: {arm: bending, container: bar, payload_mass_g: 60.0, payload_position: "+2", seed: 9}
@@ -39,6 +45,7 @@ scenarios:
     paper: {task: "Task II, Fig. 4E (interpolation: readout trained on o = +-3, tested on +-2 and +-3)",
             decoded: "no count given, only the plotted outputs (nearest-target decoding among -3, -2, +2, +3; the demo decodes among all nine cells)"}
     check: {right_min: 0.9}
+    ood_action: warn
   cross_100g:
     description: "Task I: 100 g hidden at coor2 in the cross; readout trained on coor1..coor4 (20 trials each, raw)"
     rig: {arm: bending, container: cross, payload_mass_g: 100.0, payload_position: "coor2", seed: 10}

@@ -47,6 +47,9 @@ arguments:
   candidates:
     default: ""
     description: "comma-separated candidate labels, e.g. \"-3,+3\" (empty: all of the readout's)"
+  ood_action:
+    default: reject
+    description: "a window the readout flags out of distribution: reject (no label) | warn (estimate + flag)"
   bag_dir:
     default: out/bags
     description: "recorder output folder (a new recording folder in it per run)"
@@ -101,6 +104,7 @@ nodes:
     parameters:
       readout: $(arg readout)
       candidates: $(arg candidates)
+      ood_action: $(arg ood_action)
       use_sim_time: true
 
   - name: sequencer_node

@@ -35,6 +35,9 @@ def generate_launch_description():
         DeclareLaunchArgument("candidates", default_value="",
                               description="comma-separated candidate labels, e.g. \"-3,+3\" "
                                           "(empty: all of the readout's)"),
+        DeclareLaunchArgument("ood_action", default_value="reject",
+                              description="a window the readout flags out of distribution: reject (no label) | "
+                                          "warn (estimate + flag)"),
         DeclareLaunchArgument("bag_dir", default_value="bags",
                               description="recorder output folder (a new recording folder in it per run)"),
         DeclareLaunchArgument("primitives", default_value="",

@@ -73,7 +73,10 @@ def ensure_readout(scenario: dict, out: pathlib.Path, retrain: bool) -> pathlib.
     """The scenario's readout file, trained on simulated trials if it does not exist yet for this
     training recipe and these simulator parameters (a re-calibrated simulator trains anew)."""
     tr = scenario["training"]
-    recipe = {"training": tr, "sim_params": _sim_params(tr["arm"])}
+    from s2l_inference.core import MODEL_FORMAT_VERSION
+
+    # a new model format (e.g. the calibration of format 3) trains anew too
+    recipe = {"training": tr, "sim_params": _sim_params(tr["arm"]), "model_format": MODEL_FORMAT_VERSION}
     key = hashlib.sha256(json.dumps(recipe, sort_keys=True, default=str).encode()).hexdigest()[:10]
     name = f"{tr['container']}_{tr['mass']:g}g_{'_'.join(tr['positions'])}_{tr['representation']}_{key}"
     model = out / "readouts" / f"{name}.npz"
@@ -246,7 +249,8 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
                  "payload_position": str(rig["payload_position"]), "seed": int(seed),
                  "rate_factor": float(args.rate_factor), "readout": str(readout), "camera": bool(render_ok),
                  "render": "on" if render_ok else "off", "bag_dir": str(run_dir / "bags"),
-                 "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}-{seed}"}
+                 "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}-{seed}",
+                 "ood_action": str(scenario.get("ood_action", "reject"))}
     session = LiveSession("sim_graph", overrides, run_dir / "logs")
     if on_feedback is not None:
         rendering = ("available, rig_sim tracks the markers on every rendered frame" if render_ok
@@ -312,6 +316,12 @@ def _single(args, scenario, readout, run_dir, seed, t0, validation: str) -> int:
         ybar = f"ybar {est.offset:+.2f} cells, " if check.regrasp else ""
         print(f"  decoded             {est.label} beside the truth {row.truth}  ({ybar}margin {est.margin:.2f},"
               f" compute {est.compute_ms:.2f} ms)")
+        if math.isfinite(est.confidence):
+            flagged = (" - flagged: the window is unlike the training windows (an offset the readout never "
+                       "saw is, by design here)" if est.ood_score > est.ood_threshold else "")
+            print(f"  confidence          {est.confidence:.2f}; {100 * est.prediction_level:.0f} % set "
+                  f"{{{', '.join(est.prediction_set)}}}; OOD score {est.ood_score:.2f} (flag above "
+                  f"{est.ood_threshold:.2f}){flagged}")
     if check.regrasp:
         if row.cells_moved is not None:
             print(f"  regrasp             moved {row.cells_moved:+g} cells (the truth {row.truth} calls for "

@@ -41,9 +41,13 @@ def estimate_lines(est) -> list[str]:
         return [f"  estimate    none: {est.status}"]
     dist = ", ".join(f"{l} {d:.2f}" for l, d in zip(est.target_labels, est.target_distances))
     ybar = ", ".join(f"{v:+.3f}" for v in est.output)
-    return [f"  estimate    {est.label}  (ybar [{ybar}], margin {est.margin:.3f}, {est.compute_ms:.2f} ms, "
-            f"readout {est.model_id})",
-            f"  distances   {dist}"]
+    lines = [f"  estimate    {est.label}  (ybar [{ybar}], margin {est.margin:.3f}, {est.compute_ms:.2f} ms, "
+             f"readout {est.model_id})",
+             f"  distances   {dist}"]
+    if math.isfinite(est.confidence):
+        lines.append(f"  confidence  {est.confidence:.2f}, {100 * est.prediction_level:.0f} % set "
+                     f"{{{', '.join(est.prediction_set)}}}, OOD score {est.ood_score:.2f} / {est.ood_threshold:.2f}")
+    return lines
 
 
 def _deg(x: float) -> str:

@@ -57,6 +57,14 @@ DECISION_SCHEMA = {
             "distance": {"type": ["number", "null"]}, "decoded": {"type": "boolean"}}}},
         "model_id": {"type": "string"},
         "compute_ms": {"type": ["number", "null"]},
+        "confidence": {"type": ["number", "null"],
+                       "description": "1 - p-value of the runner-up (null: readout not calibrated)"},
+        "prediction_level": {"type": ["number", "null"]},
+        "prediction_set": {"type": "array", "items": {"type": "string"},
+                           "description": "candidates within the conformal threshold at prediction_level"},
+        "ood_score": {"type": ["number", "null"]},
+        "ood_threshold": {"type": ["number", "null"]},
+        "ood": {"type": "boolean", "description": "the window is out of the training distribution"},
     },
 }
 
@@ -97,7 +105,10 @@ def decision(est: Any) -> dict:
     return jsonable({"trial_id": est.trial_id, "status": est.status, "label": est.label,
                      "y_bar": output[0] if output else math.nan, "output": output,
                      "margin": float(est.margin), "baseline": 0.0, "targets": targets,
-                     "model_id": est.model_id, "compute_ms": float(est.compute_ms)})
+                     "model_id": est.model_id, "compute_ms": float(est.compute_ms),
+                     "confidence": float(est.confidence), "prediction_level": float(est.prediction_level),
+                     "prediction_set": list(est.prediction_set), "ood_score": float(est.ood_score),
+                     "ood_threshold": float(est.ood_threshold), "ood": est.status.startswith("ood:")})
 
 
 def decision_json(est: Any) -> bytes:

@@ -253,6 +253,17 @@ def describe_channel_mismatch(expected: Sequence[str], got: Sequence[str]) -> st
             f"'{expected[i]}', got '{got[i]}'); reorder the columns to {expected}")
 
 
+#: a feature whose training std is <= this times its largest training magnitude is constant
+#: (the constant-feature rule of readout.py: scale 1, weight 0)
+CONSTANT_RTOL = 1e-10
+
+
+def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Apply the constant-feature rule -> (scale, active)."""
+    active = std > CONSTANT_RTOL * maxabs
+    return np.where(active, std, 1.0), active
+
+
 def prepare(trials: Sequence[Any], *, what: str = "trials") -> list[Prepared]:
     """Validate a list of trial-likes and check that they all share one stream layout."""
     if isinstance(trials, np.ndarray) and trials.ndim == 3:

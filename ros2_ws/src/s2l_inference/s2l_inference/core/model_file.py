@@ -4,7 +4,7 @@ What is stored is the readout's own state (:meth:`Readout.state` / :meth:`Readou
 this module only turns it into a file and back, and refuses damaged, edited, foreign or newer
 files. It imports nothing of the readout (``state_checks.py`` checks what the state says).
 
-Format ``s2l-readout`` version 2: a NumPy ``.npz`` archive (a zip of ``.npy`` arrays; it is read
+Format ``s2l-readout`` version 3: a NumPy ``.npz`` archive (a zip of ``.npy`` arrays; it is read
 with ``allow_pickle=False``, so loading never executes code) with exactly these members:
 
 ==================  =============  ==========================================================
@@ -17,6 +17,18 @@ with ``allow_pickle=False``, so loading never executes code) with exactly these 
 ``metadata``        (L,) u1        UTF-8 JSON document, see docs/readout.md
 ==================  =============  ==========================================================
 
+and, for a readout calibrated at training time (metadata ``calibration`` not null; version 3),
+all of these too (:data:`CALIBRATION_ARRAYS`; core/confidence.py and core/novelty.py)::
+
+    conformal_scores   (n,) f8      held-out distance of ybar to the true target, sorted
+    novelty_mean       (D,) f8      training mean of the summary features xi
+    novelty_scale      (D,) f8      their std (1 for constant features)
+    novelty_active     (D,) bool    False for constant features
+    novelty_location   (A,) f8      intercept of the z-scored active features' trend on the target
+    novelty_loadings   (k, A) f8    its slope per target component
+    novelty_precision  (A, A) f8    inverse Ledoit-Wolf covariance of the trend's residuals
+    novelty_held_out   (n,) f8      leave-one-out novelty scores of the training trials, sorted
+
 The JSON carries format name/version, library version, creation time (UTC), representation,
 ridge, early/late fractions, window, stream layout (sensing, channel names, sample rate),
 frame counts, feature names, target scheme labels, training trial ids, the training-data hash
@@ -27,7 +39,8 @@ channel list, another delay, a changed array - is refused as a checksum mismatch
 inference node's model id is derived from ``model_sha256``, so two different models never share
 an id.
 
-Version 1 (the same members, no ``model_sha256``: only the arrays were checksummed) is still
+Version 2 is version 3 without the calibration (never any of its members); version 1 (the same
+members, no ``model_sha256``: only the arrays were checksummed) is still
 read, with its own rule: the arrays are verified, and ``model_sha256`` is computed on reading so
 the model id still changes with any edit of the metadata (which a version 1 file cannot detect).
 
@@ -52,6 +65,22 @@ from .errors import ModelFileError, ModelVersionError
 
 #: the arrays of a model file (a readout's state, :meth:`Readout.state`), beside ``metadata``
 ARRAYS = ("coef", "mean", "scale", "active", "train_targets", "target_vectors")
+#: the arrays of a calibrated readout (format version 3): all of them or none
+CALIBRATION_ARRAYS = ("conformal_scores", "novelty_mean", "novelty_scale", "novelty_active",
+                      "novelty_location", "novelty_loadings", "novelty_precision", "novelty_held_out")
+
+
+def members(names) -> tuple[str, ...] | None:
+    """The array members of a state or file, in file order (None: not a model's).
+
+    A model's are ARRAYS, optionally with every one of CALIBRATION_ARRAYS.
+    """
+    names = set(names)
+    if names == set(ARRAYS):
+        return ARRAYS
+    if names == set(ARRAYS) | set(CALIBRATION_ARRAYS):
+        return ARRAYS + CALIBRATION_ARRAYS
+    return None
 
 
 def _array_digest(a: np.ndarray) -> str:
@@ -105,7 +134,8 @@ def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
 
     Args:
         state: ``{"arrays": {name: ndarray}, "metadata": {...}}`` with exactly the members
-            :data:`ARRAYS` and JSON-serialisable, finite metadata.
+            :data:`ARRAYS` (plus all of :data:`CALIBRATION_ARRAYS` for a calibrated readout)
+            and JSON-serialisable, finite metadata.
         path: the file to write (no suffix is added); its folder is created.
 
     Returns:
@@ -116,14 +146,16 @@ def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
             strict JSON (NaN / inf).
     """
     arrays = dict(state["arrays"])
-    if set(arrays) != set(ARRAYS):
-        raise ValueError(f"a model file holds the arrays {list(ARRAYS)}, the state has {sorted(arrays)}")
+    names = members(arrays)
+    if names is None:
+        raise ValueError(f"a model file holds the arrays {list(ARRAYS)} (and, calibrated, all of "
+                         f"{list(CALIBRATION_ARRAYS)}), the state has {sorted(arrays)}")
     meta = dict(state["metadata"])
     meta.update({
         "format": MODEL_FORMAT_NAME,
         "format_version": MODEL_FORMAT_VERSION,
         "saved_by_library_version": __version__,
-        "arrays_sha256": {name: _array_digest(arrays[name]) for name in ARRAYS},
+        "arrays_sha256": {name: _array_digest(arrays[name]) for name in names},
     })
     # The checksum is taken over the document as a reader parses it (tuples are lists, ...).
     meta = json.loads(json.dumps(meta, allow_nan=False))
@@ -135,7 +167,7 @@ def write_model_file(state: Mapping[str, Any], path: str | Path) -> Path:
     fd, tmp = _open_new(path)
     try:
         with os.fdopen(fd, "wb") as fh:  # a file object: numpy does not append ".npz"
-            np.savez(fh, **{name: arrays[name] for name in (*ARRAYS, "metadata")})
+            np.savez(fh, **{name: arrays[name] for name in (*names, "metadata")})
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -156,7 +188,8 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
         path: a file written by :func:`write_model_file`.
 
     Returns:
-        ``(arrays, metadata)``: the :data:`ARRAYS` members and the whole JSON metadata, which
+        ``(arrays, metadata)``: the :data:`ARRAYS` members (and the :data:`CALIBRATION_ARRAYS`
+        of a calibrated readout) and the whole JSON metadata, which
         :meth:`Readout.from_state` turns into a readout. ``metadata["model_sha256"]`` is the
         verified model checksum (format 2) or the one computed on reading (format 1).
 
@@ -186,10 +219,14 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             missing = sorted((set(ARRAYS) | {"metadata"}) - names)
             if missing:
                 raise ModelFileError(f"{path} is not a complete s2l readout file (missing {missing}); {fix}")
-            extra = sorted(names - set(ARRAYS) - {"metadata"})
+            extra = sorted(names - set(ARRAYS) - set(CALIBRATION_ARRAYS) - {"metadata"})
             if extra:
                 raise ModelFileError(f"{path} has members an s2l readout file does not have ({extra}); {fix}")
-            arrays = {n: z[n] for n in ARRAYS}
+            calib = sorted(names & set(CALIBRATION_ARRAYS))
+            if calib and len(calib) != len(CALIBRATION_ARRAYS):
+                raise ModelFileError(f"{path} has only part of a readout's calibration ({calib} of "
+                                     f"{list(CALIBRATION_ARRAYS)}); {fix}")
+            arrays = {n: z[n] for n in ARRAYS + (CALIBRATION_ARRAYS if calib else ())}
             raw_meta = z["metadata"]
     except ModelFileError:
         raise
@@ -214,9 +251,11 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             f"{path} uses model format version {ver} (written by s2l_inference "
             f"{meta.get('library_version', '?')}); this is s2l_inference {__version__}, which reads "
             f"format version <= {MODEL_FORMAT_VERSION}; upgrade s2l_inference to load it")
+    if ver < 3 and len(arrays) > len(ARRAYS):
+        raise ModelFileError(f"{path}: format version {ver} has no calibration arrays, this file has; {fix}")
     digests = meta.get("arrays_sha256")
     digests = digests if isinstance(digests, dict) else {}
-    for n in ARRAYS:
+    for n in arrays:
         if digests.get(n) != _array_digest(arrays[n]):
             raise ModelFileError(f"{path}: array '{n}' does not match its checksum - the file was "
                                  f"corrupted or edited; {fix}")
@@ -232,4 +271,4 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
     return arrays, meta
 
 
-__all__ = ["ARRAYS", "model_digest", "write_model_file", "read_model_file"]
+__all__ = ["ARRAYS", "CALIBRATION_ARRAYS", "members", "model_digest", "write_model_file", "read_model_file"]

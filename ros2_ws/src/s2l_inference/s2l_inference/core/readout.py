@@ -41,6 +41,7 @@ import numpy as np
 import scipy.linalg
 
 from ._version import __version__
+from .confidence import DEFAULT_LEVEL, ConformalCalibration
 from .errors import (
     InsufficientDataError,
     ModelCompatibilityError,
@@ -50,6 +51,7 @@ from .errors import (
     S2LDataError,
 )
 from .features import (
+    CONSTANT_RTOL,
     REPRESENTATIONS,
     Prepared,
     StreamLayout,
@@ -58,6 +60,7 @@ from .features import (
     layout_channels,
     layout_mismatch,
     layout_sample_rate,
+    normalisation,
     prepare,
     prepare_one,
     raw_frames,
@@ -65,11 +68,11 @@ from .features import (
     summary_features,
 )
 from .model_file import read_model_file, write_model_file
+from .novelty import DEFAULT_FALSE_ALARM, NoveltyModel
 from .state_checks import check_state
 from .targets import Decoding, TargetScheme, as_scheme
 from .trials import WindowSpec
 
-CONSTANT_RTOL = 1e-10
 GRAM_RTOL = 1e-12
 HASH_RECIPE = "s2l-train-sha256-v1"
 
@@ -100,12 +103,6 @@ def _finite(predict: Any, f: np.ndarray) -> np.ndarray:
         raise S2LDataError("the readout's output is not finite (it overflowed: the model's weights or "
                            "the trial's values are far out of range); check the model file and the input")
     return y
-
-
-def normalisation(mean: np.ndarray, std: np.ndarray, maxabs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Apply the constant-feature rule -> (scale, active)."""
-    active = std > CONSTANT_RTOL * maxabs
-    return np.where(active, std, 1.0), active
 
 
 def check_ridge(ridge: float) -> float:
@@ -279,6 +276,35 @@ def as_targets(targets: Any, n: int) -> np.ndarray:
     return Y
 
 
+@dataclass(frozen=True)
+class Assessment:
+    """How far to trust one decoding (a calibrated readout; NaN / empty when not calibrated).
+
+    Attributes:
+        confidence: ``1 - p(runner-up)``, the highest level at which the prediction set is the
+            decoded target alone (core/confidence.py).
+        credibility: ``p(nearest)``: small when even the nearest target is unusually far.
+        level: the coverage level of ``prediction_set``.
+        prediction_set: the candidates within the conformal threshold (may be empty).
+        ood_score: the window's novelty score (RMS Mahalanobis distance, core/novelty.py).
+        ood_threshold: the score above which the window is out of distribution.
+        ood: the window is out of distribution (score above the threshold, or not finite).
+    """
+
+    confidence: float = float("nan")
+    credibility: float = float("nan")
+    level: float = float("nan")
+    prediction_set: tuple[str, ...] = ()
+    ood_score: float = float("nan")
+    ood_threshold: float = float("nan")
+    ood: bool = False
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the readout had a calibration to assess with."""
+        return self.level == self.level   # not NaN
+
+
 class Readout:
     """Linear readout over the ``summary`` (xi) or ``raw`` (frame) representation.
 
@@ -307,6 +333,10 @@ class Readout:
         self.created_utc: str = ""
         self.library_version: str = __version__
         self.metadata: dict[str, Any] = {}   # the JSON metadata after Readout.load
+        #: conformal calibration and novelty model from training (:meth:`calibrate`), or None
+        self.calibration: ConformalCalibration | None = None
+        self.novelty: NoveltyModel | None = None
+        self.calibration_protocol: str = ""
 
     # -- fitting ---------------------------------------------------------------------------
 
@@ -329,6 +359,8 @@ class Readout:
                 raise S2LConfigError(f"scheme '{scheme.name}' has {scheme.dim}-D targets but targets are "
                                      f"{Y.shape[1]}-D")
         self._params = self._fit_prepared(prep, Y)
+        self.calibration = self.novelty = None   # a calibration belongs to the fit it measured
+        self.calibration_protocol = ""
         self.layout = prep[0].layout
         lengths = {p.n_frames for p in prep}
         self.n_frames = lengths.pop() if len(lengths) == 1 else None
@@ -362,6 +394,99 @@ class Readout:
         if self.representation == "summary":
             return fit_design(summary_features(prep, self.early, self.late), Y, self.ridge)
         return fit_raw_stats(raw_stats([raw_frames(p) for p in prep]), Y, self.ridge)
+
+    def calibrate(self, trials: Sequence[Any], result: Any, *, level: float = DEFAULT_LEVEL,
+                  false_alarm: float = DEFAULT_FALSE_ALARM) -> Readout:
+        """Attach the confidence calibration and the out-of-distribution model.
+
+        Args:
+            trials: the training trials (their summary features set the novelty model).
+            result: the validation protocol's :class:`ValidationResult` on them: its held-out
+                outputs give the conformal scores (docs/readout.md, "Confidence").
+            level: the coverage level of the prediction sets.
+            false_alarm: the share of in-distribution windows the OOD flag may flag.
+
+        Returns:
+            The readout itself.
+
+        Raises:
+            S2LConfigError: the result's targets do not match the readout's outputs.
+        """
+        _ = self.params
+        if result.outputs.shape[1] != self.n_outputs:
+            raise S2LConfigError(f"the validation result has {result.outputs.shape[1]}-D outputs, the readout "
+                                 f"{self.n_outputs}-D; calibrate with the protocol run on this readout's data")
+        self.calibration = ConformalCalibration.from_validation(result, level)
+        F = self.summary_of(trials, check_length=False)
+        if F.shape[0] != self.train_targets.shape[0]:
+            raise S2LDataError(f"calibrate with the {self.train_targets.shape[0]} training trials, got {F.shape[0]}")
+        self.novelty = NoveltyModel.fit(F, self.train_targets, false_alarm)
+        self.calibration_protocol = str(result.protocol)
+        return self
+
+    def summary_of(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
+        """(N, 8 C) dynamic summary xi of trials of this readout's streams.
+
+        Whatever the readout's representation: these are the out-of-distribution model's features.
+        """
+        _ = self.params
+        prep = prepare(trials, what="trials")
+        for i, p in enumerate(prep):
+            self._check_input(p, i, check_length)
+        return summary_features(prep, self.early, self.late)
+
+    def assess(self, trial: Any, distances: Any, candidates: Sequence[str]) -> Assessment:
+        """How far to trust the decoding of one trial (an uncalibrated readout: NaN fields).
+
+        Args:
+            trial: the window that was decoded.
+            distances: (K,) distance of its output to each candidate.
+            candidates: the K candidate labels, in the order of ``distances``.
+
+        Returns:
+            The :class:`Assessment`.
+        """
+        if self.calibration is None or self.novelty is None:
+            return Assessment()
+        return self._assess(self.summary_of([trial], check_length=False)[0], distances, candidates)
+
+    def _assess(self, xi: np.ndarray, distances: Any, candidates: Sequence[str]) -> Assessment:
+        d = np.asarray(distances, dtype=np.float64).ravel()
+        cal = self.calibration
+        inside = cal.prediction_set(d)
+        score = float(self.novelty.score(xi[None])[0])
+        thr = self.novelty.threshold()
+        return Assessment(confidence=float(cal.confidence(d)), credibility=float(cal.credibility(d)),
+                          level=cal.level, prediction_set=tuple(c for c, ok in zip(candidates, inside) if ok),
+                          ood_score=score, ood_threshold=thr, ood=not (score <= thr))
+
+    def estimate_one(self, trial: Any, candidates: TargetScheme) -> tuple[np.ndarray, Decoding, Assessment]:
+        """Output, decoding among ``candidates`` and assessment of one window: the live path.
+
+        The window's dynamic summary is computed once, for the readout (summary) and for the
+        out-of-distribution score.
+
+        Args:
+            trial: the window (a Trial or an array; a tuple of Trials for fused streams).
+            candidates: the target scheme to decode with (the readout's, restricted).
+
+        Returns:
+            ``(ybar (k,), Decoding, Assessment)``.
+
+        Raises:
+            ModelCompatibilityError: the window does not match the readout.
+            S2LDataError: the output is not finite.
+        """
+        params = self.params
+        p = prepare_one(trial)
+        self._check_input(p, 0, True)
+        calibrated = self.calibration is not None and self.novelty is not None
+        xi = summary_features([p], self.early, self.late) if calibrated or self.representation == "summary" else None
+        F = xi if self.representation == "summary" else self._features_prepared([p])
+        y = _finite(params.predict, F)[0]
+        dec = candidates.decode(y)
+        a = self._assess(xi[0], dec.distances[0], dec.candidates) if calibrated else Assessment()
+        return y, dec, a
 
     # -- prediction ------------------------------------------------------------------------
 
@@ -538,6 +663,22 @@ class Readout:
             "target_vectors": (np.array(self.scheme.vectors, dtype="<f8") if self.scheme is not None
                                else np.zeros((0, k), dtype="<f8")),
         }
+        calibration = None
+        if self.calibration is not None and self.novelty is not None:
+            nv = self.novelty
+            arrays.update({
+                "conformal_scores": np.array(self.calibration.scores, dtype="<f8"),
+                "novelty_mean": np.array(nv.mean, dtype="<f8"),
+                "novelty_scale": np.array(nv.scale, dtype="<f8"),
+                "novelty_active": np.array(nv.active, dtype=bool),
+                "novelty_location": np.array(nv.location, dtype="<f8"),
+                "novelty_loadings": np.array(nv.loadings, dtype="<f8"),
+                "novelty_precision": np.array(nv.precision, dtype="<f8"),
+                "novelty_held_out": np.array(nv.held_out, dtype="<f8"),
+            })
+            calibration = {"level": self.calibration.level, "false_alarm": nv.false_alarm,
+                           "protocol": self.calibration_protocol or "unknown",
+                           "n_scores": self.calibration.n}
         metadata = {
             "library_version": self.library_version,
             "created_utc": self.created_utc,
@@ -561,6 +702,7 @@ class Readout:
                 "data_sha256": self.train_data_sha256,
                 "hash_recipe": HASH_RECIPE,
             },
+            "calibration": calibration,
         }
         return {"arrays": arrays, "metadata": metadata}
 
@@ -605,6 +747,14 @@ class Readout:
         ro.train_data_sha256 = tr["data_sha256"]
         ro.created_utc = meta["created_utc"]
         ro.library_version = meta["library_version"]
+        cal = meta.get("calibration")
+        if cal is not None:
+            ro.calibration = ConformalCalibration(np.asarray(arrays["conformal_scores"], np.float64), cal["level"])
+            ro.novelty = NoveltyModel(*(np.asarray(arrays[f"novelty_{n}"]) for n in
+                                        ("mean", "scale", "active", "location", "loadings",
+                                                                "precision", "held_out")),
+                                      false_alarm=cal["false_alarm"])
+            ro.calibration_protocol = cal["protocol"]
         ro.metadata = dict(meta)
         return ro
 

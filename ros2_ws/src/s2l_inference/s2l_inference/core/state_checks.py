@@ -34,10 +34,11 @@ from .features import (
     layout_sample_rate,
     segment_lengths,
 )
-from .model_file import ARRAYS
+from .model_file import ARRAYS, CALIBRATION_ARRAYS
 
 #: metadata fields of a state (:meth:`Readout.state`); ``window``, ``n_frames``, ``targets``
-#: and a stream's ``channels`` / ``sample_rate`` may be null (not known at fit time)
+#: and a stream's ``channels`` / ``sample_rate`` may be null (not known at fit time). The
+#: optional ``calibration`` (format 3; absent = null) is checked by :func:`_calibration`.
 FIELDS = ("library_version", "created_utc", "representation", "ridge", "early", "late", "window",
           "streams", "channels", "sample_rate", "n_frames", "n_features", "n_outputs",
           "feature_names", "targets", "train")
@@ -258,6 +259,43 @@ def check_state(arrays: Mapping[str, Any], meta: Mapping[str, Any]) -> None:
                            "feature has scale 1 and weight 0)")
     if n_targets and len(np.unique(vectors, axis=0)) != n_targets:
         raise S2LDataError("array 'target_vectors' gives two labels the same target vector")
+    _calibration(arrays, meta.get("calibration"), sum(channels) * N_SUMMARY, k)
+
+
+def _calibration(arrays: Mapping[str, Any], cal: Any, d_summary: int, k: int) -> None:
+    """The optional calibration: metadata ``calibration`` and the CALIBRATION_ARRAYS together."""
+    present = [n for n in CALIBRATION_ARRAYS if n in arrays]
+    if cal is None:
+        if present:
+            raise _bad("calibration", f"is null, but the calibration arrays {present} are there")
+        return
+    cal = _mapping("calibration", cal, ("level", "false_alarm", "protocol", "n_scores"))
+    for f in ("level", "false_alarm"):
+        if not _is_number(cal[f]) or not 0 < cal[f] < 1:
+            raise _bad(f"calibration.{f}", f"must be a number in (0, 1), got {cal[f]!r}")
+    _text("calibration.protocol", cal["protocol"])
+    n = _int("calibration.n_scores", cal["n_scores"], 1)
+    missing = [m for m in CALIBRATION_ARRAYS if m not in arrays]
+    if missing:
+        raise S2LDataError(f"array '{missing[0]}' is missing (the readout says it is calibrated)")
+    scores = _array(arrays, "conformal_scores", (n,), "f")
+    if (scores < 0).any() or (np.diff(scores) < 0).any():
+        raise S2LDataError("array 'conformal_scores' must be distances (>= 0), sorted ascending")
+    _array(arrays, "novelty_mean", (d_summary,), "f")
+    scale = _array(arrays, "novelty_scale", (d_summary,), "f")
+    active = _array(arrays, "novelty_active", (d_summary,), "b")
+    if (scale <= 0).any():
+        raise S2LDataError("array 'novelty_scale' must be > 0 (the training std, 1 for constant features)")
+    a = int(active.sum())
+    _array(arrays, "novelty_location", (a,), "f")
+    _array(arrays, "novelty_loadings", (k, a), "f")
+    _array(arrays, "novelty_precision", (a, a), "f")
+    held = np.asarray(arrays["novelty_held_out"])
+    if held.ndim != 1 or held.size < 3:
+        raise S2LDataError(f"array 'novelty_held_out' must hold >= 3 scores, has shape {held.shape}")
+    held = _array(arrays, "novelty_held_out", held.shape, "f")
+    if (held < 0).any() or (np.diff(held) < 0).any():
+        raise S2LDataError("array 'novelty_held_out' must be scores (>= 0), sorted ascending")
 
 
 __all__ = ["FIELDS", "check_state"]

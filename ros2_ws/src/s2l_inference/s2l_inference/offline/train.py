@@ -28,6 +28,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from s2l_common.bags.digest import sha256_file
 from s2l_common.labels import label_value
 from s2l_common.plain import jsonable
@@ -43,7 +45,9 @@ from ..core import (
     train_test_by_label,
 )
 from ..core._version import __version__
+from ..core.confidence import DEFAULT_LEVEL
 from ..core.errors import S2LConfigError
+from ..core.novelty import DEFAULT_FALSE_ALARM
 from .bag_trials import SENSINGS, Extraction, load_trials
 
 PROTOCOLS = ("balanced-loo", "loo", "kfold", "train-test")
@@ -101,6 +105,20 @@ def result_report(res: ValidationResult, extraction: Extraction | None = None) -
             rec = extraction.records[row["index"]]
             row.update(bag=rec["bag"], payload_mass_g=rec["payload_mass_g"])
     return d
+
+
+def calibration_report(ro: Readout, res: ValidationResult) -> dict[str, Any]:
+    """What the calibrated readout's confidence means, for the report: the conformal threshold,
+    the held-out outputs' coverage and set size at the level, and the OOD threshold."""
+    cal, nov = ro.calibration, ro.novelty
+    true = [res.candidates.index(l) if l in res.candidates else -1 for l in res.labels]
+    known = [i for i, t in enumerate(true) if t >= 0]
+    cover, size = (cal.coverage(res.distances[known], [true[i] for i in known]) if known
+                   else (math.nan, math.nan))
+    return {"level": cal.level, "n_scores": cal.n, "threshold": cal.threshold(),
+            "held_out_coverage": cover, "mean_set_size": size, "protocol": ro.calibration_protocol,
+            "ood_false_alarm": nov.false_alarm, "ood_threshold": nov.threshold(),
+            "ood_held_out_flagged": float(np.mean(nov.held_out > nov.threshold()))}
 
 
 class _Progress:
@@ -164,6 +182,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--kfold-seed", type=int, help="k-fold: shuffle with this seed (default: contiguous folds)")
     r.add_argument("--train-labels", nargs="+", metavar="L", help="train-test: training labels")
     r.add_argument("--test-labels", nargs="+", metavar="L", help="train-test: test labels")
+    c = ap.add_argument_group("confidence (docs/readout.md, Confidence)")
+    c.add_argument("--confidence-level", type=float, default=DEFAULT_LEVEL, metavar="P",
+                   help="coverage level of the prediction sets, calibrated on the protocol's held-out "
+                        f"outputs (default {DEFAULT_LEVEL})")
+    c.add_argument("--ood-false-alarm", type=float, default=DEFAULT_FALSE_ALARM, metavar="A",
+                   help="share of in-distribution windows the out-of-distribution flag may flag "
+                        f"(default {DEFAULT_FALSE_ALARM})")
     ap.add_argument("--no-progress", action="store_true", help="no progress output on stderr")
     return ap
 
@@ -248,6 +273,9 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
                              "another path")
     if a.window is not None and not (math.isfinite(a.window) and a.window > 0):
         raise S2LConfigError(f"--window must be a positive number of seconds, got {a.window}")
+    for opt, v in (("--confidence-level", a.confidence_level), ("--ood-false-alarm", a.ood_false_alarm)):
+        if not (math.isfinite(v) and 0 < v < 1):
+            raise S2LConfigError(f"{opt} must be a number in (0, 1), e.g. 0.9 or 0.05; got {v:g}")
     try:
         ex = load_trials(a.bags, sensing=a.sensing, window_s=a.window, delay_s=a.delay,
                          label_file=a.labels, masses_g=a.mass, select_labels=_labels_arg(a.select_labels),
@@ -285,6 +313,12 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     ro = Readout(a.representation, ridge=a.ridge)
     ro.fit_labels([ex.trials[i] for i in idx], [labels[i] for i in idx], scheme,
                   window=ex.window)
+    # the protocol's held-out outputs calibrate the confidence; the training windows the OOD flag
+    ro.calibrate([ex.trials[i] for i in idx], res, level=a.confidence_level, false_alarm=a.ood_false_alarm)
+    cal = calibration_report(ro, res)
+    prog.stage(f"confidence: {100 * cal['level']:g} % sets within {cal['threshold']:.3g} of ybar "
+               f"(mean size {cal['mean_set_size']:.2f} on the held-out outputs); OOD above "
+               f"{cal['ood_threshold']:.3g} ({100 * cal['ood_false_alarm']:g} % false alarms)")
     with _staged(model_path, report_path) as (model_tmp, report_tmp):
         ro.save(model_tmp)
         t_fit = time.perf_counter()
@@ -311,6 +345,7 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
             "trials": {"n": len(ex.trials), "by_label": by_label, "payload_masses_g": masses,
                        "skipped": ex.skipped, "records": ex.records},
             "validation": result_report(res, ex),
+            "calibration": cal,
             "model": {"path": str(model_path), "sha256": sha256_file(model_tmp),
                       "n_training_trials": len(idx), "n_features": ro.n_features,
                       "train_data_sha256": ro.train_data_sha256},

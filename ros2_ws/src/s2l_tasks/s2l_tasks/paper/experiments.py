@@ -35,11 +35,11 @@ from s2l_inference.core import (
     window_sweep,
 )
 
+from . import beyond
 from .datasets import Dataset, Generator
 from .seed_sets import SEED_SET_STRIDE, dataset_seed, seed_table
-from .targets import PAPER, TASK3_HEAVY_Y
+from .targets import PAPER, TASK2_CANDIDATES, TASK3_HEAVY_Y
 
-TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]
 BAR_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
 FISHER_BAND_HZ = (0.0, 15.0)   # up to the camera's Nyquist frequency, the same band for both sensings
 BAR_MASS_G = 60.0              # Task III's payload; the paper gives none for Task II / Fig. 6
@@ -343,6 +343,7 @@ def run_seed_set(gen: Generator, ss: int, source: str, cfg: dict[str, Any]) -> d
     res["fig6a"] = fig6a(gen, ss, source, *cfg["f6a"])
     n_bar, n_cross, windows, ringdown, with_cross = cfg["f6b"]
     res["fig6b"] = fig6b(gen, ss, source, n_bar, n_cross, windows, ringdown, with_cross)
+    res["beyond"] = beyond.run(gen, ss, source, cfg["per_class"], cfg["t1_masses"], cfg["t2_n"] + 4, cfg["t3"])
     return res
 
 

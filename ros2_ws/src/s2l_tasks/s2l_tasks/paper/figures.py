@@ -33,7 +33,7 @@ def _save(fig, path: Path) -> str:
 
 
 def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
-    """The seven PNGs; returns {figure key: file name}."""
+    """The eight PNGs; returns {figure key: file name}."""
     plt = _plt()
     sets = seed_set_results(res)
     first = sets[0]
@@ -45,6 +45,7 @@ def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
     figs["task3"] = _fig_task3(plt, sets, out)
     figs["fig6a"] = _fig6a(plt, sets, out)
     figs["fig6b"] = _fig6b(plt, sets, out)
+    figs["coverage"] = _fig_coverage(plt, sets, out)
     return figs
 
 
@@ -217,6 +218,25 @@ def _fig6b(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     ax.set_title(f"Fig. 6B: accuracy vs window length ({len(sets)} seed sets, thin: each)")
     ax.legend(fontsize=6)
     return _save(fig, out / "fig6b.png")
+
+
+def _fig_coverage(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
+    """Beyond the paper: empirical coverage of the conformal prediction sets against the level."""
+    fig, ax = plt.subplots(figsize=(5.8, 3.8))
+    cases = list(sets[0]["beyond"]["coverage"])
+    for k, name in enumerate(cases):
+        lv = sets[0]["beyond"]["coverage"][name]["levels"]
+        C = 100 * np.array([s["beyond"]["coverage"][name]["coverage"] for s in sets])
+        ax.errorbar(100 * np.array(lv), C.mean(axis=0), yerr=C.std(axis=0, ddof=1) if len(C) > 1 else None,
+                    fmt="o-" if "task1" in name else "s--", color=f"C{k % 10}", capsize=2, ms=3, lw=0.8,
+                    label=name.replace("task1_", "Task I ").replace("_", " "))
+    ax.plot([45, 100], [45, 100], color="k", lw=0.8, label="coverage = level")
+    ax.axhspan(85, 95, xmin=0, xmax=1, color="0.92", zorder=0)
+    ax.set_xlabel("level of the prediction sets [%]")
+    ax.set_ylabel("empirical coverage on new trials [%]")
+    ax.set_title(f"Conformal coverage vs level ({len(sets)} seed sets, mean ± std; grey: 85-95 %)")
+    ax.legend(fontsize=5.5, ncol=2)
+    return _save(fig, out / "coverage.png")
 
 
 __all__ = ["figures"]

@@ -87,6 +87,7 @@ def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path,
     _section_task3(w, sets, figs)
     _section_fig6a(w, sets, figs)
     _section_fig6b(w, sets, figs)
+    _section_beyond(w, sets, figs)
 
     w("## Findings (simulation vs paper)\n")
     for line in res.get("findings", []):
@@ -250,6 +251,44 @@ def _section_fig6b(w, sets, figs) -> None:
           + f" | {v['best_window_s']:g} s | {' '.join(f'{b:g}' for b in per)} s |")
     w("")
     w(f"![Fig. 6B]({figs['fig6b']})\n")
+
+
+def _section_beyond(w, sets, figs) -> None:
+    from .beyond import LEVEL
+    if "beyond" not in sets[0]:
+        return
+    w("## Beyond the paper: calibrated confidence and the out-of-distribution flag (issue 14)\n")
+    w("Each readout is trained and calibrated as `s2l-train` does it (the protocol's held-out outputs give the "
+      "conformal scores, docs/readout.md \"Confidence\") on one dataset and applied to a second dataset of the "
+      f"same task (datasets `conf_*`, `ood_*`). Coverage = share of the test trials whose true label is in the "
+      f"{100 * LEVEL:g} % prediction set (target 85-95 %); set size = mean number of labels in it. Task I: raw "
+      "readout, balanced LOO, 4 candidates; bar: summary readout, LOO, candidates -3, -2, +2, +3; Task III: "
+      "calibrated on the +-3 LOO, tested on +4 among nine cells (extrapolation: no guarantee).\n")
+    w(f"| case | coverage at {100 * LEVEL:g} % | per seed set | set size | accuracy | mean confidence | in 85-95 %? |")
+    w("|---|---|---|---|---|---|---|")
+    for name in sets[0]["beyond"]["coverage"]:
+        rows = [s["beyond"]["coverage"][name] for s in sets]
+        i = rows[0]["levels"].index(LEVEL)
+        cov = np.array([100 * r["coverage"][i] for r in rows])
+        size = np.array([r["set_size"][i] for r in rows])
+        ok = "yes" if 85 <= cov.mean() <= 95 else "**no**"
+        w(f"| {name} (n = {rows[0]['n']}) | {fmt_pm(cov, 1)} % | {' '.join(f'{c:.0f}' for c in cov)} | "
+          f"{fmt_pm(size, 2)} | {fmt_pm(np.array([100 * r['accuracy'] for r in rows]), 0)} % | "
+          f"{fmt_pm(np.array([r['confidence'] for r in rows]), 2)} | {ok} |")
+    w("")
+    w(f"![coverage vs level]({figs['coverage']})\n")
+    w("Out-of-distribution flag (5 % false-alarm level): share of windows flagged, mean ± std over the seed "
+      "sets (targets: >= 95 % for a wrong container, a mass outside the trained one or no payload; <= 5 % "
+      "in distribution).\n")
+    t1_mass = sets[0]["beyond"]["ood"]["task1_bending"]["trained_mass_g"]
+    for model, text in (("task1_bending", f"the Task I readout (cross, {t1_mass:g} g, bending, raw)"),
+                        ("task3_bar", "the Task III readout (bar, 60 g, trained on +-3, summary)")):
+        w(f"| windows, against {text} | flagged | per seed set |")
+        w("|---|---|---|")
+        for case in sets[0]["beyond"]["ood"][model]["flagged"]:
+            v = np.array([100 * s["beyond"]["ood"][model]["flagged"][case] for s in sets])
+            w(f"| {case} | {fmt_pm(v, 0)} % | {' '.join(f'{x:.0f}' for x in v)} |")
+        w("")
 
 
 def _section_datasets(w, datasets) -> None:

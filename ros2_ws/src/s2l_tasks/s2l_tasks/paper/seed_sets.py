@@ -27,6 +27,14 @@ DATASET_SLOTS: dict[str, int] = {
     "task3_train": 21, "task3_test": 22, "task3_demo": 23,
     "fig6a_train": 31, "fig6a_test": 32,
     "fig6b_bar": 41, "fig6b_cross40": 42,
+    # beyond the paper (paper/beyond.py): confidence calibration / test sets and OOD windows
+    **{f"conf_{s}_{m}g_{part}": 61 + 6 * i + 2 * j + k
+       for i, s in enumerate(("bending", "camera")) for j, m in enumerate((100, 40, 20))
+       for k, part in enumerate(("train", "test"))},
+    "ood_cross_0g": 73, "ood_cross_20g": 74, "ood_cross_100g": 75, "ood_bar_for_cross": 76,
+    "ood_cross_40g": 85,
+    "conf_bar_train": 77, "conf_bar_test": 78, "conf_task3_train": 79, "conf_task3_test": 80,
+    "ood_bar_0g": 81, "ood_bar_120g": 82, "ood_bar_30g": 83, "ood_cross_for_bar": 84,
 }
 
 

@@ -42,6 +42,7 @@ TASK1_MASSES = (100, 40, 20)
 TUNING_SEED_MIN = 900_000      #: s2l-sim calibrate tunes on dataset seeds >= this; make paper below
 TASK1_TOL_PP = 6.0             #: Task I: each count within +-6 percentage points of the paper
 TASK2_NEED = {"pm2": (10, 12), "pm3": (9, 12), "interp": (20, 24)}   # summary >= a of b
+TASK2_CANDIDATES = ["-3", "-2", "+2", "+3"]   #: Task II decodes among these (the paper's four offsets)
 TASK3_HEAVY_Y = 2.5            #: ybar beyond this = the regrasp's 2-cell class on the heavy side
 TASK3_EXACT_NEED = (8, 10)     #: >= 8/10 decoded exactly +4
 TASK3_YBAR_NEED = 3.7

@@ -1,0 +1,131 @@
+"""Beyond the paper (issue 14): how well the readout knows when it is unsure.
+
+Per seed set, on datasets of their own (slots 61.. of :data:`~.seed_sets.DATASET_SLOTS`, never
+used to train the report's other readouts nor to tune the simulator):
+
+* **coverage**: a readout is trained and calibrated exactly as ``s2l-train`` does it (the
+  protocol's held-out outputs -> conformal scores, :meth:`Readout.calibrate`) on one dataset
+  and applied to a second dataset of the same task; the share of test trials whose true label is
+  in the prediction set, per coverage level, and the mean set size. Task I per mass (bending and
+  camera, raw readout and balanced LOO as in the paper) and the bar (Task II's four offsets,
+  summary readout, LOO); Task III's +4 from +-3 as the extrapolation case;
+* **out of distribution**: the share of windows flagged by the Task I 40 g bending readout (the
+  first mass in a quick run) and
+  by the Task III bar readout, for in-distribution test windows (false alarms) and for windows
+  of a wrong container, masses outside the trained one, and no payload.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from s2l_common.labels import BAR_LABELS
+from s2l_inference.core import Readout, balanced_loo, leave_one_out
+
+from .datasets import Dataset, Generator
+from .seed_sets import dataset_seed
+from .targets import TASK2_CANDIDATES
+
+#: coverage levels of the coverage-vs-level curve
+LEVELS = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
+#: the level the summary reports (ComEstimate's default)
+LEVEL = 0.9
+
+
+def _ds(ss: int, key: str, source: str, arm: str, container: str, masses: list[float], positions, n: int,
+        purpose: str) -> Dataset:
+    sensors = ["markers"] if arm == "camera" else ["gauges"]
+    return Dataset(f"s{ss}_{key}", key, ss, arm, container, masses, positions, n, dataset_seed(ss, key),
+                   sensors, {}, purpose, source)
+
+
+def _coverage(ro: Readout, trials, labels, candidates: Sequence[str] | None = None) -> dict[str, Any]:
+    """Coverage per level, set size and accuracy of a calibrated readout on labelled test trials."""
+    dec = ro.decode(ro.predict(trials), candidates)
+    key = ro.scheme.resolve
+    truth = [key(l) for l in labels]
+    idx = [dec.candidates.index(t) for t in truth]
+    cal = ro.calibration
+    out = {"levels": list(LEVELS), "coverage": [], "set_size": []}
+    for lv in LEVELS:
+        c, s = cal.coverage(dec.distances, idx, lv)
+        out["coverage"].append(c)
+        out["set_size"].append(s)
+    out["accuracy"] = float(np.mean([a == b for a, b in zip(dec.labels, truth)]))
+    out["confidence"] = float(np.mean(cal.confidence(dec.distances)))
+    out["n"] = len(trials)
+    return out
+
+
+def _flagged(ro: Readout, trials) -> float:
+    """The share of windows the readout's OOD flag raises."""
+    return float(np.mean(ro.novelty.is_ood(ro.summary_of(trials, check_length=False))))
+
+
+def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses: Sequence[float],
+        t2_n: int, t3: tuple[int, int]) -> dict[str, Any]:
+    """The confidence measurements of one seed set (see the module text)."""
+    out: dict[str, Any] = {"coverage": {}, "ood": {}}
+    ood_mass = 40.0 if 40.0 in masses else float(masses[0])   # the OOD flag of the Task I readout
+
+    def load(ds: Dataset, sensing: str):
+        gen.make(ds)
+        ex = gen.load([ds], sensing, 3.0)
+        gen.forget([ds])
+        return ex
+
+    for sensing in ("bending", "camera"):
+        for m in masses:
+            n = per_class[sensing]
+            tr = load(_ds(ss, f"conf_{sensing}_{m:g}g_train", source, sensing, "cross", [m], None, n,
+                          f"confidence: Task I {sensing} {m:g} g, calibration"), sensing)
+            te = load(_ds(ss, f"conf_{sensing}_{m:g}g_test", source, sensing, "cross", [m], None, n,
+                          f"confidence: Task I {sensing} {m:g} g, test"), sensing)
+            res = balanced_loo(tr.trials, tr.labels, "cross", representation="raw")
+            ro = Readout("raw").fit_labels(tr.trials, tr.labels, "cross").calibrate(tr.trials, res, level=LEVEL)
+            out["coverage"][f"task1_{sensing}_{m:g}"] = _coverage(ro, te.trials, te.labels)
+            if sensing == "bending" and m == ood_mass:
+                ood = {f"in distribution ({m:g} g)": _flagged(ro, te.trials)}
+                for other in [x for x in (0.0, 20.0, 40.0, 100.0) if x != m]:
+                    ex = load(_ds(ss, f"ood_cross_{other:g}g", source, "bending", "cross", [other], None, 5,
+                                  f"OOD: cross {other:g} g against the {m:g} g readout"), "bending")
+                    ood["no payload (0 g)" if other == 0 else f"{other:g} g"] = _flagged(ro, ex.trials)
+                bar = load(_ds(ss, "ood_bar_for_cross", source, "bending", "bar", [60.0], ["-3", "0", "+3"], 7,
+                               "OOD: bar windows against the cross readout"), "bending")
+                ood["wrong container (bar)"] = _flagged(ro, bar.trials)
+                out["ood"]["task1_bending"] = {"trained_mass_g": m, "flagged": ood}
+    n = t2_n
+    tr = load(_ds(ss, "conf_bar_train", source, "bending", "bar", [60.0], TASK2_CANDIDATES, n,
+                  "confidence: bar -3/-2/+2/+3, calibration"), "bending")
+    te = load(_ds(ss, "conf_bar_test", source, "bending", "bar", [60.0], TASK2_CANDIDATES, n,
+                  "confidence: bar -3/-2/+2/+3, test"), "bending")
+    res = leave_one_out(tr.trials, tr.labels, "bar", representation="summary", candidates=TASK2_CANDIDATES)
+    ro = Readout("summary").fit_labels(tr.trials, tr.labels, "bar").calibrate(tr.trials, res, level=LEVEL)
+    out["coverage"]["bar_pm2_pm3"] = _coverage(ro, te.trials, te.labels, TASK2_CANDIDATES)
+    # Task III: calibrated on the +-3 LOO, applied to the unseen +4 (extrapolation)
+    n_train, n_test = t3
+    tr = load(_ds(ss, "conf_task3_train", source, "bending", "bar", [60.0], ["-3", "+3"], n_train,
+                  "confidence: Task III training (+-3)"), "bending")
+    te = load(_ds(ss, "conf_task3_test", source, "bending", "bar", [60.0], ["+4", "-3", "+3"], n_test,
+                  "confidence: Task III test (+4, and +-3)"), "bending")
+    cells = list(BAR_LABELS)
+    res = leave_one_out(tr.trials, tr.labels, "bar", representation="summary", candidates=cells)
+    ro = Readout("summary").fit_labels(tr.trials, tr.labels, "bar").calibrate(tr.trials, res, level=LEVEL)
+    key = ro.scheme.resolve
+    plus4 = [t for t, l in zip(te.trials, te.labels) if key(l) == "+4"]
+    pm3 = [t for t, l in zip(te.trials, te.labels) if key(l) != "+4"]
+    out["coverage"]["task3_plus4"] = _coverage(ro, plus4, ["+4"] * len(plus4), cells)
+    ood = {"in distribution (+-3)": _flagged(ro, pm3), "unseen offset +4": _flagged(ro, plus4)}
+    for name, m, pos in (("no payload (0 g)", 0.0, ["0"]), ("120 g", 120.0, ["-3", "+3"]),
+                         ("30 g", 30.0, ["-3", "+3"])):
+        ex = load(_ds(ss, f"ood_bar_{m:g}g", source, "bending", "bar", [m], pos, 5,
+                      f"OOD: bar {m:g} g against the +-3 readout"), "bending")
+        ood[name] = _flagged(ro, ex.trials)
+    cross = load(_ds(ss, "ood_cross_for_bar", source, "bending", "cross", [60.0], None, 3,
+                     "OOD: cross windows against the bar readout"), "bending")
+    ood["wrong container (cross)"] = _flagged(ro, cross.trials)
+    out["ood"]["task3_bar"] = {"trained_mass_g": 60.0, "flagged": ood}
+    return out
