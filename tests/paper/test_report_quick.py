@@ -24,7 +24,7 @@ def test_paper_quick_report(tmp_path):
     assert "indicative" in readme            # fewer than five seed sets
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == sorted(["task1_confusion.png", "task1_fisher.png", "task2_outputs.png", "task2_pls.png",
-                           "task3.png", "fig6a.png", "fig6b.png", "coverage.png"])
+                           "task3.png", "fig6a.png", "fig6b.png", "coverage.png", "anytime.png"])
     for p in out.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 200_000
         assert f"]({p.name})" in readme
@@ -73,6 +73,8 @@ def test_paper_quick_report(tmp_path):
             assert len(cov["coverage"]) == len(cov["levels"]) and all(0 <= c <= 1 for c in cov["coverage"])
             assert all(x <= y + 1e-12 for x, y in zip(cov["coverage"], cov["coverage"][1:]))   # grows with the level
         assert set(b["ood"]) == {"task1_bending", "task3_bar"}
+        for any_ in b["anytime"].values():   # deciding later never decides before the first window
+            assert all(any_["windows"][0] <= p["median_decision_s"] <= any_["windows"][-1] for p in any_["sweep"])
         for case in b["ood"]["task3_bar"]["flagged"]:
             assert f"| {case} |" in readme
     assert saved["findings"] and saved["findings"][0].startswith(f"{sum(r['met'] for r in saved['rows'])} of 10")

@@ -9,6 +9,13 @@ used to train the report's other readouts nor to tune the simulator):
   in the prediction set, per coverage level, and the mean set size. Task I per mass (bending and
   camera, raw readout and balanced LOO as in the paper) and the bar (Task II's four offsets,
   summary readout, LOO); Task III's +4 from +-3 as the extrapolation case;
+* **anytime decoding**: a ladder of readouts for windows of 0.5 s steps to 3 s, each calibrated
+  like the full one (core/anytime.py), on Task II's four offsets and on Task III (+4 and +-3
+  test trials); a trial's decision is the first window at which the last three windows agree,
+  each with a confidence of at least the threshold (the rule was chosen on probe seeds
+  8000-8041, five sets of 40 + 40 bar trials, among: the first confident window, two or three
+  agreeing windows, two agreeing singleton prediction sets);
+  accuracy and the median decision time per threshold, beside the fixed 3 s readout;
 * **out of distribution**: the share of windows flagged by the Task I 40 g bending readout (the
   first mass in a quick run) and
   by the Task III bar readout, for in-distribution test windows (false alarms) and for windows
@@ -24,6 +31,7 @@ import numpy as np
 
 from s2l_common.labels import BAR_LABELS
 from s2l_inference.core import Readout, balanced_loo, leave_one_out
+from s2l_inference.core.anytime import Ladder, decided
 
 from .datasets import Dataset, Generator
 from .seed_sets import dataset_seed
@@ -33,6 +41,11 @@ from .targets import TASK2_CANDIDATES
 LEVELS = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
 #: the level the summary reports (ComEstimate's default)
 LEVEL = 0.9
+#: anytime decoding: the ladder's windows [s] and the confidence that ends a trial early
+LADDER_WINDOWS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+ANYTIME_THRESHOLD = 0.9
+#: the thresholds of the accuracy-vs-decision-time curve
+ANYTIME_SWEEP = (0.5, 0.7, 0.8, 0.9, 0.95, 0.99)
 
 
 def _ds(ss: int, key: str, source: str, arm: str, container: str, masses: list[float], positions, n: int,
@@ -63,6 +76,33 @@ def _coverage(ro: Readout, trials, labels, candidates: Sequence[str] | None = No
 def _flagged(ro: Readout, trials) -> float:
     """The share of windows the readout's OOD flag raises."""
     return float(np.mean(ro.novelty.is_ood(ro.summary_of(trials, check_length=False))))
+
+
+def _decision(rungs, threshold: float):
+    """The decision Ladder.decide makes, on already computed rungs (every threshold, one pass)."""
+    return next((rungs[i] for i in range(len(rungs)) if decided(rungs[:i + 1], threshold)), rungs[-1])
+
+
+def _anytime(train, test, candidates: Sequence[str]) -> dict[str, Any]:
+    """Anytime decoding on the bar: a ladder trained (LOO-calibrated) on ``train``, decisions on
+    ``test`` per confidence threshold, beside the fixed full window."""
+    lad = Ladder.train(train.trials, train.labels, "bar", LADDER_WINDOWS, leave_one_out, level=LEVEL,
+                       candidates=list(candidates))
+    key = lad.readouts[0].scheme.resolve
+    truth = [key(l) for l in test.labels]
+    rungs = [list(lad.iter_rungs(t, candidates)) for t in test.trials]
+    out: dict[str, Any] = {"windows": list(LADDER_WINDOWS), "n": len(truth),
+                           "fixed_accuracy": float(np.mean([r[-1].label == t for r, t in zip(rungs, truth)])),
+                           "rung_accuracy": [float(np.mean([r[k].label == t for r, t in zip(rungs, truth)]))
+                                             for k in range(len(LADDER_WINDOWS))],
+                           "sweep": []}
+    for thr in ANYTIME_SWEEP:
+        picks = [_decision(r, thr) for r in rungs]
+        out["sweep"].append({"threshold": thr,
+                             "accuracy": float(np.mean([p.label == t for p, t in zip(picks, truth)])),
+                             "median_decision_s": float(np.median([p.window_s for p in picks])),
+                             "mean_decision_s": float(np.mean([p.window_s for p in picks]))})
+    return out
 
 
 def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses: Sequence[float],
@@ -105,6 +145,7 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
     res = leave_one_out(tr.trials, tr.labels, "bar", representation="summary", candidates=TASK2_CANDIDATES)
     ro = Readout("summary").fit_labels(tr.trials, tr.labels, "bar").calibrate(tr.trials, res, level=LEVEL)
     out["coverage"]["bar_pm2_pm3"] = _coverage(ro, te.trials, te.labels, TASK2_CANDIDATES)
+    out["anytime"] = {"task2": _anytime(tr, te, TASK2_CANDIDATES)}
     # Task III: calibrated on the +-3 LOO, applied to the unseen +4 (extrapolation)
     n_train, n_test = t3
     tr = load(_ds(ss, "conf_task3_train", source, "bending", "bar", [60.0], ["-3", "+3"], n_train,
@@ -118,6 +159,7 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
     plus4 = [t for t, l in zip(te.trials, te.labels) if key(l) == "+4"]
     pm3 = [t for t, l in zip(te.trials, te.labels) if key(l) != "+4"]
     out["coverage"]["task3_plus4"] = _coverage(ro, plus4, ["+4"] * len(plus4), cells)
+    out["anytime"]["task3"] = _anytime(tr, te, cells)
     ood = {"in distribution (+-3)": _flagged(ro, pm3), "unseen offset +4": _flagged(ro, plus4)}
     for name, m, pos in (("no payload (0 g)", 0.0, ["0"]), ("120 g", 120.0, ["-3", "+3"]),
                          ("30 g", 30.0, ["-3", "+3"])):

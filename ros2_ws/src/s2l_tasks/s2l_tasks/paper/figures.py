@@ -33,7 +33,7 @@ def _save(fig, path: Path) -> str:
 
 
 def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
-    """The eight PNGs; returns {figure key: file name}."""
+    """The nine PNGs; returns {figure key: file name}."""
     plt = _plt()
     sets = seed_set_results(res)
     first = sets[0]
@@ -46,6 +46,7 @@ def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
     figs["fig6a"] = _fig6a(plt, sets, out)
     figs["fig6b"] = _fig6b(plt, sets, out)
     figs["coverage"] = _fig_coverage(plt, sets, out)
+    figs["anytime"] = _fig_anytime(plt, sets, out)
     return figs
 
 
@@ -237,6 +238,26 @@ def _fig_coverage(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     ax.set_title(f"Conformal coverage vs level ({len(sets)} seed sets, mean ± std; grey: 85-95 %)")
     ax.legend(fontsize=5.5, ncol=2)
     return _save(fig, out / "coverage.png")
+
+
+def _fig_anytime(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
+    """Beyond the paper: accuracy against the decision time, anytime decoding vs fixed windows."""
+    fig, ax = plt.subplots(figsize=(5.8, 3.8))
+    for k, task in enumerate(sets[0]["beyond"]["anytime"]):
+        rows = [s["beyond"]["anytime"][task] for s in sets]
+        W = rows[0]["windows"]
+        fixed = 100 * np.array([r["rung_accuracy"] for r in rows]).mean(axis=0)
+        ax.plot(W, fixed, "o--", color=f"C{k}", ms=3, lw=0.8, label=f"{task}: fixed window of that length")
+        acc = 100 * np.array([[p["accuracy"] for p in r["sweep"]] for r in rows]).mean(axis=0)
+        med = np.array([[p["median_decision_s"] for p in r["sweep"]] for r in rows]).mean(axis=0)
+        ax.plot(med, acc, "s-", color=f"C{k}", ms=4, lw=1.2, label=f"{task}: anytime (thresholds)")
+        for thr, x, y in zip([p["threshold"] for p in rows[0]["sweep"]], med, acc):
+            ax.annotate(f"{thr:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    ax.set_xlabel("decision time after SHAKE_END [s] (anytime: median over trials)")
+    ax.set_ylabel("accuracy [%]")
+    ax.set_title(f"Anytime decoding vs fixed windows ({len(sets)} seed sets, mean)")
+    ax.legend(fontsize=6)
+    return _save(fig, out / "anytime.png")
 
 
 __all__ = ["figures"]

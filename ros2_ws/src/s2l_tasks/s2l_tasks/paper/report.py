@@ -277,6 +277,47 @@ def _section_beyond(w, sets, figs) -> None:
           f"{fmt_pm(np.array([r['confidence'] for r in rows]), 2)} | {ok} |")
     w("")
     w(f"![coverage vs level]({figs['coverage']})\n")
+    from s2l_inference.core.anytime import DEFAULT_AGREE
+
+    from .beyond import ANYTIME_THRESHOLD
+    w(f"Anytime decoding (a ladder of readouts for 0.5 s steps to 3 s, each calibrated like the full one, "
+      "`core/anytime.py`; a trial is decided at the first window at which the last "
+      f"{DEFAULT_AGREE} windows give the same label, each with a confidence of at least {ANYTIME_THRESHOLD:g}, "
+      "else at 3 s; the rule was chosen on probe seeds 8000-8041, not on these). Target: median decision "
+      "<= 2 s with accuracy within 2.5 pp of the fixed 3 s readout.\n")
+    w("| task | fixed 3 s accuracy | anytime accuracy | median decision [s] | mean decision [s] "
+      "| within 2.5 pp, <= 2 s? |")
+    w("|---|---|---|---|---|---|")
+    for task in sets[0]["beyond"].get("anytime", {}):
+        rows = [s["beyond"]["anytime"][task] for s in sets]
+        k = [p["threshold"] for p in rows[0]["sweep"]].index(ANYTIME_THRESHOLD)
+        fixed = np.array([100 * r["fixed_accuracy"] for r in rows])
+        acc = np.array([100 * r["sweep"][k]["accuracy"] for r in rows])
+        med = np.array([r["sweep"][k]["median_decision_s"] for r in rows])
+        mean = np.array([r["sweep"][k]["mean_decision_s"] for r in rows])
+        ok = "yes" if fixed.mean() - acc.mean() <= 2.5 and med.mean() <= 2.0 else "**no**"
+        w(f"| {task} (n = {rows[0]['n']}) | {fmt_pm(fixed, 1)} % | {fmt_pm(acc, 1)} % | {fmt_pm(med, 2)} | "
+          f"{fmt_pm(mean, 2)} | {ok} |")
+    w("")
+    w("Every threshold (mean over the seed sets): accuracy / median decision time; the fixed windows' "
+      "accuracy per length below it.\n")
+    any0 = sets[0]["beyond"].get("anytime", {})
+    if any0:
+        first = next(iter(any0.values()))
+        w("| task | " + " | ".join(f"conf >= {p['threshold']:g}" for p in first["sweep"]) + " | "
+          + " | ".join(f"fixed {x:g} s" for x in first["windows"]) + " |")
+        w("|---|" + "---|" * (len(first["sweep"]) + len(first["windows"])))
+        for task in any0:
+            rows = [s["beyond"]["anytime"][task] for s in sets]
+            cells = [f"{100 * np.mean([r['sweep'][k]['accuracy'] for r in rows]):.0f} % / "
+                     f"{np.mean([r['sweep'][k]['median_decision_s'] for r in rows]):.1f} s"
+                     for k in range(len(first["sweep"]))]
+            fixed = [f"{100 * np.mean([r['rung_accuracy'][k] for r in rows]):.0f} %"
+                     for k in range(len(first["windows"]))]
+            w(f"| {task} | " + " | ".join(cells + fixed) + " |")
+        w("")
+    if "anytime" in figs:
+        w(f"![anytime decoding]({figs['anytime']})\n")
     w("Out-of-distribution flag (5 % false-alarm level): share of windows flagged, mean ± std over the seed "
       "sets (targets: >= 95 % for a wrong container, a mass outside the trained one or no payload; <= 5 % "
       "in distribution).\n")
