@@ -108,7 +108,9 @@ def decision(est: Any) -> dict:
                      "model_id": est.model_id, "compute_ms": float(est.compute_ms),
                      "confidence": float(est.confidence), "prediction_level": float(est.prediction_level),
                      "prediction_set": list(est.prediction_set), "ood_score": float(est.ood_score),
-                     "ood_threshold": float(est.ood_threshold), "ood": est.status.startswith("ood:")})
+                     "ood_threshold": float(est.ood_threshold),
+                     # flagged whether the node rejected the window (status "ood: ...") or only warned
+                     "ood": bool(est.ood_score > est.ood_threshold)})
 
 
 def decision_json(est: Any) -> bytes:
