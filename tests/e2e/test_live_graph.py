@@ -88,7 +88,7 @@ def test_regrasp_reaches_done_with_the_right_estimate(live):
     assert 0 <= est.confidence < 1 and est.prediction_level == pytest.approx(0.9)
     assert set(est.prediction_set) <= set(est.target_labels)
     assert math.isfinite(est.ood_score) and math.isfinite(est.ood_threshold) and est.ood_threshold > 0
-    assert est.final and est.window_s == pytest.approx(3.0)
+    assert not est.provisional and est.window_s == pytest.approx(3.0)
     states = [f.state for f in live["feedback"]]
     assert states[0] == "STANDBY" and states[-1] == "DONE" and "REGRASP" in states
     assert r.tilt_after_deg < r.tilt_before_deg, (r.tilt_before_deg, r.tilt_after_deg)

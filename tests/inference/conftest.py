@@ -28,6 +28,9 @@ def models(bar, tmp_path_factory):
                 "fused": train(bar, train_trials, paths["fused"], fused=True),
                 # 8 trials: 80 % sets and a 20 % false-alarm level are the finest they can calibrate
                 "calibrated": train(bar, train_trials, paths["calibrated"], calibrate=(0.8, 0.2))}
+    for w in (1.0, 2.0):   # the anytime ladder of the calibrated readout
+        paths[f"rung{w:g}"] = d / f"bar60_calibrated.anytime-{w:g}s.npz"
+        readouts[f"rung{w:g}"] = train(bar, train_trials, paths[f"rung{w:g}"], calibrate=(0.8, 0.2), window_s=w)
     return paths, readouts
 
 

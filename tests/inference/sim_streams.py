@@ -114,14 +114,17 @@ def camera_trial(streams: SimStreams, tr):
                  sensing="camera", label=tr.spec.label, trial_id=f"train-{tr.index}")
 
 
-def train(streams: SimStreams, trials, path, representation="summary", fused=False, calibrate=None):
-    """Fit a bar readout on the trials' 3 s windows and save it to `path`; ``calibrate``: the
-    (level, false_alarm) of a confidence calibration on the trials' LOO, as s2l-train does it."""
+def train(streams: SimStreams, trials, path, representation="summary", fused=False, calibrate=None,
+          window_s=3.0):
+    """Fit a bar readout on the trials' windows (``window_s`` from SHAKE_END) and save it to
+    `path`; ``calibrate``: the (level, false_alarm) of a confidence calibration on the trials'
+    LOO, as s2l-train does it."""
     from s2l_inference.core import Readout, WindowSpec, bar_scheme, leave_one_out
 
-    data = [(bending_trial(streams, t), camera_trial(streams, t)) if fused else bending_trial(streams, t)
+    n = int(round(window_s * 1000))
+    data = [(bending_trial(streams, t), camera_trial(streams, t)) if fused else bending_trial(streams, t, n=n)
             for t in trials]
-    ro = Readout(representation).fit_labels(data, None, bar_scheme(), window=WindowSpec(3.0, 0.0))
+    ro = Readout(representation).fit_labels(data, None, bar_scheme(), window=WindowSpec(window_s, 0.0))
     if calibrate is not None:
         res = leave_one_out(data, None, bar_scheme(), representation=representation)
         ro.calibrate(data, res, level=calibrate[0], false_alarm=calibrate[1])

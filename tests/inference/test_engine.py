@@ -486,7 +486,7 @@ def test_a_calibrated_readout_answers_with_its_confidence(bar, models, held_out)
     assert res.ok and res.label == "-3"
     assert (res.confidence, res.prediction_level, res.prediction_set) == (a.confidence, 0.8, a.prediction_set)
     assert res.ood_score == pytest.approx(a.ood_score) and res.ood_score <= res.ood_threshold
-    assert res.window_s == 3.0 and res.final
+    assert res.window_s == 3.0 and not res.provisional
     plain = engine(paths, "summary")                  # no calibration: NaN, nothing flagged
     (res,) = _estimate(plain, bar, tr, "t2")
     assert res.ok and math.isnan(res.confidence) and res.prediction_set == () and math.isnan(res.ood_score)
@@ -504,3 +504,39 @@ def test_a_window_unlike_the_training_windows_is_rejected_or_flagged(bar, models
         assert res.label == "" and eng.counters.trials_failed == 1
     else:
         assert res.ok and res.label in ("-3", "+3")
+
+
+def _ladder_engine(paths, **kw):
+    eng = InferenceEngine(candidates=("-3", "+3"), **kw)
+    eng.load(str(paths["calibrated"]), anytime=[str(paths["rung2"]), str(paths["rung1"])])
+    return eng
+
+
+def test_anytime_publishes_provisional_estimates_and_decides_early(bar, models, held_out):
+    paths, readouts = models
+    tr = held_out[0]
+    eng = _ladder_engine(paths, anytime_confidence=0.0, anytime_agree=2)   # two agreeing windows decide
+    assert [r.window_s for r in eng.active.rungs] == [1.0, 2.0]
+    res = _estimate(eng, bar, tr, "t1")
+    assert [(r.window_s, r.provisional) for r in res] == [(1.0, True), (2.0, False)]   # decided at 2 s
+    assert res[0].label == res[1].label == "-3" and eng.counters.trials_estimated == 1
+    expected = readouts["rung1"].predict_one(bending_trial(bar, tr, n=1000))
+    np.testing.assert_array_equal(res[0].output, expected)          # a rung is its own readout
+    assert res[1].stamp_ns < bar.sample_ns(tr.start_sample + tr.window_start_step + 2999)   # before 3 s
+    assert "t1" not in eng.open
+
+
+def test_anytime_goes_to_the_full_window_when_no_rung_is_confident(bar, models, held_out):
+    paths, _ = models
+    eng = _ladder_engine(paths, anytime_confidence=1.01)     # never reached
+    res = _estimate(eng, bar, held_out[1], "t2")
+    assert [(r.window_s, r.provisional) for r in res] == [(1.0, True), (2.0, True), (3.0, False)]
+    assert eng.counters.trials_estimated == 1 and eng.counters.trials_failed == 0
+
+
+def test_a_ladder_that_does_not_fit_the_readout_is_refused(models):
+    paths, _ = models
+    eng = InferenceEngine(candidates=("-3", "+3"))
+    with pytest.raises(S2LError, match="window 2 s, not shorter than the main 1 s"):
+        eng.load(str(paths["rung1"]), anytime=[str(paths["rung2"])])
+    assert eng.active is None

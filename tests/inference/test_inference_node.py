@@ -214,3 +214,21 @@ def test_a_sample_index_jump_is_reported_as_a_jump_not_as_lost_samples(ros, bar,
     assert level == DiagnosticStatus.WARN
     out = ros.stop(proc)
     assert proc.returncode == 0, out
+
+
+def test_anytime_provisional_then_final_estimates_over_dds(ros, bar, models, held_out):
+    """With an anytime ladder the node publishes a provisional estimate per shorter window and
+    then the trial's decision; nothing of the trial after it."""
+    paths, _ = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["calibrated"]), candidates="-3,+3",
+               anytime_readouts=f"{paths['rung1']},{paths['rung2']}", anytime_confidence=1.0)   # never early
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    tr = held_out[0]
+    rig.send_events(bar.event(tr, SHAKE_END, "any-1"))
+    rig.send_blocks(bar.blocks(tr))
+    assert ros.spin_until(lambda: sum(e.trial_id == "any-1" for e in rig.estimates) >= 3, timeout=20)
+    got = [(round(e.window_s, 3), e.provisional) for e in rig.estimates if e.trial_id == "any-1"]
+    assert got == [(1.0, True), (2.0, True), (3.0, False)], got
+    final = [e for e in rig.estimates if e.trial_id == "any-1"][-1]
+    assert final.status == "ok" and final.label == "-3" and 0 <= final.confidence < 1

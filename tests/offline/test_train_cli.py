@@ -68,6 +68,25 @@ def test_train_cross_bag_end_to_end(cross_bag, tmp_path):
     assert cal["threshold"] == pytest.approx(ro.calibration.threshold())
 
 
+def test_anytime_windows_write_a_calibrated_ladder_beside_the_model(bar_bag, tmp_path):
+    path, _ = bar_bag
+    model = tmp_path / "bar.npz"
+    p = run(path, "--anytime-windows", "2", "1", "--model", model)
+    assert p.returncode == 0, p.stderr
+    rep = json.loads(model.with_suffix(".json").read_text())
+    files = [tmp_path / "bar.anytime-1s.npz", tmp_path / "bar.anytime-2s.npz"]
+    assert [r["window_s"] for r in rep["anytime"]] == [1.0, 2.0]
+    assert [r["path"] for r in rep["anytime"]] == [str(f) for f in files]
+    assert "anytime_readouts:=" in p.stderr
+    for w, f in zip((1.0, 2.0), files):
+        ro = Readout.load(f)
+        assert ro.window.window_s == w and ro.calibration is not None and tuple(ro.n_frames) == (int(w * 1000),)
+        assert sha256_file(f) == next(r["sha256"] for r in rep["anytime"] if r["window_s"] == w)
+    p = run(path, "--anytime-windows", "3", "--model", tmp_path / "x.npz", "--no-progress")
+    assert p.returncode == 2 and "not a window shorter than --window 3 s" in p.stderr
+    assert not (tmp_path / "x.npz").exists() and not (tmp_path / "x.anytime-3s.npz").exists()
+
+
 def test_train_test_protocol_on_two_bags(bar_bag, tmp_path):
     path, _ = bar_bag
     model = tmp_path / "t3.npz"

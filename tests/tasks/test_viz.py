@@ -48,7 +48,7 @@ def test_image_markers_and_decision_reach_a_foxglove_client(ros):
         est = ComEstimate(trial_id="t1", model_id="m", status="ok", label="+3", output=[2.6, 0.0], offset=2.6,
                           target_labels=["-3", "+3", "+4"], target_distances=[5.6, 0.4, 1.4], margin=1.0,
                           confidence=0.95, prediction_level=0.9, prediction_set=["+3"], ood_score=1.5,
-                          ood_threshold=1.3)   # flagged, but answered (ood_action warn)
+                          ood_threshold=1.3, window_s=2.0, provisional=True)   # flagged, answered (warn)
         # until each arrives (the image stream is best effort)
         def arrived():
             if not fox.got("/s2l/camera/image_raw"):
@@ -68,6 +68,7 @@ def test_image_markers_and_decision_reach_a_foxglove_client(ros):
         assert [(t["cell"], t["decoded"]) for t in d["targets"]] == [(-3.0, False), (3.0, True), (4.0, False)]
         assert np.allclose([t["distance"] for t in d["targets"]], [5.6, 0.4, 1.4], atol=1e-5)
         assert d["prediction_set"] == ["+3"] and abs(d["confidence"] - 0.95) < 1e-6 and d["ood"] is True
+        assert d["provisional"] is True and d["window_s"] == 2.0
     finally:
         fox.close()
     out = ros.stop(proc)

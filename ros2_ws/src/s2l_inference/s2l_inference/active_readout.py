@@ -6,6 +6,7 @@ opened, so reloading mid-trial never mixes models.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,6 +28,9 @@ class ActiveReadout:
     delay_s: float
     n_frames: tuple[int, ...]       # window length per model stream
     candidates: TargetScheme        # the model's scheme restricted to the candidate set
+    #: anytime decoding: readouts of shorter windows (same streams, delay and candidates),
+    #: ascending; their estimates are provisional until the decision rule stops the trial
+    rungs: tuple[ActiveReadout, ...] = ()
 
     @property
     def target_labels(self) -> tuple[str, ...]:
@@ -45,9 +49,36 @@ class ActiveReadout:
         return self.readout.scheme is not None and self.readout.scheme.name == "bar"
 
     def describe(self) -> str:
+        ladder = (f"; anytime rungs {', '.join(f'{r.window_s:g}' for r in self.rungs)} s" if self.rungs else "")
         return (f"loaded {self.model_id} from {self.path}: {self.sensing} {self.representation}, "
                 f"window {self.window_s:g} s after a {self.delay_s:g} s delay, "
-                f"candidates {', '.join(self.target_labels)}")
+                f"candidates {', '.join(self.target_labels)}{ladder}")
+
+
+def with_rungs(main: ActiveReadout, rungs: Sequence[ActiveReadout]) -> ActiveReadout:
+    """``main`` with the anytime ladder ``rungs`` (sorted by window), after checking they fit it.
+
+    Raises:
+        S2LConfigError: a rung reads other streams, starts at another delay, decodes among other
+            candidates or is not shorter than the main window.
+    """
+    for r in rungs:
+        why = []
+        if r.sensings != main.sensings:
+            why.append(f"streams {r.sensing} (main {main.sensing})")
+        if not math.isclose(r.delay_s, main.delay_s, abs_tol=1e-9):
+            why.append(f"delay {r.delay_s:g} s (main {main.delay_s:g} s)")
+        if r.target_labels != main.target_labels:
+            why.append(f"candidates {', '.join(r.target_labels)} (main {', '.join(main.target_labels)})")
+        if not r.window_s < main.window_s:
+            why.append(f"window {r.window_s:g} s, not shorter than the main {main.window_s:g} s")
+        if why:
+            raise S2LConfigError(f"anytime readout {r.path} does not fit {main.path}: {'; '.join(why)}; use the "
+                                 "ladder files s2l-train --anytime-windows wrote with this readout")
+    windows = [r.window_s for r in rungs]
+    if len(set(windows)) != len(windows):
+        raise S2LConfigError(f"anytime readouts repeat a window: {sorted(windows)}")
+    return dataclasses.replace(main, rungs=tuple(sorted(rungs, key=lambda r: r.window_s)))
 
 
 def model_id_of(readout: Readout, path: str) -> str:
@@ -140,4 +171,4 @@ def load_active_readout(path: str, *, window_s: float = -1.0, delay_s: float = -
                          n_frames, sub)
 
 
-__all__ = ["ActiveReadout", "load_active_readout", "model_id_of"]
+__all__ = ["ActiveReadout", "load_active_readout", "model_id_of", "with_rungs"]

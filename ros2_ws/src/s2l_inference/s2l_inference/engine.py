@@ -39,8 +39,9 @@ import numpy as np
 
 from s2l_common.contract import ABORTED, SHAKE_END, stamp_to_ns
 
-from .active_readout import ActiveReadout, load_active_readout
+from .active_readout import ActiveReadout, load_active_readout, with_rungs
 from .core import S2LConfigError, S2LError, Trial
+from .core.anytime import DEFAULT_AGREE, decided
 from .sample_ring import SampleRing
 from .windows import (
     BENDING,
@@ -85,7 +86,7 @@ class WindowResult:
     ood_score: float = math.nan
     ood_threshold: float = math.nan
     window_s: float = math.nan
-    final: bool = True
+    provisional: bool = False
     #: the windows the status (and output) come from, one per model stream; empty when no
     #: window was cut (no readout, aborted, never completed)
     windows: tuple[Window, ...] = ()
@@ -101,6 +102,8 @@ class OpenWindow:
     readout: ActiveReadout      # the readout active when the window opened
     start_ns: int               # SHAKE_END + delay
     starts: list[int | None]  # first sample index per model stream (None until known)
+    #: anytime: the provisional results of the readout's rungs so far, shortest first
+    provisional: list[WindowResult] = field(default_factory=list)
 
 
 @dataclass
@@ -131,7 +134,8 @@ class InferenceEngine:
     def __init__(self, *, buffer_s: float = 10.0, saturation_v: float = SATURATION_V,
                  window_s: float = -1.0, delay_s: float = -1.0, candidates: Sequence[str] = (),
                  camera_rate_hz: float = 30.0, warn: Callable[[str], None] = lambda msg: None,
-                 remember_trials: int = 1000, reject_ood: bool = True):
+                 remember_trials: int = 1000, reject_ood: bool = True,
+                 anytime_confidence: float = 0.9, anytime_agree: int = DEFAULT_AGREE):
         self.buffer_s = float(buffer_s)
         self.saturation_v = float(saturation_v)
         self.window_s, self.delay_s = float(window_s), float(delay_s)
@@ -139,6 +143,8 @@ class InferenceEngine:
         self.camera_rate_hz = float(camera_rate_hz)
         #: a window flagged out of distribution: status "ood: ..." and no label (else: flag only)
         self.reject_ood = bool(reject_ood)
+        #: anytime decoding (a readout with rungs): the rule that ends a trial early (core/anytime.py)
+        self.anytime_confidence, self.anytime_agree = float(anytime_confidence), int(anytime_agree)
         self.warn = warn
         self.rings: dict[str, SampleRing] = {s: SampleRing(s, buffer_s) for s in SENSINGS}
         self.active: ActiveReadout | None = None
@@ -150,8 +156,12 @@ class InferenceEngine:
 
     # -- readout ---------------------------------------------------------------------------
 
-    def load(self, path: str) -> ActiveReadout:
+    def load(self, path: str, anytime: Sequence[str] = ()) -> ActiveReadout:
         """Load ``path`` and make it active for windows opened from now on.
+
+        ``anytime``: model files of the same readout for shorter windows (``s2l-train
+        --anytime-windows``); each trial then gets a provisional estimate per rung and ends at
+        the first decision of the anytime rule (:func:`~s2l_inference.core.anytime.decided`).
 
         Raises S2LError with the exact reason; the previous readout then stays active. If the
         stream's channels are already known they are checked now, so a model for another rig is
@@ -160,6 +170,10 @@ class InferenceEngine:
         new = load_active_readout(path, window_s=self.window_s, delay_s=self.delay_s,
                                   candidates=self.candidates, buffer_s=self.buffer_s,
                                   camera_rate_hz=self.camera_rate_hz)
+        if anytime:
+            new = with_rungs(new, [load_active_readout(p, delay_s=new.delay_s, candidates=self.candidates,
+                                                       buffer_s=self.buffer_s, camera_rate_hz=self.camera_rate_hz)
+                                   for p in anytime])
         problems = [p for lay, s in zip(new.readout.layout, new.sensings)
                     if (p := layout_problem(lay, self.rings[s]))]
         if problems:
@@ -271,6 +285,8 @@ class InferenceEngine:
         for w in list(self.open.values()):
             if sensing is not None and sensing not in w.readout.sensings:
                 continue
+            if w.readout.rungs and self._anytime(w, done):
+                continue   # decided early
             if self._complete(w):
                 del self.open[w.trial_id]
                 self._finish(w.trial_id)
@@ -287,34 +303,61 @@ class InferenceEngine:
                    and w.starts[i] + w.readout.n_frames[i] <= ring.first_index
                    for i, s in enumerate(w.readout.sensings))
 
-    def _complete(self, w: OpenWindow) -> bool:
+    def _anytime(self, w: OpenWindow, done: list[WindowResult]) -> bool:
+        """Provisional estimates of the rungs whose windows are complete; True when the rule
+        decided (the last of them is then the trial's estimate and the window is closed)."""
+        rungs = w.readout.rungs
+        while len(w.provisional) < len(rungs) and self._complete(w, rungs[len(w.provisional)]):
+            if self._before_first_sample(w):
+                return False   # the full window's path counts and drops it
+            res = self.evaluate(w, rungs[len(w.provisional)])
+            w.provisional.append(res)
+            if res.ok and decided(w.provisional, self.anytime_confidence, self.anytime_agree):
+                res.provisional = False
+                del self.open[w.trial_id]
+                self._finish(w.trial_id)
+                self.counters.trials_estimated += 1
+                self.counters.last_compute_ms = res.compute_ms
+                done.append(res)
+                return True
+            done.append(res)
+        return False
+
+    def _complete(self, w: OpenWindow, rung: ActiveReadout | None = None) -> bool:
         ar = w.readout
+        n_frames = (rung or ar).n_frames
         complete = True
         for i, sensing in enumerate(ar.sensings):
             ring = self.rings[sensing]
             if w.starts[i] is None:
                 w.starts[i] = ring.index_at_or_after(w.start_ns)
-            if w.starts[i] is None or not ring.reached(w.starts[i] + ar.n_frames[i] - 1):
+            if w.starts[i] is None or not ring.reached(w.starts[i] + n_frames[i] - 1):
                 complete = False
         return complete
 
-    def evaluate(self, w: OpenWindow) -> WindowResult:
-        """Cut and check a complete window and decode it (or say why not)."""
-        ar = w.readout
+    def evaluate(self, w: OpenWindow, rung: ActiveReadout | None = None) -> WindowResult:
+        """Cut and check a complete window and decode it (or say why not).
+
+        ``rung``: a shorter window of the readout's anytime ladder; its result is provisional
+        and counts in no counter (the trial's decision does).
+        """
+        ar = w.readout if rung is None else rung
+        provisional = rung is not None
         windows = tuple(
             cut_window(self.rings[s], w.starts[i], ar.n_frames[i], saturation_v=self.saturation_v,
                        layout=ar.readout.layout[i], buffer_note=f"buffer_s={self.buffer_s:g}")
             for i, s in enumerate(ar.sensings))
         base = dict(trial_id=w.trial_id, stamp_ns=max(x.last_ns for x in windows),
                     model_id=ar.model_id, sensing=ar.sensing, representation=ar.representation,
-                    windows=windows, window_s=ar.window_s)
+                    windows=windows, window_s=ar.window_s, provisional=provisional)
         problems = [p.text for x in windows for p in x.problems]
         if problems:
-            self.counters.trials_failed += 1
+            self.counters.trials_failed += not provisional
             return WindowResult(status="; ".join(problems), **base)
         return self._decode(ar, windows, base)
 
     def _decode(self, ar: ActiveReadout, windows: tuple[Window, ...], base: dict) -> WindowResult:
+        count = not base["provisional"]   # a provisional estimate is counted if it becomes the decision
         ro = ar.readout
         t0 = time.perf_counter()
         try:
@@ -323,7 +366,7 @@ class InferenceEngine:
                            for x, lay in zip(windows, ro.layout))
             y, dec, a = ro.estimate_one(trials[0] if len(trials) == 1 else trials, ar.candidates)
         except S2LError as exc:  # e.g. a model/stream mismatch the checks above did not foresee
-            self.counters.trials_failed += 1
+            self.counters.trials_failed += count
             return WindowResult(status=f"readout failed: {exc}", **base)
         compute_ms = (time.perf_counter() - t0) * 1e3
         c = self.counters
@@ -334,12 +377,13 @@ class InferenceEngine:
                        prediction_set=a.prediction_set, ood_score=a.ood_score, ood_threshold=a.ood_threshold)
         if a.ood and self.reject_ood:
             # an answer for a window unlike every training window would be a guess: no label
-            c.trials_failed += 1
+            c.trials_failed += count
             return WindowResult(status=f"ood: score {a.ood_score:.3g} > threshold {a.ood_threshold:.3g} (the window "
                                        "is unlike the readout's training windows: another container, payload "
                                        "mass or rig state?)", **decoded, **base)
-        c.trials_estimated += 1
-        c.last_compute_ms = compute_ms
+        if count:
+            c.trials_estimated += 1
+            c.last_compute_ms = compute_ms
         return WindowResult(status="ok", label=dec.labels[0], **decoded, **base)
 
 

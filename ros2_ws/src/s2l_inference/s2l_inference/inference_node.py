@@ -60,6 +60,14 @@ PARAMS = ParamSchema(
           "'reject' = status \"ood: ...\" and no label (the robot does not act on it), 'warn' = the "
           "estimate as usual, the flag in ood_score and a warning (e.g. an extrapolation experiment)",
           choices=("reject", "warn"), read_only=True),
+    Param("anytime_readouts", "", "comma-separated model files of the start-up readout for shorter "
+          "windows (s2l-train --anytime-windows): each trial gets a provisional estimate per window "
+          "and ends at the first decision of the anytime rule; empty = one estimate at the full "
+          "window. A readout loaded later through the service has no ladder", read_only=True),
+    Param("anytime_confidence", 0.9, "anytime: the confidence each agreeing window must reach",
+          min=0.0, max=1.0, read_only=True),
+    Param("anytime_agree", 3, "anytime: how many consecutive windows must give the same label",
+          min=1, max=20, read_only=True),
 )
 
 
@@ -75,6 +83,7 @@ class InferenceNode(Node):
             buffer_s=self.p.buffer_s, saturation_v=self.p.saturation_v, window_s=self.p.window_s,
             delay_s=self.p.delay_s, candidates=_labels(self.p.candidates),
             camera_rate_hz=self.p.camera_rate_hz, reject_ood=self.p.ood_action == "reject",
+            anytime_confidence=self.p.anytime_confidence, anytime_agree=self.p.anytime_agree,
             warn=lambda msg: log.warning(msg, throttle_duration_sec=5.0))
         if self.p.readout:
             self._load(self.p.readout, at_startup=True)
@@ -92,7 +101,8 @@ class InferenceNode(Node):
 
     def _load(self, path: str, at_startup: bool = False) -> tuple[bool, str, str]:
         try:
-            active = self.engine.load(path)
+            # the ladder belongs to the start-up readout (trained with it): a later load has none
+            active = self.engine.load(path, anytime=_labels(self.p.anytime_readouts) if at_startup else ())
         except S2LError as exc:
             reason = str(exc)
             if at_startup:
@@ -141,7 +151,7 @@ class InferenceNode(Node):
             msg.ood_score = float(r.ood_score)
             msg.ood_threshold = float(r.ood_threshold)
             msg.window_s = float(r.window_s)
-            msg.final = bool(r.final)
+            msg.provisional = bool(r.provisional)
             self.estimate_pub.publish(msg)
             # arrival of the window's last sample -> ComEstimate published (reported in /diagnostics)
             self.latencies_ms.append((time.perf_counter() - arrived) * 1e3)

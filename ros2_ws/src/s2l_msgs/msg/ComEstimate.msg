@@ -54,10 +54,11 @@ string[] prediction_set
 float32 ood_score
 float32 ood_threshold
 
-# The window length the estimate decodes [s], and whether it is the trial's final estimate
-# (every estimate is final: one window per trial).
+# The window length the estimate decodes [s], and whether it is a provisional estimate of a
+# shorter window while the trial's window still grows (inference_node anytime_readouts); false for
+# the trial's one final estimate (and in every message recorded before this field existed).
 float32 window_s
-bool final
+bool provisional
 
 # "ok", or the reason there is no estimate, e.g. "gap: 40 samples lost at index 1234",
 # "nan in window", "saturated: gauge_m2_b", "channels do not match readout: ...",

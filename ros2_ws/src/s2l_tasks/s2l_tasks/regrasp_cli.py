@@ -74,7 +74,8 @@ def main(argv=None) -> int:
             node.create_subscription(ComEstimate, ESTIMATE, estimates.append, qos_profile(ESTIMATE))
             status, result = send_goal(node, executor, Regrasp, ACTION, Regrasp.Goal(container=a.container),
                                        a.timeout, server_timeout=a.server_timeout, on_feedback=feedback)
-            mine = lambda: next((e for e in reversed(estimates) if e.trial_id == result.trial_id), None)  # noqa: E731
+            mine = lambda: next((e for e in reversed(estimates)  # noqa: E731 - the final one, not provisional
+                                 if e.trial_id == result.trial_id and not e.provisional), None)
             spin_until(executor, lambda: mine() is not None, 2.0)   # latched: normally already here
             est = mine()
     except GoalError as exc:

@@ -110,6 +110,8 @@ class SequencerNode(Node):
 
     # --- inputs ----------------------------------------------------------------------------
     def on_estimate(self, msg: ComEstimate) -> None:
+        if msg.provisional:   # anytime decoding: the window still grows; the decision follows
+            return
         self.seq.on_estimate(Estimate(msg.trial_id, msg.status, msg.label, msg.offset, msg.margin))
 
     def on_truth(self, msg: SimTruth) -> None:

@@ -200,4 +200,5 @@ class LiveSession:
         return fut.result().message
 
     def estimate_for(self, trial_id: str):
-        return next((e for e in reversed(self.estimates) if e.trial_id == trial_id), None)
+        """The trial's (final) ComEstimate, or None; provisional anytime estimates are skipped."""
+        return next((e for e in reversed(self.estimates) if e.trial_id == trial_id and not e.provisional), None)

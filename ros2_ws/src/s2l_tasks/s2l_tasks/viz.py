@@ -65,6 +65,8 @@ DECISION_SCHEMA = {
         "ood_score": {"type": ["number", "null"]},
         "ood_threshold": {"type": ["number", "null"]},
         "ood": {"type": "boolean", "description": "the window is out of the training distribution"},
+        "window_s": {"type": ["number", "null"], "description": "the window the estimate decodes [s]"},
+        "provisional": {"type": "boolean", "description": "anytime: a shorter window's estimate, the decision follows"},
     },
 }
 
@@ -110,7 +112,8 @@ def decision(est: Any) -> dict:
                      "prediction_set": list(est.prediction_set), "ood_score": float(est.ood_score),
                      "ood_threshold": float(est.ood_threshold),
                      # flagged whether the node rejected the window (status "ood: ...") or only warned
-                     "ood": bool(est.ood_score > est.ood_threshold)})
+                     "ood": bool(est.ood_score > est.ood_threshold),
+                     "window_s": float(est.window_s), "provisional": bool(est.provisional)})
 
 
 def decision_json(est: Any) -> bytes:

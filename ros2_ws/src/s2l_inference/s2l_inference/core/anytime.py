@@ -45,12 +45,18 @@ class Rung:
         """The decoded label of this window."""
         return self.decoding.labels[0]
 
+    @property
+    def confidence(self) -> float:
+        """The decoding's calibrated confidence."""
+        return self.assessment.confidence
 
-def decided(rungs: Sequence[Rung], threshold: float, agree: int = DEFAULT_AGREE) -> bool:
+
+def decided(rungs: Sequence[Any], threshold: float, agree: int = DEFAULT_AGREE) -> bool:
     """Whether the rungs so far decide (the rule of :meth:`Ladder.decide`).
 
     They do when the last ``agree`` of them give one label, each with a confidence of at least
-    ``threshold``.
+    ``threshold``. A rung is anything with a ``label`` and a ``confidence`` (a :class:`Rung`,
+    the live engine's provisional results).
 
     Raises:
         S2LConfigError: ``agree`` < 1.
@@ -59,7 +65,7 @@ def decided(rungs: Sequence[Rung], threshold: float, agree: int = DEFAULT_AGREE)
         raise S2LConfigError(f"agree must be >= 1 rung, got {agree}")
     last = rungs[-agree:]
     return (len(last) == agree and len({x.label for x in last}) == 1
-            and all(x.assessment.confidence >= threshold for x in last))
+            and all(x.confidence >= threshold for x in last))
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +92,7 @@ class Ladder:
     @classmethod
     def train(cls, trials: Sequence[Any], labels: Sequence[Any] | None, targets_by_label: Any,
               windows: Sequence[float], protocol: Callable[..., Any], *, delay_s: float = 0.0,
-              representation: str = "summary", level: float = DEFAULT_LEVEL,
+              representation: str = "summary", ridge: float = 0.0, level: float = DEFAULT_LEVEL,
               false_alarm: float = DEFAULT_FALSE_ALARM, **protocol_kw: Any) -> Ladder:
         """One readout per window, each fitted and calibrated as ``s2l-train`` does it.
 
@@ -99,6 +105,7 @@ class Ladder:
                 (e.g. :func:`leave_one_out`).
             delay_s: the windows' start after SHAKE_END.
             representation: the readouts' representation.
+            ridge: the readouts' ridge penalty (passed to the protocol too).
             level: the calibration's coverage level.
             false_alarm: the OOD flag's false-alarm level.
             **protocol_kw: passed to ``protocol`` (e.g. ``candidates``).
@@ -111,8 +118,8 @@ class Ladder:
         out = []
         for w in windows:
             cut = window_trials(trials, float(w), delay_s)
-            res = protocol(cut, labels, scheme, representation=representation, **protocol_kw)
-            ro = Readout(representation).fit_labels(cut, labels, scheme)
+            res = protocol(cut, labels, scheme, representation=representation, ridge=ridge, **protocol_kw)
+            ro = Readout(representation, ridge=ridge).fit_labels(cut, labels, scheme)
             out.append(ro.calibrate(cut, res, level=level, false_alarm=false_alarm))
         return cls(tuple(windows), tuple(out), delay_s)
 

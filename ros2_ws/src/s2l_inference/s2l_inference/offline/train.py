@@ -45,6 +45,7 @@ from ..core import (
     train_test_by_label,
 )
 from ..core._version import __version__
+from ..core.anytime import Ladder
 from ..core.confidence import DEFAULT_LEVEL
 from ..core.errors import S2LConfigError
 from ..core.novelty import DEFAULT_FALSE_ALARM
@@ -105,6 +106,21 @@ def result_report(res: ValidationResult, extraction: Extraction | None = None) -
             rec = extraction.records[row["index"]]
             row.update(bag=rec["bag"], payload_mass_g=rec["payload_mass_g"])
     return d
+
+
+def anytime_paths(model: Path, windows: Sequence[float], full_window_s: float) -> dict[float, Path]:
+    """{window: file} of the anytime ladder beside ``model`` (``<stem>.anytime-<w>s.npz``).
+
+    Raises:
+        S2LConfigError: a window is not a positive number shorter than the full window.
+    """
+    out = {}
+    for w in sorted(set(float(x) for x in windows)):
+        if not (math.isfinite(w) and 0 < w < full_window_s):
+            raise S2LConfigError(f"--anytime-windows: {w:g} s is not a window shorter than --window "
+                                 f"{full_window_s:g} s; give e.g. 0.5 1 1.5 2 2.5")
+        out[w] = model.with_name(f"{model.stem}.anytime-{w:g}s.npz")
+    return out
 
 
 def calibration_report(ro: Readout, res: ValidationResult) -> dict[str, Any]:
@@ -186,6 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--confidence-level", type=float, default=DEFAULT_LEVEL, metavar="P",
                    help="coverage level of the prediction sets, calibrated on the protocol's held-out "
                         f"outputs (default {DEFAULT_LEVEL})")
+    c.add_argument("--anytime-windows", type=float, nargs="+", metavar="S",
+                   help="also train and calibrate readouts for these shorter windows [s] (e.g. 0.5 1 1.5 2 "
+                        "2.5), written beside the model as <model>.anytime-<S>s.npz, for inference_node's "
+                        "anytime_readouts (docs/readout.md, Anytime decoding)")
     c.add_argument("--ood-false-alarm", type=float, default=DEFAULT_FALSE_ALARM, metavar="A",
                    help="share of in-distribution windows the out-of-distribution flag may flag "
                         f"(default {DEFAULT_FALSE_ALARM})")
@@ -276,6 +296,12 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     for opt, v in (("--confidence-level", a.confidence_level), ("--ood-false-alarm", a.ood_false_alarm)):
         if not (math.isfinite(v) and 0 < v < 1):
             raise S2LConfigError(f"{opt} must be a number in (0, 1), e.g. 0.9 or 0.05; got {v:g}")
+    ladder_paths = anytime_paths(model_path, a.anytime_windows or [], a.window if a.window is not None else math.inf)
+    if ladder_paths and a.protocol == "train-test":
+        raise S2LConfigError("--anytime-windows calibrates each window with a leave-one-out protocol; use "
+                             "--protocol balanced-loo, loo or kfold")
+    for path in ladder_paths.values():
+        check_output(path, "--anytime-windows", "readout.anytime-1s.npz")
     try:
         ex = load_trials(a.bags, sensing=a.sensing, window_s=a.window, delay_s=a.delay,
                          label_file=a.labels, masses_g=a.mass, select_labels=_labels_arg(a.select_labels),
@@ -316,11 +342,22 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     # the protocol's held-out outputs calibrate the confidence; the training windows the OOD flag
     ro.calibrate([ex.trials[i] for i in idx], res, level=a.confidence_level, false_alarm=a.ood_false_alarm)
     cal = calibration_report(ro, res)
+    ladder = None
+    if ladder_paths:
+        def rung_protocol(tr, lb, sc, representation, ridge):
+            return run_protocol(tr, lb, sc, protocol, representation=representation, candidates=candidates,
+                                ridge=ridge, k=a.k, kfold_seed=a.kfold_seed)
+        ladder = Ladder.train([ex.trials[i] for i in idx], [labels[i] for i in idx], scheme, list(ladder_paths),
+                              rung_protocol, delay_s=a.delay, representation=a.representation, ridge=a.ridge,
+                              level=a.confidence_level, false_alarm=a.ood_false_alarm)
+        prog.stage(f"anytime: readouts for {', '.join(f'{w:g}' for w in ladder_paths)} s windows")
     prog.stage(f"confidence: {100 * cal['level']:g} % sets within {cal['threshold']:.3g} of ybar "
                f"(mean size {cal['mean_set_size']:.2f} on the held-out outputs); OOD above "
                f"{cal['ood_threshold']:.3g} ({100 * cal['ood_false_alarm']:g} % false alarms)")
-    with _staged(model_path, report_path) as (model_tmp, report_tmp):
+    with _staged(model_path, report_path, *ladder_paths.values()) as (model_tmp, report_tmp, *rung_tmps):
         ro.save(model_tmp)
+        for rung, tmp in zip(ladder.readouts if ladder else (), rung_tmps):
+            rung.save(tmp)
         t_fit = time.perf_counter()
         prog.stage(f"model ({len(idx)} training trials, {ro.n_features} features) -> {model_path}")
         label_file = None
@@ -346,6 +383,8 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
                        "skipped": ex.skipped, "records": ex.records},
             "validation": result_report(res, ex),
             "calibration": cal,
+            "anytime": [{"window_s": w, "path": str(path), "sha256": sha256_file(tmp)}
+                        for (w, path), tmp in zip(ladder_paths.items(), rung_tmps)],
             "model": {"path": str(model_path), "sha256": sha256_file(model_tmp),
                       "n_training_trials": len(idx), "n_features": ro.n_features,
                       "train_data_sha256": ro.train_data_sha256},
@@ -354,6 +393,9 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
         }
         report = jsonable(report)
         report_tmp.write_text(json.dumps(report, indent=1))
+    if ladder_paths:
+        prog.stage(f"anytime ladder -> {', '.join(map(str, ladder_paths.values()))} (inference_node "
+                   f"anytime_readouts:=\"{','.join(map(str, ladder_paths.values()))}\")")
     prog.stage(f"report -> {report_path} ({report['timing_s']['total']:.2f} s)")
     return report
 
