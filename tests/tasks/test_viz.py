@@ -56,14 +56,16 @@ def test_image_markers_and_decision_reach_a_foxglove_client(ros):
                 markers.publish(frame)
             return fox.got("/s2l/camera/image_raw") and fox.got("/s2l/camera/marker_points")
         estimates.publish(est)
-        assert ros.spin_until(lambda: arrived() and fox.got("/s2l/viz/decision"), 30)
+        def mine():   # this test's estimate: another test's latched ComEstimate may arrive too
+            return [d for d in (json.loads(m) for _t, m in fox.got("/s2l/viz/decision")) if d["trial_id"] == "t1"]
+        assert ros.spin_until(lambda: arrived() and mine(), 30)
         got = deserialize_message(fox.got("/s2l/camera/image_raw")[0][1], Image)   # forwarded as published
         assert (got.width, got.height, got.encoding, list(got.data), got.header.frame_id) == \
             (3, 2, "rgb8", list(range(18)), "camera_optical")
         mk = deserialize(fox.got("/s2l/camera/marker_points")[0][1], "visualization_msgs/msg/ImageMarker")
         assert [(p.x, p.y) for p in mk.points] == [(10.0, 20.0), (50.0, 60.0)]   # the visible ones
         assert (mk.header.stamp.sec, mk.header.frame_id, mk.type) == (17, "camera_optical", 4)
-        d = json.loads(fox.got("/s2l/viz/decision")[0][1])
+        d = mine()[0]
         assert d["label"] == "+3" and abs(d["y_bar"] - 2.6) < 1e-6 and abs(d["margin"] - 1.0) < 1e-6
         assert [(t["cell"], t["decoded"]) for t in d["targets"]] == [(-3.0, False), (3.0, True), (4.0, False)]
         assert np.allclose([t["distance"] for t in d["targets"]], [5.6, 0.4, 1.4], atol=1e-5)
