@@ -67,9 +67,14 @@ def main(argv=None) -> int:
                     help="noise std; 3.0 leaves some summary errors, so label agreement covers mistakes too")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=7, help="timed runs of the fast engine (median reported)")
-    ap.add_argument("--naive-repeats", type=int, default=1, help="timed runs of the naive reference")
+    ap.add_argument("--naive-repeats", type=int, default=1,
+                    help="timed runs of the naive reference (0: skip it, and with it the exactness check)")
     ap.add_argument("--predict-calls", type=int, default=300)
     args = ap.parse_args(argv)
+    if args.repeats < 1 or args.predict_calls < 1:
+        ap.error("--repeats and --predict-calls must be >= 1")
+    if args.naive_repeats < 0:
+        ap.error(f"--naive-repeats must be >= 0 (0 skips the naive reference), got {args.naive_repeats}")
 
     trials, labels = make_trials(args.trials, args.frames, args.channels, args.fs, args.seed, args.noise)
     threads = {k: os.environ[k] for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
@@ -87,10 +92,17 @@ def main(argv=None) -> int:
     for rep in ("summary", "raw"):
         run(rep, "fast")  # warm-up (page faults of the first large allocations, lazy imports)
         fast, ft = timed(functools.partial(run, rep, "fast"), args.repeats)
+        f_med = statistics.median(ft)
+        if args.naive_repeats == 0:   # the speed target alone; exactness is not checked
+            passed = f_med < TARGETS_S[rep]
+            ok &= passed
+            rows.append((rep, f"{f_med * 1e3:.1f}", f"{min(ft) * 1e3:.1f}", "-", "-", "not checked",
+                         f"{fast.counts} / -", f"< {TARGETS_S[rep] * 1e3:.0f} ms", "PASS" if passed else "FAIL"))
+            continue
         naive, nt = timed(functools.partial(run, rep, "naive"), args.naive_repeats)
         diff = float(np.abs(fast.outputs - naive.outputs).max())
         same = fast.predicted == naive.predicted
-        f_med, n_med = statistics.median(ft), statistics.median(nt)
+        n_med = statistics.median(nt)
         passed = f_med < TARGETS_S[rep] and diff <= TOL and same
         ok &= passed
         rows.append((rep, f"{f_med * 1e3:.1f}", f"{min(ft) * 1e3:.1f}", f"{n_med * 1e3:.0f}",
@@ -120,7 +132,8 @@ def main(argv=None) -> int:
     print(f"\nsingle-trial summary predict ({args.frames} x {args.channels}): median {p_med * 1e6:.0f} us, "
           f"p95 {np.percentile(pt, 95) * 1e6:.0f} us (target < {PREDICT_TARGET_S * 1e3:.0f} ms) "
           f"{'PASS' if p_ok else 'FAIL'}")
-    print(f"\noverall: {'PASS' if ok else 'FAIL'} (agreement tolerance {TOL:g})")
+    checked = "not checked: --naive-repeats 0" if args.naive_repeats == 0 else f"agreement tolerance {TOL:g}"
+    print(f"\noverall: {'PASS' if ok else 'FAIL'} ({checked})")
     return 0 if ok else 1
 
 
