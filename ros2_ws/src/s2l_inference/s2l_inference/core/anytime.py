@@ -13,7 +13,7 @@ Plain numpy; the live node publishes the rungs as provisional ComEstimates (``fi
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -154,12 +154,24 @@ class Ladder:
         Returns:
             ``(decision, the rungs up to and including it)``.
         """
-        seen: list[Rung] = []
-        for r in self.iter_rungs(trial, candidates):
-            seen.append(r)
-            if decided(seen, threshold, agree):
-                break
-        return seen[-1], seen
+        return first_decision(self.iter_rungs(trial, candidates), threshold, agree)
 
 
-__all__ = ["DEFAULT_AGREE", "Ladder", "Rung", "decided"]
+def first_decision(rungs: Iterable[Rung], threshold: float, agree: int = DEFAULT_AGREE) -> tuple[Rung, list[Rung]]:
+    """Walk ``rungs`` to the decision of :meth:`Ladder.decide`.
+
+    The rungs come shortest window first and are consumed lazily (a live ladder computes no
+    window beyond the decision).
+
+    Returns:
+        ``(decision, the rungs up to and including it)``; the last rung when none decides.
+    """
+    seen: list[Rung] = []
+    for r in rungs:
+        seen.append(r)
+        if decided(seen, threshold, agree):
+            break
+    return seen[-1], seen
+
+
+__all__ = ["DEFAULT_AGREE", "Ladder", "Rung", "decided", "first_decision"]

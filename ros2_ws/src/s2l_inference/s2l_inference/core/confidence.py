@@ -50,6 +50,21 @@ def check_level(level: float) -> float:
     return x
 
 
+def conformal_quantile(sorted_scores: np.ndarray, level: float) -> float:
+    """The finite-sample conformal quantile of held-out scores at ``level``.
+
+    That is the ``ceil((n + 1) level)``-th smallest of the n scores, or ``inf`` when there are
+    too few of them for the level (the prediction sets and the OOD threshold both use it).
+
+    Args:
+        sorted_scores: (n,) held-out scores, ascending.
+        level: the level in (0, 1) (checked by the caller).
+    """
+    n = int(sorted_scores.size)
+    rank = math.ceil((n + 1) * level - 1e-9)
+    return float(sorted_scores[rank - 1]) if rank <= n else math.inf
+
+
 @dataclass(frozen=True, eq=False)
 class ConformalCalibration:
     """Held-out nonconformity scores of a readout and the prediction sets they give.
@@ -118,9 +133,7 @@ class ConformalCalibration:
             The ``ceil((n + 1) level)``-th smallest score, or ``inf`` when there are too few
             scores for the level (``n < 1 / (1 - level) - 1``).
         """
-        lv = self.level if level is None else check_level(level)
-        rank = math.ceil((self.n + 1) * lv - 1e-9)
-        return float(self.scores[rank - 1]) if rank <= self.n else math.inf
+        return conformal_quantile(self.scores, self.level if level is None else check_level(level))
 
     def p_values(self, distances: Any) -> np.ndarray:
         """Conformal p-value of each candidate at the given distances (any shape).
@@ -177,4 +190,4 @@ class ConformalCalibration:
         return float(sets[np.arange(d.shape[0]), idx].mean()), float(sets.sum(axis=1).mean())
 
 
-__all__ = ["DEFAULT_LEVEL", "ConformalCalibration", "check_level"]
+__all__ = ["DEFAULT_LEVEL", "ConformalCalibration", "check_level", "conformal_quantile"]

@@ -27,13 +27,12 @@ Plain numpy + scikit-learn; nothing here knows the ROS graph.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .confidence import check_level
+from .confidence import check_level, conformal_quantile
 from .errors import InsufficientDataError, S2LDataError
 from .features import normalisation
 
@@ -162,8 +161,7 @@ class NoveltyModel:
     def threshold(self, false_alarm: float | None = None) -> float:
         """The score above which a window is out of distribution (``inf``: too few trials)."""
         fa = self.false_alarm if false_alarm is None else 1.0 - check_level(1.0 - float(false_alarm))
-        rank = math.ceil((self.n + 1) * (1.0 - fa) - 1e-9)
-        return float(self.held_out[rank - 1]) if rank <= self.n else math.inf
+        return conformal_quantile(self.held_out, 1.0 - fa)
 
     def is_ood(self, features: Any, false_alarm: float | None = None) -> np.ndarray:
         """(N,) bool: the window's score is above the threshold (or not finite)."""

@@ -74,6 +74,8 @@ from .targets import Decoding, TargetScheme, as_scheme
 from .trials import WindowSpec
 
 GRAM_RTOL = 1e-12
+#: the NoveltyModel fields a model file stores, as its ``novelty_<field>`` members
+NOVELTY_ARRAYS = ("mean", "scale", "active", "location", "loadings", "precision", "held_out")
 HASH_RECIPE = "s2l-train-sha256-v1"
 
 
@@ -424,6 +426,11 @@ class Readout:
         self.calibration_protocol = str(result.protocol)
         return self
 
+    @property
+    def is_calibrated(self) -> bool:
+        """Whether the readout carries a confidence calibration and an OOD model (:meth:`calibrate`)."""
+        return self.calibration is not None and self.novelty is not None
+
     def summary_of(self, trials: Sequence[Any], *, check_length: bool = True) -> np.ndarray:
         """(N, 8 C) dynamic summary xi of trials of this readout's streams.
 
@@ -446,7 +453,7 @@ class Readout:
         Returns:
             The :class:`Assessment`.
         """
-        if self.calibration is None or self.novelty is None:
+        if not self.is_calibrated:
             return Assessment()
         return self._assess(self.summary_of([trial], check_length=False)[0], distances, candidates)
 
@@ -480,7 +487,7 @@ class Readout:
         params = self.params
         p = prepare_one(trial)
         self._check_input(p, 0, True)
-        calibrated = self.calibration is not None and self.novelty is not None
+        calibrated = self.is_calibrated
         xi = summary_features([p], self.early, self.late) if calibrated or self.representation == "summary" else None
         F = xi if self.representation == "summary" else self._features_prepared([p])
         y = _finite(params.predict, F)[0]
@@ -664,18 +671,11 @@ class Readout:
                                else np.zeros((0, k), dtype="<f8")),
         }
         calibration = None
-        if self.calibration is not None and self.novelty is not None:
+        if self.is_calibrated:
             nv = self.novelty
-            arrays.update({
-                "conformal_scores": np.array(self.calibration.scores, dtype="<f8"),
-                "novelty_mean": np.array(nv.mean, dtype="<f8"),
-                "novelty_scale": np.array(nv.scale, dtype="<f8"),
-                "novelty_active": np.array(nv.active, dtype=bool),
-                "novelty_location": np.array(nv.location, dtype="<f8"),
-                "novelty_loadings": np.array(nv.loadings, dtype="<f8"),
-                "novelty_precision": np.array(nv.precision, dtype="<f8"),
-                "novelty_held_out": np.array(nv.held_out, dtype="<f8"),
-            })
+            arrays["conformal_scores"] = np.array(self.calibration.scores, dtype="<f8")
+            arrays.update({f"novelty_{n}": np.array(getattr(nv, n), dtype=bool if n == "active" else "<f8")
+                           for n in NOVELTY_ARRAYS})
             calibration = {"level": self.calibration.level, "false_alarm": nv.false_alarm,
                            "protocol": self.calibration_protocol or "unknown",
                            "n_scores": self.calibration.n}
@@ -750,9 +750,7 @@ class Readout:
         cal = meta.get("calibration")
         if cal is not None:
             ro.calibration = ConformalCalibration(np.asarray(arrays["conformal_scores"], np.float64), cal["level"])
-            ro.novelty = NoveltyModel(*(np.asarray(arrays[f"novelty_{n}"]) for n in
-                                        ("mean", "scale", "active", "location", "loadings",
-                                                                "precision", "held_out")),
+            ro.novelty = NoveltyModel(**{n: np.asarray(arrays[f"novelty_{n}"]) for n in NOVELTY_ARRAYS},
                                       false_alarm=cal["false_alarm"])
             ro.calibration_protocol = cal["protocol"]
         ro.metadata = dict(meta)

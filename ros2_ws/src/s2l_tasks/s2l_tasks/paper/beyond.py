@@ -31,7 +31,7 @@ import numpy as np
 
 from s2l_common.labels import BAR_LABELS
 from s2l_inference.core import Readout, balanced_loo, leave_one_out
-from s2l_inference.core.anytime import Ladder, decided
+from s2l_inference.core.anytime import Ladder, first_decision
 
 from .datasets import Dataset, Generator
 from .seed_sets import dataset_seed
@@ -78,11 +78,6 @@ def _flagged(ro: Readout, trials) -> float:
     return float(np.mean(ro.novelty.is_ood(ro.summary_of(trials, check_length=False))))
 
 
-def _decision(rungs, threshold: float):
-    """The decision Ladder.decide makes, on already computed rungs (every threshold, one pass)."""
-    return next((rungs[i] for i in range(len(rungs)) if decided(rungs[:i + 1], threshold)), rungs[-1])
-
-
 def _anytime(train, test, candidates: Sequence[str]) -> dict[str, Any]:
     """Anytime decoding on the bar: a ladder trained (LOO-calibrated) on ``train``, decisions on
     ``test`` per confidence threshold, beside the fixed full window."""
@@ -97,7 +92,7 @@ def _anytime(train, test, candidates: Sequence[str]) -> dict[str, Any]:
                                              for k in range(len(LADDER_WINDOWS))],
                            "sweep": []}
     for thr in ANYTIME_SWEEP:
-        picks = [_decision(r, thr) for r in rungs]
+        picks = [first_decision(r, thr)[0] for r in rungs]
         out["sweep"].append({"threshold": thr,
                              "accuracy": float(np.mean([p.label == t for p, t in zip(picks, truth)])),
                              "median_decision_s": float(np.median([p.window_s for p in picks])),
