@@ -13,14 +13,16 @@ WS := ros2_ws
 RUN := scripts/s2l-run
 STAMP_ENV := $(VENV)/.s2l-installed
 STAMP_BUILD := $(WS)/install/.s2l-built
-# Run-time knobs: `make demo SCENARIO=... SEED=...`, `make demo-check SCENARIO=... REPEAT=...`,
+# Run-time knobs: `make demo SCENARIO=... SEED=... MAX_SHAKES=...`, `make demo-check SCENARIO=... REPEAT=...`,
 # `make test PYTEST_ARGS="-k bags"`.
 SCENARIO ?=
 SEED ?=
 REPEAT ?= 10
 PYTEST_ARGS ?=
 LINT_ARGS ?=
-DEMO_ARGS = $(strip $(if $(SCENARIO),--scenario $(SCENARIO),) $(if $(SEED),--seed $(SEED),))
+MAX_SHAKES ?=
+DEMO_ARGS = $(strip $(if $(SCENARIO),--scenario $(SCENARIO),) $(if $(SEED),--seed $(SEED),) \
+	$(if $(MAX_SHAKES),--max-shakes $(MAX_SHAKES),))
 
 # Rebuild when any package file changes (colcon itself is incremental).
 WS_SOURCES := $(shell find $(WS)/src -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)

@@ -26,7 +26,9 @@ import time
 from s2l_common.plain import jsonable
 from s2l_tasks.session import LiveSession
 
-RATE = 2.0
+# Real time: at twice real time the whole graph on a 2-core machine was measured to miss the
+# shake's timing in 1-2 of 4 trials (their windows decoded out of distribution, 2026-12-15).
+RATE = 1.0
 
 
 def run(*cmd):
@@ -63,6 +65,7 @@ def main(argv=None) -> int:
             assert len(result.trial_ids) == 2, result
             estimates += [{"trial_id": e.trial_id, "label": e.label, "output": list(e.output),
                            "confidence": e.confidence, "prediction_set": list(e.prediction_set),
+                           "target_labels": list(e.target_labels), "target_p_values": list(e.target_p_values),
                            "ood_score": e.ood_score, "ood_threshold": e.ood_threshold,
                            "status": e.status} for e in session.estimates]
         run("s2l-train", str(bags / "bar60_m3"), str(bags / "bar60_p3"), "--representation", "summary",

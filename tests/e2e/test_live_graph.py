@@ -243,3 +243,37 @@ def test_two_simulated_rigs_share_one_domain_without_crosstalk(readout, tmp_path
         assert sims and not any("other publisher" in s.message for s in sims), sims[-1]
         clocks = {kv.value for s in sims for kv in s.values if kv.key == "clock_topic"}
         assert clocks == {"/clock" if ns == "/s2l" else "/rig2/clock"}
+
+
+def test_an_unsure_estimate_regrasps_shakes_again_and_fuses(readout, tmp_path):
+    """Re-shake when unsure, live: with an error rate no calibration of 28 trials can reach
+    (confidence <= 1 - 1/29 < 0.999) the sequencer re-grasps and shakes a second time; the result
+    is Fisher's fusion of the two ComEstimates that came over DDS, and the recording holds both
+    trials."""
+    from s2l_inference.core.reshake import fuse
+
+    overrides = {"container": "bar", "payload_mass_g": 60.0, "payload_position": "+3", "seed": 4,
+                 "rate_factor": RATE, "render": "off", "camera": False, "readout": str(readout / "bar.npz"),
+                 "max_shakes": 2, "reshake_error_rate": 0.001, "bag_dir": str(tmp_path / "bags"),
+                 "maestro_port": str(tmp_path / "maestro"), "viz_port": free_port()}
+    feedback = []
+    with LiveSession("sim_graph", overrides, tmp_path / "logs") as session:
+        session.wait_until_recorded()
+        r = session.regrasp("bar", timeout=180, on_feedback=feedback.append)
+        session.stop_recorder()
+    assert r.success, r.message
+    assert r.shakes == 2 and "2 shakes fused" in r.message
+    ests = [e for e in session.estimates if not e.provisional]
+    assert [e.trial_id for e in ests] == [r.trial_id, r.trial_id + "-s2"]
+    assert all(e.status == "ok" and len(e.target_p_values) == len(e.target_labels) == 9 for e in ests)
+    fused = fuse(ests[0].target_labels, [e.target_p_values for e in ests], [e.target_distances for e in ests])
+    assert r.label == fused.label and r.confidence == pytest.approx(fused.confidence, abs=1e-6)
+    assert r.offset == pytest.approx((ests[0].offset + ests[1].offset) / 2, abs=1e-5)
+    assert r.offset > 1.5, f"o = +3 decoded as {r.label} ({r.offset:+.2f})"   # its side, beyond the 1-cell class
+    states = [f.state for f in feedback]
+    assert states.count("SHAKE") == 2 and states.count("GRASP") == 2
+    assert states[states.index("INFER") + 1:states.index("INFER") + 5] == ["RELEASE", "APPROACH", "GRASP", "LIFT"]
+    bags = sorted(p.parent for p in (tmp_path / "bags").glob("**/metadata.yaml"))
+    got = read_rosbags(bags[-1])
+    assert [e.trial_id for e in got["/s2l/trial/events"]] == [r.trial_id] * 3 + [r.trial_id + "-s2"] * 3
+    assert set(session.exit_codes.values()) == {0}, session.exit_codes

@@ -24,7 +24,8 @@ def test_paper_quick_report(tmp_path):
     assert "indicative" in readme            # fewer than five seed sets
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == sorted(["task1_confusion.png", "task1_fisher.png", "task2_outputs.png", "task2_pls.png",
-                           "task3.png", "fig6a.png", "fig6b.png", "coverage.png", "anytime.png"])
+                           "task3.png", "fig6a.png", "fig6b.png", "coverage.png", "anytime.png",
+                           "reshake.png"])
     for p in out.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 200_000
         assert f"]({p.name})" in readme
@@ -41,15 +42,19 @@ def test_paper_quick_report(tmp_path):
 
     # seed sets: the first through bags, the second in memory; seeds from the mapping
     assert saved["sources"] == {"3": "bags", "4": "memory"}
-    # 22 of the paper, 20 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
-    # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets)
-    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 20
+    # 22 of the paper, 22 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
+    # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets, 2 re-shake sets)
+    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 22
     for ds in saved["datasets"]:
         assert ds["seed"] == T.dataset_seed(ds["seed_set"], ds["key"])
         meta = yaml.safe_load((out / "datasets" / f"{ds['name']}.yaml").read_text())
         assert meta["seed"] == ds["seed"] and meta["n_trials"] == ds["n_trials"]
         assert f"| {ds['seed']} |" in readme
-    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3} == {"bags"}
+    # (re-shakes of one grasp exist only in memory: s2l-sim generate records one shake per grasp)
+    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3 and ds["shakes"] == 1} == {"bags"}
+    reshake = [ds for ds in saved["datasets"] if ds["shakes"] > 1]
+    assert len(reshake) == 4 and {ds["source"] for ds in reshake} == {"memory"}
+    assert "Re-shake when unsure" in readme
     assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 4} == {"memory"}
 
     # the row values are the per-seed-set results

@@ -39,6 +39,62 @@ def test_same_seed_bit_identical_across_runs_threads_and_chunks(bend):
     assert ra[0].gauges.tobytes() != rc[0].gauges.tobytes()
 
 
+def test_reshake_continues_the_grasp_with_fresh_impulses(bend):
+    """iter_reshake: shake 0 is the trial of iter_simulate; later shakes keep the grasp's draws,
+    draw the impulse again, and continue the one simulation (no jump between shakes)."""
+    specs = [TrialSpec.make("bar", 60, lab) for lab in ("-3", "+3")]
+    with BatchSimulator(bend, "bar", nthread=2) as sim:
+        single = sim.simulate(specs, seed=11)
+        grasps = list(sim.iter_reshake(specs, seed=11, shakes=3, chunk=1))
+        again = list(sim.iter_reshake(specs[1:], seed=11, shakes=2, first_index=1))
+    for one, shakes in zip(single, grasps):
+        assert len(shakes) == 3
+        assert shakes[0].gauges.tobytes() == one.gauges.tobytes()
+        assert shakes[0].markers_xy.tobytes() == one.markers_xy.tobytes()
+        first = shakes[0].draws
+        for prev, tr in zip(shakes, shakes[1:]):
+            d = tr.draws
+            assert d.yaw_rad == first.yaw_rad and d.grasp_offset == first.grasp_offset
+            assert np.array_equal(d.gauge_offset, first.gauge_offset)
+            assert d.impulse_gain != first.impulse_gain and d.noise_seed != first.noise_seed
+            # continuous: this shake's first sample follows the previous shake's last one
+            assert abs(float(tr.tilt_deg[0]) - float(prev.tilt_deg[-1])) < 0.05
+            assert np.abs(tr.gauges[0] - prev.gauges[-1]).max() < 0.05
+            assert tr.start_sample == prev.start_sample + prev.nstep
+            assert np.ptp(tr.servo[tr.shake_start_step:tr.shake_end_step, 0]) > 0.1   # it shook
+        assert not np.array_equal(shakes[1].window_gauges(), shakes[2].window_gauges())
+    # reproducible whatever the chunking and the grasps simulated with it
+    assert again[0][1].gauges.tobytes() == grasps[1][1].gauges.tobytes()
+    with pytest.raises(SimParamError, match="shakes must be >= 1"):
+        next(BatchSimulator(bend, "bar", nthread=1).iter_reshake(specs, seed=1, shakes=0))
+
+
+def test_stepper_reshake_draws_the_impulse_again(bend):
+    sim = RigSim(bend, "bar", seed=5)
+    sim.set_object(60.0, "+2")
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(400)
+    assert sim.holding
+    first = sim.draws
+    sim.start_impulse()
+    assert sim.draws is first
+    sim.step(400)
+    sim.start_impulse()
+    assert sim.draws.impulse_gain != first.impulse_gain
+    assert sim.draws.yaw_rad == first.yaw_rad and np.array_equal(sim.draws.gauge_offset, first.gauge_offset)
+    sim.set_targets(gripper=0.0)
+    sim.step(400)
+    assert not sim.holding
+    sim.set_targets(gripper=sim.gripper_closed)
+    sim.step(400)
+    assert sim.holding
+    regrasped = sim.draws
+    assert regrasped.yaw_rad != first.yaw_rad   # a new grasp draws everything again
+    sim.start_impulse()
+    assert sim.draws is regrasped
+    sim.close()
+
+
 def test_gauge_model_range_and_quantisation(bend):
     g = GaugeModel(bend)
     v = g.quantise(np.array([-50.0, -10.0, 0.0, 1.23456, 10.0, 50.0]))

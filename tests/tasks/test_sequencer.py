@@ -6,8 +6,9 @@ import math
 
 import pytest
 
+from s2l_inference.core.reshake import fuse
 from s2l_tasks.primitives import PrimitivesError, load_primitives
-from s2l_tasks.sequencer import Estimate, Finished, PublishEvent, SendMotion, Sequencer, StateChange
+from s2l_tasks.sequencer import Estimate, Finished, PublishEvent, ReshakePolicy, SendMotion, Sequencer, StateChange
 
 
 @pytest.fixture
@@ -165,3 +166,87 @@ def test_a_bus_back_before_the_goal_or_never_reported_is_fine(prims):
     unwatched = Sequencer(prims)                               # no servo_driver: not watched
     _, log = run(unwatched, unwatched.start_collect(0.0, ["a"]), 0.0, 60.0)
     assert unwatched.state == "DONE" and unwatched.bus_problem() is None
+
+
+# ------------------------------------------------------------------------------ re-shake when unsure
+CELLS = ("+2", "+3", "+4")
+
+
+def calibrated(trial_id, label, offset, p_values, confidence):
+    """An Estimate of a calibrated readout among three cells."""
+    dist = tuple(abs(offset - float(c)) for c in CELLS)
+    return Estimate(trial_id, "ok", label, offset, 0.3, confidence, CELLS, dist, p_values)
+
+
+def unsure_then(sure_from: int):
+    """Estimates that are unsure (confidence 0.6) until shake ``sure_from`` (1-based)."""
+    seen = []
+
+    def est(s):
+        if s.trial_id not in seen:
+            seen.append(s.trial_id)
+        k = seen.index(s.trial_id) + 1
+        if k >= sure_from:
+            return calibrated(s.trial_id, "+4", 3.9, (0.01, 0.02, 0.9), 0.98)
+        return calibrated(s.trial_id, "+4", 3.6, (0.01, 0.4, 0.6), 0.6)
+    return est, seen
+
+
+def test_unsure_estimate_regrasps_and_shakes_again_then_fuses(prims):
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=3, error_rate=0.1, regrasp=True))
+    est, seen = unsure_then(sure_from=2)
+    _, log = run(seq, seq.start_regrasp(0.0, "g1"), 0.0, 120.0, estimate=est)
+    assert states(log) == ["STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER",
+                           "RELEASE", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER",
+                           "RELEASE", "REPOSITION", "REGRASP", "LIFT", "DONE"]
+    assert seen == ["g1", "g1-s2"]
+    o = seq.outcome
+    assert o.trial_ids == ["g1", "g1-s2"] == o.completed and o.shakes == 2
+    fused = fuse(CELLS, [(0.01, 0.4, 0.6), (0.01, 0.02, 0.9)])
+    assert o.label == "+4" and o.confidence == pytest.approx(fused.confidence) and o.confidence >= 0.9
+    assert o.offset == pytest.approx((3.6 + 3.9) / 2) and math.isnan(o.margin)
+    starts = [e.trial_id for e in log if isinstance(e, PublishEvent) and e.kind == "SHAKE_START"]
+    assert starts == ["g1", "g1-s2"]
+    assert "2 shakes fused" in seq.detail
+
+
+def test_reshake_stops_at_max_shakes_and_can_keep_the_grasp(prims):
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=3, error_rate=0.1, regrasp=False))
+    est, seen = unsure_then(sure_from=99)   # never sure
+    _, log = run(seq, seq.start_regrasp(0.0, "g2"), 0.0, 120.0, estimate=est)
+    assert seen == ["g2", "g2-s2", "g2-s3"] and seq.outcome.shakes == 3
+    assert states(log) == ["STANDBY", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER",
+                           "SHAKE", "RINGDOWN", "INFER", "SHAKE", "RINGDOWN", "INFER",
+                           "RELEASE", "REPOSITION", "REGRASP", "LIFT", "DONE"]
+    assert seq.outcome.confidence < 0.9 and seq.state == "DONE"
+
+
+def test_no_reshake_when_sure_single_shot_or_uncalibrated(prims):
+    for policy, estimate in ((ReshakePolicy(max_shakes=3), unsure_then(sure_from=1)[0]),
+                             (ReshakePolicy(max_shakes=1), unsure_then(sure_from=99)[0]),
+                             (ReshakePolicy(max_shakes=3), lambda s: Estimate(s.trial_id, "ok", "+4", 3.6, 0.2))):
+        seq = Sequencer(prims, policy)
+        _, log = run(seq, seq.start_regrasp(0.0, "g3"), 0.0, 60.0, estimate=estimate)
+        assert states(log).count("SHAKE") == 1 and seq.state == "DONE" and seq.outcome.shakes == 1
+
+
+def test_failed_reshake_estimate_aborts_and_collect_never_reshakes(prims):
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=2))
+
+    def est(s):
+        if s.trial_id == "g4":
+            return calibrated("g4", "+4", 3.6, (0.01, 0.4, 0.6), 0.6)
+        return Estimate(s.trial_id, "ood: score 9 > threshold 2", "", math.nan, math.nan)
+    _, log = run(seq, seq.start_regrasp(0.0, "g4"), 0.0, 120.0, estimate=est)
+    assert seq.state == "ABORT" and "ood: score 9" in seq.detail
+    assert [e.trial_id for e in log if isinstance(e, PublishEvent) and e.kind == "ABORTED"] == ["g4-s2"]
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=3))
+    _, log = run(seq, seq.start_collect(0.0, ["a", "b"]), 0.0, 120.0)
+    assert states(log).count("SHAKE") == 2 and seq.outcome.completed == ["a", "b"]
+
+
+def test_reshake_policy_validates():
+    with pytest.raises(ValueError, match="max_shakes must be 1..5"):
+        ReshakePolicy(max_shakes=0)
+    with pytest.raises(ValueError, match="error rate"):
+        ReshakePolicy(error_rate=1.5)

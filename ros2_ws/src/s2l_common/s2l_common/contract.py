@@ -44,6 +44,24 @@ def trial_event_name(kind: int) -> str:
     return f"kind{int(kind)}"
 
 
+def reshake_trial_id(first_id: str, shake: int) -> str:
+    """The trial id of one shake of a grasp: the sequencer's re-shake (each shake is a trial).
+
+    Args:
+        first_id: the trial id of the grasp's first shake.
+        shake: 0 for the first shake, 1, 2, ... for the re-shakes.
+
+    Returns:
+        ``first_id`` for shake 0, else ``<first_id>-s<shake + 1>`` (e.g. ``...-0003-s2``).
+
+    Raises:
+        ValueError: a negative shake.
+    """
+    if int(shake) < 0:
+        raise ValueError(f"shake must be >= 0, got {shake}")
+    return first_id if int(shake) == 0 else f"{first_id}-s{int(shake) + 1}"
+
+
 # ------------------------------------------------------------------------------ stamps
 
 NS_PER_S = 1_000_000_000
@@ -92,6 +110,6 @@ def set_stamp(stamp: Any, ns: int) -> None:
 
 __all__ = [
     "TRIAL_EVENT_NAMES", "TRIAL_EVENT_KINDS", "SHAKE_START", "SHAKE_END", "WINDOW_END", "ABORTED",
-    "trial_event_name", "NS_PER_S", "STAMP_TOLERANCE_NS", "stamp_to_ns", "ns_to_sec_nanosec",
+    "trial_event_name", "reshake_trial_id", "NS_PER_S", "STAMP_TOLERANCE_NS", "stamp_to_ns", "ns_to_sec_nanosec",
     "set_stamp",
 ]

@@ -83,6 +83,7 @@ class WindowResult:
     confidence: float = math.nan
     prediction_level: float = math.nan
     prediction_set: tuple[str, ...] = ()
+    target_p_values: tuple[float, ...] = ()
     ood_score: float = math.nan
     ood_threshold: float = math.nan
     window_s: float = math.nan
@@ -374,7 +375,8 @@ class InferenceEngine:
                        target_labels=dec.candidates, target_distances=dec.distances[0],
                        margin=float(dec.margin[0]) if len(dec.candidates) > 1 else math.nan,
                        compute_ms=compute_ms, confidence=a.confidence, prediction_level=a.level,
-                       prediction_set=a.prediction_set, ood_score=a.ood_score, ood_threshold=a.ood_threshold)
+                       prediction_set=a.prediction_set, target_p_values=a.p_values, ood_score=a.ood_score,
+                       ood_threshold=a.ood_threshold)
         if a.ood and self.reject_ood:
             # an answer for a window unlike every training window would be a guess: no label
             c.trials_failed += count

@@ -148,6 +148,7 @@ class InferenceNode(Node):
             msg.confidence = float(r.confidence)
             msg.prediction_level = float(r.prediction_level)
             msg.prediction_set = list(r.prediction_set)
+            msg.target_p_values = [float(v) for v in r.target_p_values]
             msg.ood_score = float(r.ood_score)
             msg.ood_threshold = float(r.ood_threshold)
             msg.window_s = float(r.window_s)

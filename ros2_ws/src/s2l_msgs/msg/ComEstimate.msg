@@ -48,6 +48,12 @@ float32 confidence
 float32 prediction_level
 string[] prediction_set
 
+# The conformal p-value of each candidate target, in the order of target_labels: the share of the
+# calibration's held-out trials at least as far from their true target as this target is from
+# output. The evidence the sequencer's re-shake fuses (Fisher's combination, docs/readout.md).
+# Empty for a readout without a calibration.
+float32[] target_p_values
+
 # Out-of-distribution score of the window (RMS Mahalanobis distance of its dynamic summary to the
 # training windows, in training standard deviations) and the readout's threshold for it. Above
 # the threshold the status is "ood: ..." and there is no label. NaN without a calibration.

@@ -32,6 +32,12 @@ arguments:
   ood_action:
     default: reject
     description: "a window the readout flags out of distribution: reject (no label) | warn (estimate + flag)"
+  max_shakes:
+    default: 1
+    description: "re-shake when unsure: the most shakes per regrasp decision (1 = the paper's single shot; a calibrated readout re-grasps and shakes again while its confidence is below 1 - reshake_error_rate)"
+  reshake_error_rate:
+    default: 0.1
+    description: "the accepted share of wrong decisions that sets the re-shake's confidence threshold (1 - it)"
   bag_dir:
     default: bags
     description: "recorder output folder (a new recording folder in it per run)"
@@ -88,6 +94,8 @@ nodes:
     required: true
     parameters:
       primitives: $(arg primitives)
+      max_shakes: $(arg max_shakes)
+      reshake_error_rate: $(arg reshake_error_rate)
 
   - name: recorder
     package: s2l_tasks

@@ -50,6 +50,13 @@ def generate_launch_description():
         DeclareLaunchArgument("ood_action", default_value="reject",
                               description="a window the readout flags out of distribution: reject (no label) | "
                                           "warn (estimate + flag)"),
+        DeclareLaunchArgument("max_shakes", default_value="1",
+                              description="re-shake when unsure: the most shakes per regrasp decision (1 = the "
+                                          "paper's single shot; a calibrated readout re-grasps and shakes again "
+                                          "while its confidence is below 1 - reshake_error_rate)"),
+        DeclareLaunchArgument("reshake_error_rate", default_value="0.1",
+                              description="the accepted share of wrong decisions that sets the re-shake's "
+                                          "confidence threshold (1 - it)"),
         DeclareLaunchArgument("bag_dir", default_value="out/bags",
                               description="recorder output folder (a new recording folder in it per run)"),
         DeclareLaunchArgument("bag_path", default_value="",

@@ -34,6 +34,7 @@ import yaml
 
 from .demo_tally import Check, RunRow, judge, reposition_cells, table_lines, tally
 from .graph import GraphError, resolve_graph_path
+from .sequencer import MAX_SHAKES_LIMIT
 from .session import LiveSession, SessionError
 
 SEED_MAX = 2**31 - 1        # rig_sim's `seed` parameter range
@@ -186,12 +187,17 @@ def build_parser(scenarios: dict) -> argparse.ArgumentParser:
     ap.add_argument("--rate-factor", type=float, default=1.0, help="simulation speed (1 = real time)")
     ap.add_argument("--retrain", action="store_true", help="train the readout anew even if it exists")
     ap.add_argument("--timeout", type=float, default=180.0, help="longest wait for the Regrasp result [s]")
+    ap.add_argument("--max-shakes", type=_count(1, "a whole number of shakes 1..5"), default=1, metavar="N",
+                    help="re-shake when unsure: up to N shakes per decision, re-grasping first (1 = the "
+                         "paper's single shot; docs/readout.md, Re-shake)")
     return ap
 
 
 def parse_args(argv, scenarios: dict) -> argparse.Namespace:
     ap = build_parser(scenarios)
     args = ap.parse_args(argv)
+    if args.max_shakes > MAX_SHAKES_LIMIT:
+        ap.error(f"--max-shakes must be 1..{MAX_SHAKES_LIMIT}, got {args.max_shakes}")
     if args.repeat and (args.seed if args.seed is not None else 1) + args.repeat - 1 > SEED_MAX:
         ap.error(f"--seed {args.seed} with --repeat {args.repeat} goes beyond the largest seed {SEED_MAX}")
     return args
@@ -250,7 +256,7 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
                  "rate_factor": float(args.rate_factor), "readout": str(readout), "camera": bool(render_ok),
                  "render": "on" if render_ok else "off", "bag_dir": str(run_dir / "bags"),
                  "maestro_port": f"/tmp/s2l_rig_sim/maestro-{os.getpid()}-{seed}",
-                 "ood_action": str(scenario.get("ood_action", "reject"))}
+                 "ood_action": str(scenario.get("ood_action", "reject")), "max_shakes": int(args.max_shakes)}
     session = LiveSession("sim_graph", overrides, run_dir / "logs")
     if on_feedback is not None:
         rendering = ("available, rig_sim tracks the markers on every rendered frame" if render_ok
@@ -279,7 +285,7 @@ def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
     """The measured row of one run (rig truth from the recording)."""
     rig, res, est = scenario["rig"], run["result"], run["estimate"]
     row = RunRow(seed=seed, truth=str(rig["payload_position"]), decoded=res.label,
-                 offset=float(est.offset) if est is not None else float(res.offset),
+                 offset=float(est.offset) if est is not None and res.shakes <= 1 else float(res.offset),
                  tilt_before=float(res.tilt_before_deg), tilt_after=float(res.tilt_after_deg),
                  bag=str(run["bag"] or ""))
     first, last = run["first"], run["last"]
@@ -322,6 +328,10 @@ def _single(args, scenario, readout, run_dir, seed, t0, validation: str) -> int:
             print(f"  confidence          {est.confidence:.2f}; {100 * est.prediction_level:.0f} % set "
                   f"{{{', '.join(est.prediction_set)}}}; OOD score {est.ood_score:.2f} (flag above "
                   f"{est.ood_threshold:.2f}){flagged}")
+    res = run["result"]
+    if res.shakes > 1:
+        print(f"  re-shake            {res.shakes} shakes (re-grasped before each), fused: {res.label}, "
+              f"ybar {res.offset:+.2f}, confidence {res.confidence:.2f}")
     if check.regrasp:
         if row.cells_moved is not None:
             print(f"  regrasp             moved {row.cells_moved:+g} cells (the truth {row.truth} calls for "

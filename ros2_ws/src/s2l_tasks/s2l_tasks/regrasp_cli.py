@@ -89,6 +89,9 @@ def main(argv=None) -> int:
     print(f"  trial       {result.trial_id or '-'}")
     print(*(estimate_lines(est) if est is not None else [f"  estimate    none received on {ESTIMATE}"]), sep="\n")
     offset = "" if math.isnan(result.offset) else f", offset {result.offset:+.2f} cells"
+    if result.shakes > 1:   # re-shake when unsure (sequencer_node max_shakes): the decision fused them
+        print(f"  re-shake    {result.shakes} shakes ({result.trial_id}, {result.trial_id}-s2, ...), fused "
+              f"confidence {result.confidence:.2f}")
     print(f"  regrasp     {'done' if ok else 'FAILED'}: label {result.label or '-'}{offset}")
     print(f"  tilt        {_deg(result.tilt_before_deg)} -> {_deg(result.tilt_after_deg)} "
           "(first lift -> after the regrasp)")

@@ -6,6 +6,15 @@
 
 `collect` runs STANDBY..RINGDOWN -> RELEASE `count` times (labelled training trials).
 
+Re-shake when unsure (:class:`ReshakePolicy`, issue 14): when the (fused) estimate's calibrated
+confidence is below ``1 - error_rate`` and fewer than ``max_shakes`` shakes were made, INFER is
+followed by another shake of the same object - re-grasped first (RELEASE -> APPROACH -> GRASP
+-> LIFT at the same place; the default, because this rig's variability is per grasp) or in the
+same grasp - as its own trial (``<trial id>-s2``, ...). The shakes' estimates are fused by
+summed evidence, Fisher's combination of their conformal p-values (core/reshake.py); the
+offset is the mean of theirs. Estimates without a calibration (NaN confidence) are never
+re-shaken.
+
 The class never sleeps and never reads a clock: the node calls `tick(now)` (node clock, so sim
 time and replay work) and feeds `on_estimate()` / `on_tilt()`; every call returns the actions
 the node must carry out (send a motion, publish a TrialEvent, report a state, finish).
@@ -19,6 +28,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+from s2l_common.contract import reshake_trial_id
+from s2l_inference.core.reshake import DEFAULT_ERROR_RATE, check_error_rate, fuse
 
 from .primitives import Primitive, Primitives
 
@@ -68,6 +80,40 @@ class Estimate:
     label: str
     offset: float
     margin: float
+    confidence: float = math.nan
+    target_labels: tuple = ()
+    target_distances: tuple = ()
+    target_p_values: tuple = ()
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether the estimate carries the evidence a re-shake fuses."""
+        return (math.isfinite(self.confidence) and len(self.target_p_values) == len(self.target_labels) > 0)
+
+
+#: the most shakes a ReshakePolicy may ask for
+MAX_SHAKES_LIMIT = 5
+#: the states of one more shake: re-grasped at the same place first, or in the same grasp
+RESHAKE_REGRASP = ("RELEASE", "APPROACH", "GRASP", "LIFT", "SHAKE", "RINGDOWN", "INFER")
+RESHAKE_SAME_GRASP = ("SHAKE", "RINGDOWN", "INFER")
+
+
+@dataclass(frozen=True)
+class ReshakePolicy:
+    """When the regrasp goal shakes again (module text).
+
+    max_shakes    shakes per decision (1: the paper's single shot, never re-shake)
+    error_rate    accepted error rate: shake again while the confidence is below 1 - error_rate
+    regrasp       re-grasp before each re-shake (independent shakes) or shake the same grasp
+    """
+    max_shakes: int = 1
+    error_rate: float = DEFAULT_ERROR_RATE
+    regrasp: bool = True
+
+    def __post_init__(self) -> None:
+        if not 1 <= int(self.max_shakes) <= MAX_SHAKES_LIMIT:
+            raise ValueError(f"max_shakes must be 1..{MAX_SHAKES_LIMIT}, got {self.max_shakes}")
+        check_error_rate(self.error_rate)
 
 
 @dataclass
@@ -85,14 +131,17 @@ class Outcome:
     margin: float = math.nan
     tilt_before_deg: float = math.nan
     tilt_after_deg: float = math.nan
+    confidence: float = math.nan
+    shakes: int = 0
     trial_ids: list = field(default_factory=list)
     completed: list = field(default_factory=list)   # trials whose ringdown window was recorded
     message: str = ""
 
 
 class Sequencer:
-    def __init__(self, primitives: Primitives):
+    def __init__(self, primitives: Primitives, reshake: ReshakePolicy | None = None):
         self.p = primitives
+        self.reshake = reshake or ReshakePolicy()
         self.state = "STANDBY"
         self.detail = "idle"
         self.trial_id = ""
@@ -104,6 +153,7 @@ class Sequencer:
         self._done_at: float | None = None
         self._shake_end: float | None = None
         self._estimate: Estimate | None = None
+        self._shakes: list[Estimate] = []      # the decision's estimates so far (re-shake)
         self._tilt = math.nan
         self._trial_queue: list[str] = []
         self.busy = False
@@ -136,6 +186,7 @@ class Sequencer:
         self._trial_queue = list(trial_ids)
         self._plan, self._step = plan, -1
         self._estimate = None
+        self._shakes = []
         return self._advance(now)
 
     # --- inputs ------------------------------------------------------------------------
@@ -180,9 +231,12 @@ class Sequencer:
                 return []
             if est.status != "ok":
                 return self._abort(now, f"no COM estimate: {est.status}")
-            self.outcome.label, self.outcome.offset, self.outcome.margin = est.label, est.offset, est.margin
-            if self._plan_contains_next("REPOSITION") and est.label not in self.p.reposition:
-                return self._abort(now, f"no reposition primitive for inferred label '{est.label}' "
+            self._shakes.append(est)
+            self._decide()
+            if self._unsure():
+                return self._shake_again(now)
+            if self._plan_contains_next("REPOSITION") and self.outcome.label not in self.p.reposition:
+                return self._abort(now, f"no reposition primitive for inferred label '{self.outcome.label}' "
                                         f"(have: {', '.join(sorted(self.p.reposition))})")
             return self._advance(now)
         if self._done_at is not None and now >= self._done_at:
@@ -192,6 +246,43 @@ class Sequencer:
                 self.outcome.completed.append(self.trial_id)
             return actions + self._advance(now)
         return []
+
+    def _decide(self) -> None:
+        """The outcome from the estimates so far: one shake as it is; several fused (module text)."""
+        o, shakes = self.outcome, self._shakes
+        last = shakes[-1]
+        o.shakes = len(shakes)
+        if len(shakes) == 1:
+            o.label, o.offset, o.margin, o.confidence = last.label, last.offset, last.margin, last.confidence
+            return
+        fused = fuse(last.target_labels, [e.target_p_values for e in shakes],
+                     [e.target_distances for e in shakes])
+        o.label, o.confidence, o.margin = fused.label, fused.confidence, math.nan
+        o.offset = float(sum(e.offset for e in shakes) / len(shakes))
+
+    def _unsure(self) -> bool:
+        """Whether the regrasp goal shakes again (the policy, and every shake so far calibrated
+        among the same candidates)."""
+        pol, shakes = self.reshake, self._shakes
+        if pol.max_shakes <= len(shakes) or not self._plan_contains_next("RELEASE"):
+            return False
+        if not all(e.calibrated and tuple(e.target_labels) == tuple(shakes[0].target_labels) for e in shakes):
+            return False
+        return self.outcome.confidence < 1.0 - pol.error_rate
+
+    def _shake_again(self, now: float) -> list:
+        """Insert one more shake after INFER, as trial <first id>-s<k>."""
+        first = self.outcome.trial_ids[0]
+        new_id = reshake_trial_id(first, len(self._shakes))
+        self.outcome.trial_ids.append(new_id)
+        states = RESHAKE_REGRASP if self.reshake.regrasp else RESHAKE_SAME_GRASP
+        self._plan[self._step + 1:self._step + 1] = list(states)
+        if self.reshake.regrasp:
+            self._trial_queue.insert(0, new_id)   # APPROACH takes it
+        else:
+            self.trial_id = new_id
+            self._estimate = None
+        return self._advance(now)
 
     def _plan_contains_next(self, state: str) -> bool:
         return self._step + 1 < len(self._plan) and self._plan[self._step + 1] == state
@@ -259,6 +350,8 @@ class Sequencer:
     def _summary(self) -> str:
         o = self.outcome
         if o.label:
-            return (f"inferred {o.label} (offset {o.offset:+.2f}, margin {o.margin:.2f}); "
+            how = (f"margin {o.margin:.2f}" if o.shakes <= 1 else
+                   f"{o.shakes} shakes fused, confidence {o.confidence:.2f}")
+            return (f"inferred {o.label} (offset {o.offset:+.2f}, {how}); "
                     f"tilt {o.tilt_before_deg:.2f} -> {o.tilt_after_deg:.2f} deg")
         return f"{len(o.trial_ids)} trial(s) done"

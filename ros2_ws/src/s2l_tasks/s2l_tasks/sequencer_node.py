@@ -10,6 +10,9 @@ It watches servo_driver's bus on /diagnostics (`<servo_driver>: bus`, its "conne
 or reconnected during a goal ABORTs it ("servo bus lost: ..."), so that no trial whose motions
 the Maestro did not get is completed. Names are relative (/s2l/... in the default namespace).
 The machine is ticked on the node clock, so it runs on sim time under use_sim_time.
+With `max_shakes` > 1 a regrasp goal whose calibrated estimate is unsure shakes again (re-grasped
+first unless `reshake_regrasp` is false) and fuses the shakes' evidence (s2l_tasks.sequencer);
+the result's `shakes` and `confidence` say what it decided on.
 
     ros2 run s2l_tasks sequencer_node --ros-args -p primitives:=my_primitives.yaml
 """
@@ -32,11 +35,23 @@ from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.plain import flow_yaml, message_plain
 from s2l_common.topics import DIAGNOSTICS, qos_profile
+from s2l_inference.core.reshake import DEFAULT_ERROR_RATE
 from s2l_msgs.action import CollectTrials, Regrasp
 from s2l_msgs.msg import ComEstimate, GoalEvent, SimTruth, TaskState, TrialEvent
 
 from .primitives import PrimitivesError, load_primitives
-from .sequencer import Estimate, Finished, Outcome, PublishEvent, SendMotion, Sequencer, ServoBus, StateChange
+from .sequencer import (
+    MAX_SHAKES_LIMIT,
+    Estimate,
+    Finished,
+    Outcome,
+    PublishEvent,
+    ReshakePolicy,
+    SendMotion,
+    Sequencer,
+    ServoBus,
+    StateChange,
+)
 
 PARAMS = ParamSchema(
     Param("primitives", "", "motion primitives YAML (empty: the package's config/primitives.yaml)",
@@ -49,6 +64,13 @@ PARAMS = ParamSchema(
           "'<name>: bus' diagnostics are watched; empty = the servo bus is not watched", read_only=True),
     Param("servo_wait_s", 10.0, "how long a goal waits for a disconnected servo bus before it is "
           "aborted [s]", min=0.0, max=600.0, read_only=True),
+    Param("max_shakes", 1, "re-shake when unsure: the most shakes per regrasp decision (1 = the paper's "
+          "single shot; needs a calibrated readout)", min=1, max=MAX_SHAKES_LIMIT, read_only=True),
+    Param("reshake_error_rate", DEFAULT_ERROR_RATE, "re-shake while the fused confidence is below "
+          "1 - reshake_error_rate (the accepted share of wrong decisions)", min=1e-4, max=0.5, read_only=True),
+    Param("reshake_regrasp", True, "re-grasp the object at the same place before each re-shake (independent "
+          "shakes); false = shake the same grasp again (faster, but it repeats the grasp's variability)",
+          read_only=True),
 )
 
 def _to_time_msg(t: float):
@@ -64,7 +86,8 @@ class SequencerNode(Node):
         super().__init__("sequencer_node", **node_kwargs)
         self.p = PARAMS.declare(self)
         try:
-            self.seq = Sequencer(load_primitives(self.p.primitives or None))
+            self.seq = Sequencer(load_primitives(self.p.primitives or None),
+                                 ReshakePolicy(self.p.max_shakes, self.p.reshake_error_rate, self.p.reshake_regrasp))
         except PrimitivesError as exc:
             raise ParameterError(f"parameter 'primitives': {exc}") from None
         self.cmd_pub = self.create_publisher(JointTrajectory, "servo/command", qos_profile("servo/command"))
@@ -112,7 +135,10 @@ class SequencerNode(Node):
     def on_estimate(self, msg: ComEstimate) -> None:
         if msg.provisional:   # anytime decoding: the window still grows; the decision follows
             return
-        self.seq.on_estimate(Estimate(msg.trial_id, msg.status, msg.label, msg.offset, msg.margin))
+        self.seq.on_estimate(Estimate(msg.trial_id, msg.status, msg.label, msg.offset, msg.margin,
+                                      float(msg.confidence), tuple(msg.target_labels),
+                                      tuple(float(v) for v in msg.target_distances),
+                                      tuple(float(v) for v in msg.target_p_values)))
 
     def on_truth(self, msg: SimTruth) -> None:
         self.seq.on_tilt(msg.tilt_deg)
@@ -152,7 +178,9 @@ class SequencerNode(Node):
                                 offset=float(self.seq.outcome.offset),
                                 tilt_before_deg=float(self.seq.outcome.tilt_before_deg),
                                 tilt_after_deg=float(self.seq.outcome.tilt_after_deg),
-                                trial_id=self.seq.trial_id)
+                                trial_id=(self.seq.outcome.trial_ids or [self.seq.trial_id])[0],
+                                shakes=int(self.seq.outcome.shakes),
+                                confidence=float(self.seq.outcome.confidence))
         return self._finished(Regrasp, goal_handle, result)
 
     async def execute_collect(self, goal_handle):

@@ -47,7 +47,7 @@ from .model import (
 from .params import SimParams, TrialSpec, check
 from .resample import hermite, linear, step_position
 from .sensors import GaugeModel, PinholeCamera, marker_order
-from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, trial_draws
+from .variability import BuildDraws, TrialDraws, build_draws, nominal_draws, reshake_draws, trial_draws
 
 import mujoco
 from mujoco import rollout as mj_rollout
@@ -303,6 +303,47 @@ class BatchSimulator:
         (a rollout runs as long as its longest trial), and the next chunk's physics runs in a
         worker thread while this one's sensors are computed (the rollout releases the GIL).
         """
+        for shakes in self._iter_grasps(specs, seed, first_index, start_sample, chunk, nominal, sensors,
+                                        progress, 1):
+            yield shakes[0]
+
+    def iter_reshake(self, specs: Sequence[TrialSpec], seed: int, shakes: int, first_index: int = 0,
+                     start_sample: int = 0, chunk: int = 16, nominal: bool = False,
+                     sensors: Iterable[str] = ("gauges", "markers"),
+                     progress: Callable[[int], None] | None = None) -> Iterator[list[TrialData]]:
+        """Yield, for each spec (in order), ``shakes`` trials of one grasp: the sequencer's re-shake.
+
+        The container is grasped once; shake k (0-based) starts k trial lengths
+        (``timing.nstep`` samples) after the first one, which is exactly trial i of
+        :meth:`iter_simulate`. In between the arm keeps holding it: the previous shake's ringdown,
+        the crease creep and the gauges' drift carry on in the one simulation. Every shake has
+        its own impulse draws and sensor noise (variability.reshake_draws); what belongs to the
+        grasp is the trial's.
+
+        Args:
+            specs: one spec per grasp.
+            seed: the dataset seed.
+            shakes: shakes per grasp (>= 1).
+            first_index: grasp i's variability comes from (seed, first_index + i).
+            start_sample: shake k of grasp i occupies global samples
+                ``start_sample + (i * shakes + k) * nstep``.
+            chunk: grasps rolled out at a time (smaller than iter_simulate's: each is longer).
+            nominal: no variability at all (ideal rig, noise-free sensors).
+            sensors: subset of {"gauges", "markers"} to compute.
+            progress: called with the number of grasps finished after each chunk.
+
+        Yields:
+            A list of ``shakes`` TrialData per spec (their ``index`` is the grasp's).
+
+        Raises:
+            ValueError: shakes < 1.
+        """
+        check(int(shakes) >= 1, f"shakes must be >= 1, got {shakes}")
+        yield from self._iter_grasps(specs, seed, first_index, start_sample, chunk, nominal, sensors,
+                                     progress, int(shakes))
+
+    def _iter_grasps(self, specs, seed, first_index, start_sample, chunk, nominal, sensors, progress,
+                     shakes: int) -> Iterator[list[TrialData]]:
         sensors = set(sensors)
         check(sensors <= {"gauges", "markers"}, f"unknown sensors {sensors - {'gauges', 'markers'}}")
         specs = list(specs)
@@ -313,32 +354,36 @@ class BatchSimulator:
         chunk = max(1, int(chunk))
         draws = [nominal_draws(p) if nominal else trial_draws(p, self.build, seed, first_index + i, self.container)
                  for i in range(len(specs))]
+        shake_draws = [[dr if nominal else reshake_draws(p, dr, seed, first_index + i, k) for k in range(shakes)]
+                       for i, dr in enumerate(draws)]
         pres = np.array([self.grasp_steps(dr) for dr in draws], np.int64)
         window = chunk * SORT_CHUNKS
         order = np.concatenate([w0 + np.argsort(pres[w0:w0 + window], kind="stable")
                                 for w0 in range(0, len(specs), window)]) if specs else np.array([], int)
         groups = [order[c0:c0 + chunk] for c0 in range(0, len(specs), chunk)]
-        done: dict[int, TrialData] = {}
+        done: dict[int, list[TrialData]] = {}
         nxt = 0
+        nstep = p.timing.nstep
+
+        def prepare(members):
+            return self._prepare([specs[i] for i in members], [shake_draws[i] for i in members], pres[members])
+
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="s2l-rollout") as worker:
             jobs = [None, None]   # (future, prepared) per output buffer slot
             if groups:
-                prep = self._prepare([specs[i] for i in groups[0]], [draws[i] for i in groups[0]], pres[groups[0]])
+                prep = prepare(groups[0])
                 jobs[0] = (worker.submit(self._physics, prep, 0), prep)
             for g, members in enumerate(groups):
                 fut, prep = jobs[g % 2]
-                if g + 1 < len(groups):   # prepared here, rolled out while this chunk is read
-                    nm = groups[g + 1]
-                    nprep = self._prepare([specs[i] for i in nm], [draws[i] for i in nm], pres[nm])
-                else:
-                    nprep = None
+                nprep = prepare(groups[g + 1]) if g + 1 < len(groups) else None   # rolled out while this chunk is read
                 phys = fut.result()
                 if nprep is not None:
                     jobs[(g + 1) % 2] = (worker.submit(self._physics, nprep, (g + 1) % 2), nprep)
                 for j, i in enumerate(members):
                     i = int(i)
-                    done[i] = self._read(first_index + i, specs[i], draws[i], int(pres[i]), prep, phys, j,
-                                         start_sample + i * p.timing.nstep, sensors, nominal)
+                    done[i] = [self._read(first_index + i, specs[i], shake_draws[i][k], int(pres[i]) + k * nstep,
+                                          prep, phys, j, start_sample + (i * shakes + k) * nstep, sensors, nominal)
+                               for k in range(shakes)]
                 if progress is not None:
                     progress(len(members))
                 while nxt in done:
@@ -346,13 +391,18 @@ class BatchSimulator:
                     nxt += 1
 
     def _prepare(self, part: list, draws: list, pres: np.ndarray) -> dict:
-        """The trial models, their states at the grasp and their controls (main thread)."""
+        """The trial models, their states at the grasp and their controls (main thread).
+
+        ``draws`` holds per trial the draws of each of its shakes (the first is the grasp's).
+        """
         p = self.params
         nstep = p.timing.nstep
         npre = int(pres.max())
+        nshake = len(draws[0])
         models, states, ctrls = [], [], []
         d = self._prep_data
-        for spec, dr, pre in zip(part, draws, pres):
+        for spec, shake_draws, pre in zip(part, draws, pres):
+            dr = shake_draws[0]
             m = self.rig.trial_model(spec, dr.stiffness_scale, dr.grasp_scale,
                                      dr.grasp_offset, dr.yaw_rad)
             # The trial starts where the live one does: at the grasp, the arm at its unloaded
@@ -368,14 +418,16 @@ class BatchSimulator:
             d.ctrl[:] = self.rest_ctrl()
             st = np.empty(self.rig.nstate)
             mujoco.mj_getState(m, d, st, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-            shake, _, _ = impulse_command(p, dr, nstep)
-            ctrl = np.empty((npre + nstep, m.nu))
+            ctrl = np.empty((npre + nshake * nstep, m.nu))
             ctrl[:] = self.rest_ctrl()
-            ctrl[pre:pre + nstep, 0] = shake
+            for k, drk in enumerate(shake_draws):
+                a = pre + k * nstep
+                ctrl[a:a + nstep, 0] = impulse_command(p, drk, nstep)[0]
             models.append(m)
             states.append(st)
             ctrls.append(ctrl)
-        return {"models": models, "states": np.asarray(states), "ctrls": ctrls, "npre": npre}
+        return {"models": models, "states": np.asarray(states), "ctrls": ctrls, "npre": npre,
+                "nsamples": nshake * nstep}
 
     def _physics(self, prep: dict, slot: int) -> dict:
         """The lift, then every trial to the physics step after its last sample.
@@ -388,7 +440,7 @@ class BatchSimulator:
         r = t.samples_per_step
         models = prep["models"]
         states, lifted = self._lift(models, prep["states"])
-        n, last = len(models), prep["npre"] + t.nstep - 1
+        n, last = len(models), prep["npre"] + prep["nsamples"] - 1
         nphys = last // r + 2 - lifted
         at = np.minimum((lifted + np.arange(nphys)) * r, last)
         ctrl = np.asarray([c[at] for c in prep["ctrls"]])

@@ -31,7 +31,8 @@ gravity-compensated, so it moves with the arm on rendered images while it is "se
 Each grasp draws new grasp and sensor variability from (seed, grasp count), the same generator as
 the batch trials, and uses all of it as a batch trial does: the shake servo's throw is scaled by
 the draw's impulse_gain, and the grasp adds the draw's residual sway dq0/dv0 (a batch trial starts
-at its grasp too: batch.py).
+at its grasp too: batch.py). A further shake of the same grasp (the sequencer's re-shake) draws
+the servo command's scatter again (variability.reshake_draws, as BatchSimulator.iter_reshake).
 One sample = 1 ms = one gauge sample; the physics steps every 2 ms (timing.physics_dt) on the global
 sample grid and the samples in between are interpolated as in batch.py; the camera samples the
 global 30 Hz grid.
@@ -50,7 +51,7 @@ from .model import RigModel, check_stable, set_holding_masses, static_equilibriu
 from .params import SERVO_NAMES, SimParams, TrialSpec, bar_label, check
 from .resample import hermite, linear
 from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
-from .variability import build_draws, nominal_draws, trial_draws
+from .variability import build_draws, nominal_draws, reshake_draws, trial_draws
 
 import mujoco
 
@@ -127,6 +128,7 @@ class RigSim:
         self.holding = False
         self.n_grasps = 0
         self.draws = nominal_draws(p)
+        self._grasp_draws, self._shakes_this_grasp = self.draws, 0   # the grasp's; shakes since it
         self._grasp_sample = 0
         self._lift_steps = int(round(p.timing.lift_s / self.dt))
         a = p.arm
@@ -183,6 +185,11 @@ class RigSim:
         """Run the fixed impulse profile on the shake servo, starting now (SHAKE_START)."""
         p = self.params
         t = p.timing
+        if self.holding and self.noise:
+            # a re-shake of the same grasp: the servo command's own scatter is drawn again
+            self.draws = reshake_draws(p, self._grasp_draws, self.seed, 10_000 + self.n_grasps,
+                                       self._shakes_this_grasp)
+        self._shakes_this_grasp += 1
         dr = self.draws
         s0 = self.sample
         lat = int(round(dr.latency_s / self.dt))
@@ -238,6 +245,7 @@ class RigSim:
         self.draws = (trial_draws(p, self.build, self.seed, 10_000 + self.n_grasps, self.container)
                       if self.noise
                       else nominal_draws(p))
+        self._grasp_draws, self._shakes_this_grasp = self.draws, 0
         dr = self.draws
         m2 = self.rig.trial_model(self.spec, dr.stiffness_scale, dr.grasp_scale, dr.grasp_offset,
                                   dr.yaw_rad)

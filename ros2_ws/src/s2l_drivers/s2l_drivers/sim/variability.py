@@ -7,7 +7,12 @@ Two sources of randomness, both reproducible bit-identically:
   (the gauge gains/offsets are drawn the same way in sensors.GaugeModel, spawn_key=(1,));
 * each trial (``trial_draws``): drawn from ``SeedSequence(dataset_seed, spawn_key=(2, index))``,
   so trial ``index`` of a dataset is the same whatever the batch size, the thread count or the
-  trials generated before it.
+  trials generated before it;
+* each further shake of the same grasp (``reshake_draws``, the sequencer's re-shake): the
+  impulse (amplitude, latency, length of the outward phase) and the white-noise seed are drawn
+  again from ``SeedSequence(dataset_seed, spawn_key=(3, index, shake))``; everything that
+  belongs to the grasp (where and how the fingers hold the container, the bridges' zeros and
+  gains, the camera's shift and marker biases, the build) stays the trial's.
 
 Nothing here depends on the trial's label: the payload enters the physics only as a mass.
 """
@@ -15,11 +20,11 @@ Nothing here depends on the trial's label: the payload enters the physics only a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .params import SimParams
+from .params import SimParams, check
 
 
 @dataclass
@@ -134,6 +139,37 @@ def trial_draws(params: SimParams, build: BuildDraws, dataset_seed: int, index: 
     return TrialDraws(float(impulse_gain), float(latency), out_s, stiff, float(grasp),
                       (float(goff[0]), float(goff[1])), float(yaw), dq0, dv0, g_off, g_drift,
                       g_gain, cam_shift, cam_drift, cam_moff, noise_seed, float(load_age))
+
+
+def reshake_draws(params: SimParams, first: TrialDraws, dataset_seed: int, index: int, shake: int) -> TrialDraws:
+    """The draws of shake ``shake`` (0 = the trial's own) of trial ``index``'s grasp.
+
+    A re-shake keeps the grasp: its per-grasp draws are the trial's. What a servo command
+    varies by (its amplitude, its latency of up to one PWM frame, the outward phase's length)
+    is drawn again for every shake, as is the sensor noise.
+
+    Args:
+        params: the rig (its impulse variability and timing).
+        first: the trial's draws (trial_draws of the same dataset_seed and index).
+        dataset_seed: the dataset's seed.
+        index: the trial's index in the dataset.
+        shake: 0 for the trial's first shake (returns ``first``), 1, 2, ... for the re-shakes.
+
+    Returns:
+        ``first`` with the impulse and the noise seed of this shake.
+    """
+    check(int(shake) >= 0, f"shake must be >= 0, got {shake}")
+    if shake == 0:
+        return first
+    v, t = params.variability, params.timing
+    rng = np.random.default_rng(np.random.SeedSequence(int(dataset_seed), spawn_key=(3, int(index), int(shake))))
+    # the same order and clipping as trial_draws' first three draws
+    gain = 1.0 + v.impulse_amplitude_rel * rng.standard_normal()
+    latency = v.impulse_latency_max_s * rng.random()
+    out_s = t.impulse_out_fraction * t.impulse_s + v.impulse_duration_jitter_s * rng.standard_normal()
+    out_s = float(np.clip(out_s, 0.2 * t.impulse_s, 0.8 * t.impulse_s))
+    noise_seed = int(rng.integers(0, 2**63 - 1))
+    return replace(first, impulse_gain=float(gain), latency_s=float(latency), out_s=out_s, noise_seed=noise_seed)
 
 
 def nominal_draws(params: SimParams) -> TrialDraws:

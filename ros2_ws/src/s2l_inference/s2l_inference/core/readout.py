@@ -291,6 +291,8 @@ class Assessment:
         ood_score: the window's novelty score (RMS Mahalanobis distance, core/novelty.py).
         ood_threshold: the score above which the window is out of distribution.
         ood: the window is out of distribution (score above the threshold, or not finite).
+        p_values: the conformal p-value of each candidate, in the order of the distances (what
+            a re-shake fuses, core/reshake.py).
     """
 
     confidence: float = float("nan")
@@ -300,6 +302,7 @@ class Assessment:
     ood_score: float = float("nan")
     ood_threshold: float = float("nan")
     ood: bool = False
+    p_values: tuple[float, ...] = ()
 
     @property
     def calibrated(self) -> bool:
@@ -465,7 +468,8 @@ class Readout:
         thr = self.novelty.threshold()
         return Assessment(confidence=float(cal.confidence(d)), credibility=float(cal.credibility(d)),
                           level=cal.level, prediction_set=tuple(c for c, ok in zip(candidates, inside) if ok),
-                          ood_score=score, ood_threshold=thr, ood=not (score <= thr))
+                          ood_score=score, ood_threshold=thr, ood=not (score <= thr),
+                          p_values=tuple(float(p) for p in cal.p_values(d)))
 
     def estimate_one(self, trial: Any, candidates: TargetScheme) -> tuple[np.ndarray, Decoding, Assessment]:
         """Output, decoding among ``candidates`` and assessment of one window: the live path.

@@ -16,6 +16,15 @@ used to train the report's other readouts nor to tune the simulator):
   8000-8041, five sets of 40 + 40 bar trials, among: the first confident window, two or three
   agreeing windows, two agreeing singleton prediction sets);
   accuracy and the median decision time per threshold, beside the fixed 3 s readout;
+* **re-shake when unsure** (core/reshake.py): a test set of grasps shaken three times each
+  (BatchSimulator.iter_reshake: the same grasp, fresh impulses); per trial the stopping rule
+  shakes again while the fused confidence is below ``1 - error rate`` (at most three shakes),
+  fusing by Fisher's combination of the conformal p-values - either re-shaking the *same grasp*
+  or *re-grasping* first (the next shakes are then first shakes of other grasps of the same
+  label: independent trials). Accuracy and the mean number of shakes per error rate, beside
+  the single shot; and the share of the readout output's variance that belongs to the grasp
+  (what a same-grasp re-shake cannot average out). On Task I 20 g bending (the readout of the
+  coverage section) and Task III (+4 and +-3 from the +-3 readout);
 * **out of distribution**: the share of windows flagged by the Task I 40 g bending readout (the
   first mass in a quick run) and
   by the Task III bar readout, for in-distribution test windows (false alarms) and for windows
@@ -32,6 +41,7 @@ import numpy as np
 from s2l_common.labels import BAR_LABELS
 from s2l_inference.core import Readout, balanced_loo, leave_one_out
 from s2l_inference.core.anytime import Ladder, first_decision
+from s2l_inference.core.reshake import DEFAULT_ERROR_RATE, decide_by_reshaking, fuse
 
 from .datasets import Dataset, Generator
 from .seed_sets import dataset_seed
@@ -46,13 +56,19 @@ LADDER_WINDOWS = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 ANYTIME_THRESHOLD = 0.9
 #: the thresholds of the accuracy-vs-decision-time curve
 ANYTIME_SWEEP = (0.5, 0.7, 0.8, 0.9, 0.95, 0.99)
+#: re-shake: the most shakes per decision, the error rate the summary reports (the sequencer's
+#: default) and the error rates of the accuracy-vs-shakes curve
+RESHAKE_MAX = 3
+RESHAKE_ERROR_RATE = DEFAULT_ERROR_RATE
+RESHAKE_SWEEP = (0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
+RESHAKE_MODES = ("same grasp", "regrasp")
 
 
 def _ds(ss: int, key: str, source: str, arm: str, container: str, masses: list[float], positions, n: int,
-        purpose: str) -> Dataset:
+        purpose: str, shakes: int = 1) -> Dataset:
     sensors = ["markers"] if arm == "camera" else ["gauges"]
     return Dataset(f"s{ss}_{key}", key, ss, arm, container, masses, positions, n, dataset_seed(ss, key),
-                   sensors, {}, purpose, source)
+                   sensors, {}, purpose, "memory" if shakes > 1 else source, shakes)
 
 
 def _coverage(ro: Readout, trials, labels, candidates: Sequence[str] | None = None) -> dict[str, Any]:
@@ -100,6 +116,57 @@ def _anytime(train, test, candidates: Sequence[str]) -> dict[str, Any]:
     return out
 
 
+def _regrasp_partners(truth: Sequence[str], shakes: int) -> list[list[int]]:
+    """Per trial, the trials whose first shakes a re-grasping sequencer would make: itself, then
+    the next trials of the same label (cyclic), i.e. new grasps of the same object."""
+    out = []
+    for i, t in enumerate(truth):
+        same = [j for j, u in enumerate(truth) if u == t]
+        k = same.index(i)
+        out.append([same[(k + m) % len(same)] for m in range(min(shakes, len(same)))])
+    return out
+
+
+def _reshake(ro: Readout, shake_trials: Sequence[Sequence[Any]], labels, candidates: Sequence[str] | None = None
+             ) -> dict[str, Any]:
+    """Re-shake when unsure on grasps shaken ``len(shake_trials)`` times (module text)."""
+    decs = [ro.decode(ro.predict(trials), candidates) for trials in shake_trials]
+    outputs = [ro.predict(trials) for trials in shake_trials]
+    cands = list(decs[0].candidates)
+    key = ro.scheme.resolve
+    truth = [key(l) for l in labels]
+    P = [ro.calibration.p_values(d.distances) for d in decs]   # per shake (N, C)
+    D = [d.distances for d in decs]
+    n, K = len(truth), len(decs)
+    sequences = {"same grasp": [[(k, i) for k in range(K)] for i in range(n)],
+                 "regrasp": [[(0, j) for j in part] for part in _regrasp_partners(truth, K)]}
+    out: dict[str, Any] = {"n": n, "max_shakes": K, "candidates": cands,
+                           "single_accuracy": float(np.mean([decs[0].labels[i] == truth[i] for i in range(n)])),
+                           "modes": {}}
+    for mode, seqs in sequences.items():
+        rows = []
+        for er in RESHAKE_SWEEP:
+            picks = [decide_by_reshaking(cands, [P[k][i] for k, i in seq], er, len(seq),
+                                         [D[k][i] for k, i in seq]) for seq in seqs]
+            rows.append({"error_rate": er,
+                         "accuracy": float(np.mean([p.label == t for p, t in zip(picks, truth)])),
+                         "mean_shakes": float(np.mean([p.shakes for p in picks])),
+                         "accepted_wrong": float(np.mean([p.confident(er) and p.label != t
+                                                          for p, t in zip(picks, truth)]))})
+        full = [fuse(cands, [P[k][i] for k, i in seq], [D[k][i] for k, i in seq])
+                for seq in seqs]   # the fixed-K reference: every shake fused
+        out["modes"][mode] = {"sweep": rows,
+                              "all_shakes_accuracy": float(np.mean([p.label == t for p, t in zip(full, truth)])),
+                              "all_shakes": int(min(len(q) for q in seqs))}
+    # the grasp's share of the output's variance: residuals to the true target, shakes of one grasp
+    Y = np.stack(outputs, axis=1)                       # (N, K, k)
+    R = Y - ro.scheme.targets_for(truth)[:, None, :]
+    within = float(np.mean(np.sum(R.var(axis=1, ddof=1), axis=-1)))
+    total = float(np.sum(R.reshape(-1, R.shape[-1]).var(axis=0, ddof=1)))
+    out["grasp_share"] = 1.0 - within / total if total > 0 else float("nan")
+    return out
+
+
 def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses: Sequence[float],
         t2_n: int, t3: tuple[int, int]) -> dict[str, Any]:
     """The confidence measurements of one seed set (see the module text)."""
@@ -112,6 +179,15 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
         gen.forget([ds])
         return ex
 
+    def load_shakes(ds: Dataset, sensing: str):
+        gen.make(ds)
+        out = [gen.load([ds], sensing, 3.0, shake=k) for k in range(ds.shakes)]
+        gen.forget([ds])
+        return out
+
+    reshake_mass = 20.0 if 20.0 in masses else float(masses[-1])   # Task I's hardest mass
+    out["reshake"] = {}
+
     for sensing in ("bending", "camera"):
         for m in masses:
             n = per_class[sensing]
@@ -122,6 +198,11 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
             res = balanced_loo(tr.trials, tr.labels, "cross", representation="raw")
             ro = Readout("raw").fit_labels(tr.trials, tr.labels, "cross").calibrate(tr.trials, res, level=LEVEL)
             out["coverage"][f"task1_{sensing}_{m:g}"] = _coverage(ro, te.trials, te.labels)
+            if sensing == "bending" and m == reshake_mass:
+                shakes = load_shakes(_ds(ss, "reshake_task1_bending", source, sensing, "cross", [m], None, n,
+                                         f"re-shake: Task I {sensing} {m:g} g, {RESHAKE_MAX} shakes per grasp",
+                                         RESHAKE_MAX), sensing)
+                out["reshake"][f"task1_{sensing}_{m:g}"] = _reshake(ro, [x.trials for x in shakes], shakes[0].labels)
             if sensing == "bending" and m == ood_mass:
                 ood = {f"in distribution ({m:g} g)": _flagged(ro, te.trials)}
                 for other in [x for x in (0.0, 20.0, 40.0, 100.0) if x != m]:
@@ -155,6 +236,10 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
     pm3 = [t for t, l in zip(te.trials, te.labels) if key(l) != "+4"]
     out["coverage"]["task3_plus4"] = _coverage(ro, plus4, ["+4"] * len(plus4), cells)
     out["anytime"]["task3"] = _anytime(tr, te, cells)
+    shakes = load_shakes(_ds(ss, "reshake_task3", source, "bending", "bar", [60.0], ["+4", "-3", "+3"], n_test,
+                             f"re-shake: Task III test (+4, and +-3), {RESHAKE_MAX} shakes per grasp", RESHAKE_MAX),
+                         "bending")
+    out["reshake"]["task3"] = _reshake(ro, [x.trials for x in shakes], shakes[0].labels, cells)
     ood = {"in distribution (+-3)": _flagged(ro, pm3), "unseen offset +4": _flagged(ro, plus4)}
     for name, m, pos in (("no payload (0 g)", 0.0, ["0"]), ("120 g", 120.0, ["-3", "+3"]),
                          ("30 g", 30.0, ["-3", "+3"])):

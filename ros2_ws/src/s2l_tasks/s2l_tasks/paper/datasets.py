@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from s2l_common.contract import reshake_trial_id
 from s2l_common.labels import label_value
 from s2l_drivers.sim.batch import BatchSimulator
 from s2l_drivers.sim.dataset import dataset_meta, dataset_specs, generate_bag, trial_id
@@ -61,6 +62,7 @@ class Dataset:
     timing: dict[str, float] = field(default_factory=dict)
     purpose: str = ""
     source: str = "bags"
+    shakes: int = 1               # shakes per grasp (> 1: the sequencer's re-shake; memory only)
     path: Path | None = None      # the bag folder (source "bags")
     n_trials: int = 0
     seconds: float = 0.0
@@ -108,6 +110,9 @@ class Generator:
         """Simulate ``ds`` from its source; its trials are then available to :meth:`load`."""
         if ds.source not in SOURCES:
             raise S2LConfigError(f"dataset {ds.name}: unknown source {ds.source!r}; expected {SOURCES}")
+        if ds.shakes > 1 and ds.source != "memory":
+            raise S2LConfigError(f"dataset {ds.name}: {ds.shakes} shakes per grasp need the memory source "
+                                 "(s2l-sim generate records one shake per grasp)")
         if any(d.name == ds.name for d in self.datasets):
             raise S2LConfigError(f"dataset {ds.name} is made twice; dataset names must be unique")
         p = self.params(ds)
@@ -142,52 +147,68 @@ class Generator:
     def _make_memory(self, ds: Dataset, p, specs, bar) -> None:
         import yaml
 
-        rec = _Recording(p, [], list(specs), {}, {}, {})
         sensings = [s for s, sensor in (("bending", "gauges"), ("camera", "markers")) if sensor in ds.sensors]
-        cuts: dict[str, list[np.ndarray]] = {s: [] for s in sensings}
+        cuts: list[dict[str, list[np.ndarray]]] = [{s: [] for s in sensings} for _ in range(ds.shakes)]
         frame_steps: list[np.ndarray] = []
         frame_index: list[np.ndarray] = []
         with BatchSimulator(p, ds.container) as sim:
-            for tr in sim.iter_simulate(specs, seed=ds.seed, progress=bar.update if bar else None,
-                                        sensors=tuple(ds.sensors)):
-                for s in sensings:
-                    cuts[s].append(_ringdown(tr, s))
-                if "camera" in sensings:
-                    frame_steps.append(tr.start_sample + tr.frame_step)
-                    frame_index.append(tr.frame_index)
+            kw = dict(progress=bar.update if bar else None, sensors=tuple(ds.sensors))
+            grasps = (sim.iter_reshake(specs, seed=ds.seed, shakes=ds.shakes, **kw) if ds.shakes > 1 else
+                      ([tr] for tr in sim.iter_simulate(specs, seed=ds.seed, **kw)))
+            for shakes in grasps:
+                for k, tr in enumerate(shakes):
+                    for s in sensings:
+                        cuts[k][s].append(_ringdown(tr, s))
+                    if "camera" in sensings:
+                        frame_steps.append(tr.start_sample + tr.frame_step)
+                        frame_index.append(tr.frame_index)
+        rates, channels = {}, {}
         if "bending" in sensings:
             _check_gauge_clock(p)
-            rec.rates["bending"] = float(p.gauges.rate_hz)
-            rec.channels["bending"] = tuple(p.gauge_channel_names())
+            rates["bending"] = float(p.gauges.rate_hz)
+            channels["bending"] = tuple(p.gauge_channel_names())
         if "camera" in sensings:
             dt_ns = int(round(p.timing.timestep * 1e9))
             stamps = np.concatenate(frame_steps).astype(np.int64) * dt_ns + int(p.epoch_ns)
-            rec.rates["camera"] = frame_rate(stamps, np.concatenate(frame_index).astype(np.int64),
-                                              Path(ds.name))
-            rec.channels["camera"] = tuple(marker_channel_names(p.marker_ids()))
-        rec.streams = cuts
-        rec.trial_ids = [trial_id(p, i) for i in range(len(specs))]
-        self._memory[ds.name] = rec
+            rates["camera"] = frame_rate(stamps, np.concatenate(frame_index).astype(np.int64), Path(ds.name))
+            channels["camera"] = tuple(marker_channel_names(p.marker_ids()))
+        for k in range(ds.shakes):
+            ids = [reshake_trial_id(trial_id(p, i), k) for i in range(len(specs))]
+            self._memory[_shake_key(ds.name, k)] = _Recording(p, ids, list(specs), cuts[k], rates, channels)
         meta = dataset_meta(p, specs, ds.seed, ds.container)
+        if ds.shakes > 1:
+            meta["shakes_per_grasp"] = ds.shakes
         (self.outdir / "datasets" / f"{ds.name}.yaml").write_text(yaml.safe_dump(meta, sort_keys=False))
 
     # ------------------------------------------------------------------ load
-    def load(self, datasets: Sequence[Dataset], sensing: str, window_s: float | None) -> Extraction:
+    def load(self, datasets: Sequence[Dataset], sensing: str, window_s: float | None,
+             shake: int = 0) -> Extraction:
         """The trials of ``datasets`` (in order) cut like :func:`load_trials` does: a ``window_s``
-        window from SHAKE_END, or (``None``) the whole recorded ringdown."""
+        window from SHAKE_END, or (``None``) the whole recorded ringdown; ``shake`` k > 0: the
+        k-th re-shake of each grasp (datasets made with ``shakes > k``)."""
+        for d in datasets:
+            if not 0 <= shake < d.shakes:
+                raise S2LConfigError(f"dataset {d.name} has {d.shakes} shake(s) per grasp; shake {shake} "
+                                     f"must be 0..{d.shakes - 1}")
         sources = {d.source for d in datasets}
         if len(sources) != 1:
             raise S2LConfigError(f"datasets {[d.name for d in datasets]} mix sources {sorted(sources)}; "
                                  "load bag and memory datasets separately")
         if sources == {"bags"}:
             return load_trials([d.path for d in datasets], sensing, window_s)
-        return memory_trials([self._memory[d.name] for d in datasets], [d.name for d in datasets],
-                             sensing, window_s)
+        return memory_trials([self._memory[_shake_key(d.name, shake)] for d in datasets],
+                             [d.name for d in datasets], sensing, window_s)
 
     def forget(self, datasets: Sequence[Dataset]) -> None:
         """Free the in-memory trials of ``datasets`` (the report keeps only its numbers)."""
         for d in datasets:
-            self._memory.pop(d.name, None)
+            for k in range(d.shakes):
+                self._memory.pop(_shake_key(d.name, k), None)
+
+
+def _shake_key(name: str, shake: int) -> str:
+    """The in-memory recording of one shake of a dataset's grasps."""
+    return name if shake == 0 else f"{name}/shake{shake + 1}"
 
 
 # ------------------------------------------------------------------------ the bag rules in memory

@@ -47,6 +47,8 @@ def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
     figs["fig6b"] = _fig6b(plt, sets, out)
     figs["coverage"] = _fig_coverage(plt, sets, out)
     figs["anytime"] = _fig_anytime(plt, sets, out)
+    if "reshake" in sets[0].get("beyond", {}):
+        figs["reshake"] = _fig_reshake(plt, sets, out)
     return figs
 
 
@@ -258,6 +260,31 @@ def _fig_anytime(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
     ax.set_title(f"Anytime decoding vs fixed windows ({len(sets)} seed sets, mean)")
     ax.legend(fontsize=6)
     return _save(fig, out / "anytime.png")
+
+
+def _fig_reshake(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
+    """Beyond the paper: accuracy against the mean number of shakes, re-shaking when unsure."""
+    cases = list(sets[0]["beyond"]["reshake"])
+    fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 3.6), squeeze=False)
+    for ax, case in zip(axes[0], cases):
+        rows = [s["beyond"]["reshake"][case] for s in sets]
+        single = 100 * np.mean([r["single_accuracy"] for r in rows])
+        ax.axhline(single, color="k", lw=0.8, ls=":", label=f"single shot {single:.0f} %")
+        for k, (mode, style) in enumerate((("regrasp", "o-"), ("same grasp", "s--"))):
+            acc = 100 * np.array([[p["accuracy"] for p in r["modes"][mode]["sweep"]] for r in rows]).mean(axis=0)
+            n = np.array([[p["mean_shakes"] for p in r["modes"][mode]["sweep"]] for r in rows]).mean(axis=0)
+            ax.plot(n, acc, style, color=f"C{k}", ms=4, lw=1.1, label=f"{mode}: stop at conf >= 1 - error rate")
+            for er, x, y in zip([p["error_rate"] for p in rows[0]["modes"][mode]["sweep"]], n, acc):
+                ax.annotate(f"{er:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+            allk = 100 * np.mean([r["modes"][mode]["all_shakes_accuracy"] for r in rows])
+            ax.plot([rows[0]["max_shakes"]], [allk], "*", color=f"C{k}", ms=8)
+        ax.set_xlabel("mean shakes per decision")
+        ax.set_ylabel("accuracy [%]")
+        ax.set_title(case.replace("task1_", "Task I ").replace("_", " ") + " g" * case.startswith("task1"), fontsize=8)
+        ax.legend(fontsize=5.5)
+    fig.suptitle(f"Re-shake when unsure ({len(sets)} seed sets, mean; labels: error rate; *: every shake fused)",
+                 fontsize=8)
+    return _save(fig, out / "reshake.png")
 
 
 __all__ = ["figures"]

@@ -257,7 +257,8 @@ def _section_beyond(w, sets, figs) -> None:
     from .beyond import LEVEL
     if "beyond" not in sets[0]:
         return
-    w("## Beyond the paper: calibrated confidence and the out-of-distribution flag (issue 14)\n")
+    w("## Beyond the paper: calibrated confidence, anytime decoding, re-shake and the out-of-distribution flag "
+      "(issue 14)\n")
     w("Each readout is trained and calibrated as `s2l-train` does it (the protocol's held-out outputs give the "
       "conformal scores, docs/readout.md \"Confidence\") on one dataset and applied to a second dataset of the "
       f"same task (datasets `conf_*`, `ood_*`). Coverage = share of the test trials whose true label is in the "
@@ -318,6 +319,7 @@ def _section_beyond(w, sets, figs) -> None:
         w("")
     if "anytime" in figs:
         w(f"![anytime decoding]({figs['anytime']})\n")
+    _section_reshake(w, sets, figs)
     w("Out-of-distribution flag (5 % false-alarm level): share of windows flagged, mean ± std over the seed "
       "sets (targets: >= 95 % for a wrong container, a mass outside the trained one or no payload; <= 5 % "
       "in distribution).\n")
@@ -330,6 +332,56 @@ def _section_beyond(w, sets, figs) -> None:
             v = np.array([100 * s["beyond"]["ood"][model]["flagged"][case] for s in sets])
             w(f"| {case} | {fmt_pm(v, 0)} % | {' '.join(f'{x:.0f}' for x in v)} |")
         w("")
+
+
+def _section_reshake(w, sets, figs) -> None:
+    """Re-shake when unsure (paper/beyond.py, core/reshake.py)."""
+    from .beyond import RESHAKE_ERROR_RATE, RESHAKE_MAX
+    if "reshake" not in sets[0]["beyond"]:
+        return
+    w(f"Re-shake when unsure (`core/reshake.py`, the sequencer's `max_shakes`): test grasps shaken {RESHAKE_MAX} "
+      "times each (`BatchSimulator.iter_reshake`: one simulation from the grasp, fresh impulse draws per shake); "
+      "a decision shakes again while its fused confidence is below 1 - error rate (Fisher's combination of "
+      f"the shakes' conformal p-values), at most {RESHAKE_MAX} shakes; *regrasp*: the container is put down "
+      "and grasped again before each re-shake (the next shakes are first shakes of other grasps of the same "
+      "label), *same grasp*: shaken again in the same grasp. Grasp share = the share of the readout output's "
+      "variance (residual to the true target) shared by the shakes of one grasp: what a same-grasp re-shake "
+      "cannot average out. Target: >= +10 pp on Task I 20 g bending with <= 2 shakes on average. "
+      f"Error rate {RESHAKE_ERROR_RATE:g} (the sequencer's default):\n")
+    w("| case | single shot | grasp share | mode | accuracy | mean shakes | wrong accepted | every shake fused "
+      "| +10 pp with <= 2 shakes? |")
+    w("|---|---|---|---|---|---|---|---|---|")
+    for case in sets[0]["beyond"]["reshake"]:
+        rows = [s["beyond"]["reshake"][case] for s in sets]
+        single = np.array([100 * r["single_accuracy"] for r in rows])
+        share = np.array([r["grasp_share"] for r in rows])
+        for mode in rows[0]["modes"]:
+            k = [p["error_rate"] for p in rows[0]["modes"][mode]["sweep"]].index(RESHAKE_ERROR_RATE)
+            pts = [r["modes"][mode]["sweep"][k] for r in rows]
+            acc = np.array([100 * p["accuracy"] for p in pts])
+            n = np.array([p["mean_shakes"] for p in pts])
+            wrong = np.array([100 * p["accepted_wrong"] for p in pts])
+            allk = np.array([100 * r["modes"][mode]["all_shakes_accuracy"] for r in rows])
+            ok = ("yes" if acc.mean() - single.mean() >= 10 and n.mean() <= 2 else "**no**") \
+                if case.startswith("task1") else "-"
+            w(f"| {case} (n = {rows[0]['n']}) | {fmt_pm(single, 1)} % | {fmt_pm(share, 2)} | {mode} | "
+              f"{fmt_pm(acc, 1)} % | {fmt_pm(n, 2)} | {fmt_pm(wrong, 1)} % | {fmt_pm(allk, 1)} % | {ok} |")
+    w("")
+    first = next(iter(sets[0]["beyond"]["reshake"].values()))
+    w("Every error rate (mean over the seed sets): accuracy / mean shakes.\n")
+    w("| case | mode | " + " | ".join(f"error rate {p['error_rate']:g}" for p in first["modes"]["regrasp"]["sweep"])
+      + " |")
+    w("|---|---|" + "---|" * len(first["modes"]["regrasp"]["sweep"]))
+    for case in sets[0]["beyond"]["reshake"]:
+        rows = [s["beyond"]["reshake"][case] for s in sets]
+        for mode in rows[0]["modes"]:
+            cells = [f"{100 * np.mean([r['modes'][mode]['sweep'][k]['accuracy'] for r in rows]):.0f} % / "
+                     f"{np.mean([r['modes'][mode]['sweep'][k]['mean_shakes'] for r in rows]):.2f}"
+                     for k in range(len(rows[0]["modes"][mode]["sweep"]))]
+            w(f"| {case} | {mode} | " + " | ".join(cells) + " |")
+    w("")
+    if "reshake" in figs:
+        w(f"![re-shake when unsure]({figs['reshake']})\n")
 
 
 def _section_datasets(w, datasets) -> None:

@@ -35,6 +35,7 @@ DATASET_SLOTS: dict[str, int] = {
     "ood_cross_40g": 85,
     "conf_bar_train": 77, "conf_bar_test": 78, "conf_task3_train": 79, "conf_task3_test": 80,
     "ood_bar_0g": 81, "ood_bar_120g": 82, "ood_bar_30g": 83, "ood_cross_for_bar": 84,
+    "reshake_task1_bending": 86, "reshake_task3": 87,
 }
 
 
