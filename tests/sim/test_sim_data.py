@@ -92,6 +92,14 @@ def test_stepper_reshake_draws_the_impulse_again(bend):
     assert regrasped.yaw_rad != first.yaw_rad   # a new grasp draws everything again
     sim.start_impulse()
     assert sim.draws is regrasped
+    # driven like rig_sim: the shake servo's command leaving its rest is a shake
+    sim.step(400)
+    sim.set_targets(shake=0.24)
+    sim.set_targets(shake=0.24)   # the same command again: the same shake
+    third = sim.draws
+    assert third.impulse_gain != regrasped.impulse_gain and third.yaw_rad == regrasped.yaw_rad
+    sim.set_targets(shake=0.0)
+    assert sim.draws is third
     sim.close()
 
 

@@ -32,7 +32,9 @@ Each grasp draws new grasp and sensor variability from (seed, grasp count), the 
 the batch trials, and uses all of it as a batch trial does: the shake servo's throw is scaled by
 the draw's impulse_gain, and the grasp adds the draw's residual sway dq0/dv0 (a batch trial starts
 at its grasp too: batch.py). A further shake of the same grasp (the sequencer's re-shake) draws
-the servo command's scatter again (variability.reshake_draws, as BatchSimulator.iter_reshake).
+the servo command's scatter again (variability.reshake_draws, as BatchSimulator.iter_reshake):
+a shake is the shake servo's command leaving its rest (set_targets, as rig_sim drives it) or
+start_impulse.
 One sample = 1 ms = one gauge sample; the physics steps every 2 ms (timing.physics_dt) on the global
 sample grid and the samples in between are interpolated as in batch.py; the camera samples the
 global 30 Hz grid.
@@ -54,6 +56,10 @@ from .sensors import GaugeModel, PinholeCamera, Renderer, marker_order
 from .variability import build_draws, nominal_draws, reshake_draws, trial_draws
 
 import mujoco
+
+#: a shake servo command beyond this [rad] has left the rest: a shake starts (the rest is 0 up to
+#: the servo map's quarter-microsecond rounding)
+SHAKE_REST_RAD = 1e-3
 
 
 @dataclass
@@ -170,7 +176,18 @@ class RigSim:
         for i, v in enumerate((shake, bend_left, bend_right, gripper)):
             if v is not None:
                 check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
+                if i == 0 and abs(self.cmd[0]) <= SHAKE_REST_RAD < abs(v):
+                    self._new_shake()   # the shake servo leaves its rest: a shake (live: servo-driven)
                 self.cmd[i] = float(v)
+
+    def _new_shake(self) -> None:
+        """A shake starts: a re-shake of the same grasp draws the servo command's scatter again."""
+        if not self.holding:
+            return
+        if self._shakes_this_grasp and self.noise:
+            self.draws = reshake_draws(self.params, self._grasp_draws, self.seed, 10_000 + self.n_grasps,
+                                       self._shakes_this_grasp)
+        self._shakes_this_grasp += 1
 
     def set_object(self, payload_mass_g: float, label, grasp_cell: float | None = None,
                    radius: str = "outer") -> None:
@@ -185,11 +202,7 @@ class RigSim:
         """Run the fixed impulse profile on the shake servo, starting now (SHAKE_START)."""
         p = self.params
         t = p.timing
-        if self.holding and self.noise:
-            # a re-shake of the same grasp: the servo command's own scatter is drawn again
-            self.draws = reshake_draws(p, self._grasp_draws, self.seed, 10_000 + self.n_grasps,
-                                       self._shakes_this_grasp)
-        self._shakes_this_grasp += 1
+        self._new_shake()
         dr = self.draws
         s0 = self.sample
         lat = int(round(dr.latency_s / self.dt))
