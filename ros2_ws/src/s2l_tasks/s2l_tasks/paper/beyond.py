@@ -59,6 +59,8 @@ ANYTIME_SWEEP = (0.5, 0.7, 0.8, 0.9, 0.95, 0.99)
 #: re-shake: the most shakes per decision, the error rate the summary reports (the sequencer's
 #: default) and the error rates of the accuracy-vs-shakes curve
 RESHAKE_MAX = 3
+#: the shorter policy also reported: at most two shakes (<= 2 on average by construction)
+RESHAKE_MAX_SHORT = 2
 RESHAKE_ERROR_RATE = DEFAULT_ERROR_RATE
 RESHAKE_SWEEP = (0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 RESHAKE_MODES = ("same grasp", "regrasp")
@@ -155,9 +157,16 @@ def _reshake(ro: Readout, shake_trials: Sequence[Sequence[Any]], labels, candida
                                                           for p, t in zip(picks, truth)]))})
         full = [fuse(cands, [P[k][i] for k, i in seq], [D[k][i] for k, i in seq])
                 for seq in seqs]   # the fixed-K reference: every shake fused
+        short = [decide_by_reshaking(cands, [P[k][i] for k, i in seq], RESHAKE_ERROR_RATE,
+                                     min(RESHAKE_MAX_SHORT, len(seq)), [D[k][i] for k, i in seq]) for seq in seqs]
         out["modes"][mode] = {"sweep": rows,
                               "all_shakes_accuracy": float(np.mean([p.label == t for p, t in zip(full, truth)])),
-                              "all_shakes": int(min(len(q) for q in seqs))}
+                              "all_shakes": int(min(len(q) for q in seqs)),
+                              "short": {"max_shakes": RESHAKE_MAX_SHORT, "error_rate": RESHAKE_ERROR_RATE,
+                                        "accuracy": float(np.mean([p.label == t for p, t in zip(short, truth)])),
+                                        "mean_shakes": float(np.mean([p.shakes for p in short])),
+                                        "accepted_wrong": float(np.mean([p.confident(RESHAKE_ERROR_RATE) and
+                                                                         p.label != t for p, t in zip(short, truth)]))}}
     # the grasp's share of the output's variance: residuals to the true target, shakes of one grasp
     Y = np.stack(outputs, axis=1)                       # (N, K, k)
     R = Y - ro.scheme.targets_for(truth)[:, None, :]

@@ -278,11 +278,15 @@ def _fig_reshake(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
                 ax.annotate(f"{er:g}", (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
             allk = 100 * np.mean([r["modes"][mode]["all_shakes_accuracy"] for r in rows])
             ax.plot([rows[0]["max_shakes"]], [allk], "*", color=f"C{k}", ms=8)
+            short = [r["modes"][mode]["short"] for r in rows]
+            ax.plot([np.mean([p["mean_shakes"] for p in short])], [100 * np.mean([p["accuracy"] for p in short])],
+                    "D", color=f"C{k}", ms=5, mfc="none")
         ax.set_xlabel("mean shakes per decision")
         ax.set_ylabel("accuracy [%]")
         ax.set_title(case.replace("task1_", "Task I ").replace("_", " ") + " g" * case.startswith("task1"), fontsize=8)
         ax.legend(fontsize=5.5)
-    fig.suptitle(f"Re-shake when unsure ({len(sets)} seed sets, mean; labels: error rate; *: every shake fused)",
+    fig.suptitle(f"Re-shake when unsure ({len(sets)} seed sets, mean; labels: error rate; *: every shake fused; "
+                 "open diamond: at most 2 shakes)",
                  fontsize=8)
     return _save(fig, out / "reshake.png")
 

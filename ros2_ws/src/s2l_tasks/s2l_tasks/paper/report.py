@@ -336,7 +336,7 @@ def _section_beyond(w, sets, figs) -> None:
 
 def _section_reshake(w, sets, figs) -> None:
     """Re-shake when unsure (paper/beyond.py, core/reshake.py)."""
-    from .beyond import RESHAKE_ERROR_RATE, RESHAKE_MAX
+    from .beyond import RESHAKE_ERROR_RATE, RESHAKE_MAX, RESHAKE_MAX_SHORT
     if "reshake" not in sets[0]["beyond"]:
         return
     w(f"Re-shake when unsure (`core/reshake.py`, the sequencer's `max_shakes`): test grasps shaken {RESHAKE_MAX} "
@@ -347,25 +347,28 @@ def _section_reshake(w, sets, figs) -> None:
       "label), *same grasp*: shaken again in the same grasp. Grasp share = the share of the readout output's "
       "variance (residual to the true target) shared by the shakes of one grasp: what a same-grasp re-shake "
       "cannot average out. Target: >= +10 pp on Task I 20 g bending with <= 2 shakes on average. "
-      f"Error rate {RESHAKE_ERROR_RATE:g} (the sequencer's default):\n")
-    w("| case | single shot | grasp share | mode | accuracy | mean shakes | wrong accepted | every shake fused "
-      "| +10 pp with <= 2 shakes? |")
-    w("|---|---|---|---|---|---|---|---|---|")
+      f"Error rate {RESHAKE_ERROR_RATE:g} (the sequencer's default); at most {RESHAKE_MAX} shakes (the policy as "
+      f"designed on probe seed sets 801-804) and at most {RESHAKE_MAX_SHORT} (added after the first evaluation "
+      f"run, in which at most {RESHAKE_MAX} averaged 2.2 shakes; nothing else changed):\n")
+    w("| case | single shot | grasp share | mode | max shakes | accuracy | mean shakes | wrong accepted "
+      "| every shake fused | +10 pp with <= 2 shakes? |")
+    w("|---|---|---|---|---|---|---|---|---|---|")
     for case in sets[0]["beyond"]["reshake"]:
         rows = [s["beyond"]["reshake"][case] for s in sets]
         single = np.array([100 * r["single_accuracy"] for r in rows])
         share = np.array([r["grasp_share"] for r in rows])
         for mode in rows[0]["modes"]:
             k = [p["error_rate"] for p in rows[0]["modes"][mode]["sweep"]].index(RESHAKE_ERROR_RATE)
-            pts = [r["modes"][mode]["sweep"][k] for r in rows]
-            acc = np.array([100 * p["accuracy"] for p in pts])
-            n = np.array([p["mean_shakes"] for p in pts])
-            wrong = np.array([100 * p["accepted_wrong"] for p in pts])
             allk = np.array([100 * r["modes"][mode]["all_shakes_accuracy"] for r in rows])
-            ok = ("yes" if acc.mean() - single.mean() >= 10 and n.mean() <= 2 else "**no**") \
-                if case.startswith("task1") else "-"
-            w(f"| {case} (n = {rows[0]['n']}) | {fmt_pm(single, 1)} % | {fmt_pm(share, 2)} | {mode} | "
-              f"{fmt_pm(acc, 1)} % | {fmt_pm(n, 2)} | {fmt_pm(wrong, 1)} % | {fmt_pm(allk, 1)} % | {ok} |")
+            for most, pts in ((RESHAKE_MAX, [r["modes"][mode]["sweep"][k] for r in rows]),
+                              (RESHAKE_MAX_SHORT, [r["modes"][mode]["short"] for r in rows])):
+                acc = np.array([100 * p["accuracy"] for p in pts])
+                n = np.array([p["mean_shakes"] for p in pts])
+                wrong = np.array([100 * p["accepted_wrong"] for p in pts])
+                ok = ("yes" if acc.mean() - single.mean() >= 10 and n.mean() <= 2 else "**no**") \
+                    if case.startswith("task1") else "-"
+                w(f"| {case} (n = {rows[0]['n']}) | {fmt_pm(single, 1)} % | {fmt_pm(share, 2)} | {mode} | {most} | "
+                  f"{fmt_pm(acc, 1)} % | {fmt_pm(n, 2)} | {fmt_pm(wrong, 1)} % | {fmt_pm(allk, 1)} % | {ok} |")
     w("")
     first = next(iter(sets[0]["beyond"]["reshake"].values()))
     w("Every error rate (mean over the seed sets): accuracy / mean shakes.\n")
