@@ -46,7 +46,8 @@ def _rewrite(src, dst, edit_meta=None, edit_arrays=None, keep_digests=False):
         meta["arrays_sha256"] = {k: array_digest(v) for k, v in arrays.items()}
     if edit_meta:
         edit_meta(meta)
-    if not keep_digests and meta.get("format_version") in (2, 3):
+    v = meta.get("format_version")
+    if not keep_digests and isinstance(v, int) and v >= 2:
         meta["model_sha256"] = model_digest(meta)
     arrays["metadata"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(dst, "wb") as fh:
@@ -257,13 +258,15 @@ def test_committed_model_files_load_and_save_back_unchanged(tmp_path, name):
     assert meta["format_version"] == 1 and meta["model_sha256"] == model_digest(meta)
     ro = Readout.load(FORMAT1 / name)
     state = ro.state()
-    # a format 1 file has no calibration: the state says so with calibration = null
-    _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta.get(k) for k in state["metadata"]}})
+    # a format 1 file has no calibration and no moments: the state says so with null (and no
+    # update in its lineage)
+    _assert_same_state(state, {"arrays": arrays, "metadata": {k: meta.get(k, [] if k == "lineage" else None)
+                                                              for k in state["metadata"]}})
     again_arrays, again_meta = read_model_file(ro.save(tmp_path / name))
-    assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 3
+    assert again_meta["format_version"] == MODEL_FORMAT_VERSION == 4
     assert again_meta["model_sha256"] == model_digest(again_meta) != meta["model_sha256"]
     same = {"saved_by_library_version": __version__, "format_version": MODEL_FORMAT_VERSION,
-            "model_sha256": again_meta["model_sha256"], "calibration": None}
+            "model_sha256": again_meta["model_sha256"], "calibration": None, "moments": None, "lineage": []}
     _assert_same_state({"arrays": again_arrays, "metadata": again_meta},
                        {"arrays": arrays, "metadata": {**meta, **same}})
 
@@ -468,7 +471,7 @@ def calibrated(synth):
 def test_a_calibrated_readout_round_trips_its_confidence_and_ood_model(tmp_path, calibrated):
     ro, tr = calibrated
     back = Readout.load(ro.save(tmp_path / "cal.npz"))
-    assert back.metadata["format_version"] == 3
+    assert back.metadata["format_version"] == 4
     assert back.metadata["calibration"] == {"level": 0.9, "false_alarm": pytest.approx(0.05),
                                             "protocol": "balanced_loo", "n_scores": 24}
     assert np.array_equal(back.calibration.scores, ro.calibration.scores)

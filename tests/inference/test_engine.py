@@ -540,3 +540,57 @@ def test_a_ladder_that_does_not_fit_the_readout_is_refused(models):
     with pytest.raises(S2LError, match="window 2 s, not shorter than the main 1 s"):
         eng.load(str(paths["rung1"]), anytime=[str(paths["rung2"])])
     assert eng.active is None
+
+
+# ------------------------------------------------------------------------------ online update (issue 15)
+def _labelled(streams, tr, trial_id):
+    ev = streams.event(tr, SHAKE_END, trial_id)
+    ev.label = str(tr.spec.label)
+    return ev
+
+
+def test_online_update_adds_labelled_trials_exactly_after_their_estimate(bar, models, held_out):
+    """A labelled trial (CollectTrials) is decoded by the readout as it was, then added to it
+    (Readout.update: the same weights as the update done offline on the same window); an
+    unlabelled trial is not added; a window opened before the update keeps its readout."""
+    paths, readouts = models
+    eng = engine(paths, online_update=True)
+    first = eng.active
+    a, b, c = held_out[:3]
+    eng.event(_labelled(bar, a, "collect-1"))
+    eng.event(bar.event(b, SHAKE_END, "plain"))          # unlabelled, its window open across the update
+    (ra,) = feed(eng, bar.blocks(a))
+    assert ra.status == "ok" and ra.model_id == first.model_id          # decoded before the update
+    (trial_id, updated), = eng.updates
+    assert trial_id == "collect-1" and eng.active is updated and updated.model_id == first.model_id + "+u1"
+    offline = readouts["summary"].update_labels([bending_trial(bar, a)], trial_ids=["collect-1"])
+    np.testing.assert_allclose(updated.readout.coef_, offline.coef_, rtol=0, atol=1e-12)
+    assert updated.readout.lineage[0]["added_trial_ids"] == ["collect-1"]
+    (rb,) = feed(eng, bar.blocks(b))
+    assert rb.model_id == first.model_id and len(eng.updates) == 1    # opened before: the old readout
+    eng.event(_labelled(bar, c, "collect-2"))
+    (rc,) = feed(eng, bar.blocks(c))
+    assert rc.model_id == first.model_id + "+u1"
+    np.testing.assert_allclose(rc.output, offline.predict_one(bending_trial(bar, c)), rtol=0, atol=1e-9)
+    assert eng.active.model_id == first.model_id + "+u2" and len(eng.active.readout.train_trial_ids) == 10
+
+
+def test_online_update_skips_what_it_cannot_add(bar, models, held_out):
+    paths, _ = models
+    warnings = []
+    eng = engine(paths, online_update=True, warn=warnings.append)
+    tr = held_out[0]
+    ev = _labelled(bar, tr, "bad-label")
+    ev.label = "coor2"                                   # not a bar label
+    eng.event(ev)
+    feed(eng, bar.blocks(tr))
+    assert eng.updates == [] and any("not added to the readout" in w and "coor2" in w for w in warnings)
+    gappy = held_out[1]
+    k = window_start_block(gappy) + 10
+    eng.event(_labelled(bar, gappy, "with-gap"))
+    feed(eng, bar.blocks(gappy, skip={k}))
+    assert eng.updates == [] and any("with-gap" in w and "gap" in w for w in warnings)
+    off = engine(paths)                                  # the default: no update
+    off.event(_labelled(bar, held_out[2], "labelled"))
+    feed(off, bar.blocks(held_out[2]))
+    assert off.updates == [] and off.active.readout.lineage == []

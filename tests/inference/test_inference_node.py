@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from model_edits import edited_copy, reverse_channels
@@ -232,3 +233,38 @@ def test_anytime_provisional_then_final_estimates_over_dds(ros, bar, models, hel
     assert got == [(1.0, True), (2.0, True), (3.0, False)], got
     final = [e for e in rig.estimates if e.trial_id == "any-1"][-1]
     assert final.status == "ok" and final.label == "-3" and 0 <= final.confidence < 1
+
+
+def test_online_update_over_dds_saves_each_update_and_decodes_with_it(ros, bar, models, held_out, tmp_path):
+    """online_update: a labelled trial (TrialEvent.label, as CollectTrials publishes them) is
+    decoded, then added to the readout; the update is saved beside nothing of the user's (a new
+    file in online_update_dir, its lineage naming the trial) and the next trial is decoded by it,
+    under the file's id. Combined with an anytime ladder the node refuses to start."""
+    paths, readouts = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["summary"]), candidates="-3,+3",
+               online_update=True, online_update_dir=str(tmp_path))
+    rig = Rig(ros, bar)
+    rig.wait_for_node()
+    a, b = held_out[:2]
+    ev = bar.event(a, SHAKE_END, "collect-1")
+    ev.label = str(a.spec.label)
+    rig.send_events(ev)
+    rig.send_blocks(bar.blocks(a))
+    first = rig.estimate("collect-1")
+    assert first.status == "ok" and first.model_id.startswith("bar60_summary-")
+    saved = tmp_path / "bar60_summary.update1.npz"
+    assert ros.spin_until(saved.exists, timeout=10), sorted(tmp_path.iterdir())
+    up = Readout.load(saved)
+    assert up.lineage[0]["added_trial_ids"] == ["collect-1"] and len(up.train_trial_ids) == 9
+    offline = readouts["summary"].update_labels([bending_trial(bar, a)])
+    np.testing.assert_allclose(up.coef_, offline.coef_, rtol=0, atol=1e-9)
+    second = rig.run_trial(b, "after-update")
+    assert second.model_id.startswith("bar60_summary.update1-") and second.status == "ok"
+    assert list(second.output) == pytest.approx(list(up.predict_one(bending_trial(bar, b))), rel=1e-6, abs=1e-6)
+    assert paths["summary"].exists() and Readout.load(paths["summary"]).lineage == []   # the user's file as it was
+
+    proc = ros.launch("s2l_inference", "inference_node", readout=str(paths["calibrated"]), online_update=True,
+                      anytime_readouts=str(paths["rung1"]))
+    proc.wait(timeout=30)
+    out = proc.stdout.read()
+    assert proc.returncode == 2 and "online_update and anytime_readouts cannot be combined" in out

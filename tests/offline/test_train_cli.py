@@ -156,3 +156,44 @@ def test_unwritable_outputs_are_refused_before_training_with_one_line(bar_bag, t
     assert sorted(x.name for x in out.iterdir()) == ["a_folder", "m.json", "m.npz", "plain_file"]  # no temporaries
     rep = json.loads((out / "m.json").read_text())
     assert rep["model"]["sha256"] == sha256_file(out / "m.npz")
+
+
+def test_update_adds_new_bags_exactly_and_records_the_lineage(cross_bag, bend_params, tmp_path):
+    """s2l-train --update: the model plus a second bag equals training on both bags (the stored
+    moments are the refit's), the lineage names the parent and the trials, the parent is
+    untouched; contradicting options and overwriting the parent are refused with the fix."""
+    from s2l_drivers.sim.dataset import dataset_specs, generate_bag
+
+    first, _ = cross_bag
+    second = tmp_path / "week2"
+    generate_bag(second, bend_params, dataset_specs(bend_params, "cross", [100], None, 1, seed=41), seed=41,
+                 sensors=("gauges",))
+    parent = tmp_path / "task1.npz"
+    assert run(first, "--representation", "raw", "--ridge", "0.01", "--model", parent).returncode == 0
+    digest = sha256_file(parent)
+    p = run("--update", parent, second, "--no-progress")
+    assert p.returncode == 0, p.stderr
+    child = tmp_path / "task1.update1.npz"            # the default name, beside the parent
+    assert "update 1 of" in p.stdout and f"model {child}" in p.stdout
+    assert sha256_file(parent) == digest              # never overwritten
+    both = tmp_path / "both.npz"
+    assert run(first, second, "--representation", "raw", "--ridge", "0.01", "--model", both).returncode == 0
+    up, ref = Readout.load(child), Readout.load(both)
+    np.testing.assert_allclose(up.coef_, ref.coef_, rtol=0, atol=1e-9)
+    # (training on both bags qualifies the ids both bags share with the bag's name)
+    assert [t.split(":")[-1] for t in ref.train_trial_ids] == up.train_trial_ids and len(up.train_trial_ids) == 16
+    (u,) = up.lineage
+    assert u["parent_model_sha256"] == Readout.load(parent).metadata["model_sha256"] and len(u["added_trial_ids"]) == 4
+    rep = json.loads(child.with_suffix(".json").read_text())
+    assert rep["prequential"]["total"] == 4 and rep["parent"]["sha256"] == digest
+    # a second update of the child (with forgetting) gets the next default name
+    assert run("--update", child, second, "--forget", "0.5", "--no-progress").returncode == 0
+    assert len(Readout.load(tmp_path / "task1.update2.npz").lineage) == 2
+    for args, msg in ((("--update", parent, second, "--model", parent), "is the model being updated"),
+                      (("--update", parent, second, "--window", "2"), "differs from the model's"),
+                      (("--update", parent, second, "--forget", "1.5"), "--forget must be in (0, 1]"),
+                      (("--update", parent, second, "--ridge", "0.5"), "does not apply to --update"),
+                      ((first, "--forget", "0.5", "--model", tmp_path / "x.npz"), "--forget applies to --update")):
+        p = run(*args)
+        assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr, (args, p.stderr)
+    assert sha256_file(parent) == digest

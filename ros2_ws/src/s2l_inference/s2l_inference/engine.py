@@ -29,6 +29,7 @@ Nothing here imports rclpy.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import OrderedDict
@@ -38,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from s2l_common.contract import ABORTED, SHAKE_END, stamp_to_ns
+from s2l_common.labels import label_value
 
 from .active_readout import ActiveReadout, load_active_readout, with_rungs
 from .core import S2LConfigError, S2LError, Trial
@@ -105,6 +107,8 @@ class OpenWindow:
     starts: list[int | None]  # first sample index per model stream (None until known)
     #: anytime: the provisional results of the readout's rungs so far, shortest first
     provisional: list[WindowResult] = field(default_factory=list)
+    #: the trial's ground-truth label (TrialEvent.label of a labelled, CollectTrials, trial)
+    label: str = ""
 
 
 @dataclass
@@ -136,7 +140,8 @@ class InferenceEngine:
                  window_s: float = -1.0, delay_s: float = -1.0, candidates: Sequence[str] = (),
                  camera_rate_hz: float = 30.0, warn: Callable[[str], None] = lambda msg: None,
                  remember_trials: int = 1000, reject_ood: bool = True,
-                 anytime_confidence: float = 0.9, anytime_agree: int = DEFAULT_AGREE):
+                 anytime_confidence: float = 0.9, anytime_agree: int = DEFAULT_AGREE,
+                 online_update: bool = False, online_forgetting: float = 1.0):
         self.buffer_s = float(buffer_s)
         self.saturation_v = float(saturation_v)
         self.window_s, self.delay_s = float(window_s), float(delay_s)
@@ -146,6 +151,12 @@ class InferenceEngine:
         self.reject_ood = bool(reject_ood)
         #: anytime decoding (a readout with rungs): the rule that ends a trial early (core/anytime.py)
         self.anytime_confidence, self.anytime_agree = float(anytime_confidence), int(anytime_agree)
+        #: online update (issue 15): a labelled trial's window is added to the active readout
+        #: (Readout.update, the exact refit) once its estimate is out; windows opened before keep
+        #: the readout they opened with, as after a LoadReadout
+        self.online_update, self.online_forgetting = bool(online_update), float(online_forgetting)
+        #: (trial id, the new active readout) per online update, for the node to save and report
+        self.updates: list[tuple[str, ActiveReadout]] = []
         self.warn = warn
         self.rings: dict[str, SampleRing] = {s: SampleRing(s, buffer_s) for s in SENSINGS}
         self.active: ActiveReadout | None = None
@@ -227,13 +238,14 @@ class InferenceEngine:
         """One TrialEvent: SHAKE_END opens the trial's window, ABORTED cancels it."""
         kind, tid = int(msg.kind), str(msg.trial_id)
         if kind == SHAKE_END:
-            return self.shake_end(tid, stamp_to_ns(msg.header.stamp))
+            return self.shake_end(tid, stamp_to_ns(msg.header.stamp), str(msg.label))
         if kind == ABORTED:
             return self.abort(tid, str(msg.detail), stamp_to_ns(msg.header.stamp))
         return []  # SHAKE_START / WINDOW_END: completion is decided by sample index
 
-    def shake_end(self, trial_id: str, t: int) -> list[WindowResult]:
-        """Open the window of ``trial_id`` whose shake ended at ``t`` [ns]."""
+    def shake_end(self, trial_id: str, t: int, label: str = "") -> list[WindowResult]:
+        """Open the window of ``trial_id`` whose shake ended at ``t`` [ns] (``label``: its true
+        label, for the online update)."""
         if trial_id in self.open or trial_id in self._finished:
             self.warn(f"trial {trial_id!r}: repeated SHAKE_END ignored")
             return []
@@ -243,7 +255,7 @@ class InferenceEngine:
             self.counters.trials_failed += 1
             return [WindowResult(trial_id, self.no_readout_status, t)]
         self.open[trial_id] = OpenWindow(trial_id, ar, t + int(round(ar.delay_s * 1e9)),
-                                         [None] * len(ar.sensings))
+                                         [None] * len(ar.sensings), label=label)
         done = []
         while len(self.open) > MAX_OPEN_WINDOWS:
             # A stream that stopped for good, with nobody sending ABORTED: answer the oldest
@@ -294,8 +306,44 @@ class InferenceEngine:
                 if self._before_first_sample(w):
                     self.counters.trials_before_start += 1
                     continue
-                done.append(self.evaluate(w))
+                res = self.evaluate(w)
+                done.append(res)
+                if self.online_update and w.label:
+                    self._learn(w, res)
         return done
+
+    def _learn(self, w: OpenWindow, res: WindowResult) -> None:
+        """Add a labelled trial's window to the active readout (after its estimate: prequential)."""
+        ar = self.active
+        if not (res.ok or res.status.startswith("ood:")):
+            self.warn(f"trial {w.trial_id} (label {w.label}) not added to the readout: {res.status}")
+            return
+        if ar is not w.readout:
+            self.warn(f"trial {w.trial_id} (label {w.label}) not added: the readout changed while its window was "
+                      "open (load_readout or another update)")
+            return
+        if ar.rungs:
+            self.warn(f"trial {w.trial_id} not added: an anytime ladder cannot be updated (its rungs would "
+                      "no longer match the readout)")
+            return
+        trials = tuple(Trial(x.data, lay.sample_rate, x.channels, trial_id=w.trial_id, sensing=lay.sensing)
+                       for x, lay in zip(res.windows, ar.readout.layout))
+        try:
+            new = ar.readout.update_labels([trials[0] if len(trials) == 1 else trials], [label_value(w.label)],
+                                           trial_ids=[w.trial_id], forgetting=self.online_forgetting)
+        except S2LError as exc:
+            self.warn(f"trial {w.trial_id} (label {w.label}) not added to the readout: {exc}")
+            return
+        base = ar.model_id.split("+u")[0]
+        self.active = dataclasses.replace(ar, readout=new, model_id=f"{base}+u{len(new.lineage)}")
+        self.updates.append((w.trial_id, self.active))
+
+    def replace_active(self, old: ActiveReadout, new: ActiveReadout) -> bool:
+        """Make ``new`` active if ``old`` still is (the node saved an update: the file's id)."""
+        if self.active is not old:
+            return False
+        self.active = new
+        return True
 
     def _before_first_sample(self, w: OpenWindow) -> bool:
         """The whole window lies before the first sample of each of its streams (received since

@@ -15,8 +15,11 @@ Behaviour, parameters and status strings: docs/inference_node.md.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
+import re
 import time
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -24,12 +27,13 @@ from rclpy.node import Node
 from s2l_common.contract import set_stamp
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import run_node
-from s2l_common.params import Param, ParamSchema
+from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
 from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock, TrialEvent
 from s2l_msgs.srv import LoadReadout
 
-from .core import S2LError
+from .active_readout import model_id_of
+from .core import Readout, S2LError
 from .engine import InferenceEngine, WindowResult
 from .windows import SATURATION_V
 
@@ -68,6 +72,14 @@ PARAMS = ParamSchema(
           min=0.0, max=1.0, read_only=True),
     Param("anytime_agree", 3, "anytime: how many consecutive windows must give the same label",
           min=1, max=20, read_only=True),
+    Param("online_update", False, "labelled trials (TrialEvent.label: CollectTrials) are added to the active "
+          "readout once their estimate is out (Readout.update: the exact refit from the model's moments); "
+          "windows already open keep the readout they opened with, as after load_readout", read_only=True),
+    Param("online_forgetting", 1.0, "online update: the earlier trials' weight per update (1 = keep "
+          "everything: the exact refit on every trial)", min=1e-3, max=1.0, read_only=True),
+    Param("online_update_dir", "", "online update: folder each updated readout is saved to as "
+          "<model>.update<N>.npz (its id is then the file's); empty = in memory only (id <model id>+u<N>)",
+          read_only=True),
 )
 
 
@@ -84,7 +96,15 @@ class InferenceNode(Node):
             delay_s=self.p.delay_s, candidates=_labels(self.p.candidates),
             camera_rate_hz=self.p.camera_rate_hz, reject_ood=self.p.ood_action == "reject",
             anytime_confidence=self.p.anytime_confidence, anytime_agree=self.p.anytime_agree,
+            online_update=self.p.online_update, online_forgetting=self.p.online_forgetting,
             warn=lambda msg: log.warning(msg, throttle_duration_sec=5.0))
+        if self.p.online_update and self.p.anytime_readouts:
+            raise ParameterError("online_update and anytime_readouts cannot be combined: the ladder's shorter "
+                                 "readouts would no longer match the updated one (leave one of them empty)")
+        if self.p.online_update_dir and not Path(self.p.online_update_dir).is_dir():
+            raise ParameterError(f"parameter 'online_update_dir': {self.p.online_update_dir} is not a folder; "
+                                 "create it first (or leave it empty to keep updates in memory)")
+        self.updates_saved = 0
         if self.p.readout:
             self._load(self.p.readout, at_startup=True)
         else:
@@ -133,6 +153,28 @@ class InferenceNode(Node):
     def on_event(self, msg: TrialEvent) -> None:
         self._publish(self.engine.event(msg), time.perf_counter())
 
+    def _save_updates(self) -> None:
+        """Report (and, with online_update_dir, save) the readouts the engine updated online."""
+        while self.engine.updates:
+            trial_id, active = self.engine.updates.pop(0)
+            ro = active.readout
+            where = "in memory"
+            if self.p.online_update_dir:
+                stem = re.sub(r"\.update\d+$", "", Path(active.path).stem)
+                path = _free_path(Path(self.p.online_update_dir) / f"{stem}.update{len(ro.lineage)}.npz")
+                try:
+                    ro.save(path)
+                    saved = dataclasses.replace(active, readout=Readout.load(path), path=str(path),
+                                                model_id=model_id_of(Readout.load(path), str(path)))
+                except (S2LError, OSError) as exc:
+                    self.get_logger().error(f"updated readout not saved to {path} ({exc}); it stays active in memory")
+                else:
+                    self.engine.replace_active(active, saved)
+                    active, where = saved, f"saved to {path}"
+                    self.updates_saved += 1
+            self.get_logger().info(f"readout updated with trial {trial_id}: {len(ro.train_trial_ids)} training "
+                                   f"trials, {active.model_id}, {where}")
+
     def _publish(self, results: list[WindowResult], arrived: float) -> None:
         """`arrived`: when the callback of the message that completed the windows began."""
         for r in results:
@@ -165,6 +207,7 @@ class InferenceNode(Node):
                                               f"distribution (score {r.ood_score:.3g} > {r.ood_threshold:.3g})")
             else:
                 self.get_logger().warning(f"trial {r.trial_id}: no estimate: {r.status}")
+        self._save_updates()
 
     def on_diagnostics(self) -> None:
         e = self.engine
@@ -184,7 +227,17 @@ class InferenceNode(Node):
              "trials_before_start": c.trials_before_start,
              "last_compute_ms": f"{c.last_compute_ms:.3f}", "open_windows": len(e.open),
              "model_id": e.active.model_id if e.active else "",
+             "online_updates": len(e.active.readout.lineage) if e.active else 0,
              **_latency_stats(self.latencies_ms)})))
+
+
+def _free_path(path: Path) -> Path:
+    """``path``, or ``<stem>-2.npz``, ``-3``, ... if it exists: an update never overwrites a file."""
+    k, out = 1, path
+    while out.exists():
+        k += 1
+        out = path.with_name(f"{path.stem}-{k}{path.suffix}")
+    return out
 
 
 def _latency_stats(values) -> dict:

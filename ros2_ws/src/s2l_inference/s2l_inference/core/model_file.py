@@ -17,6 +17,17 @@ with ``allow_pickle=False``, so loading never executes code) with exactly these 
 ``metadata``        (L,) u1        UTF-8 JSON document, see docs/readout.md
 ==================  =============  ==========================================================
 
+and, for a readout fitted by this library version (metadata ``moments`` not null; version 4), its
+training rows' sufficient statistics (:data:`MOMENTS_ARRAYS`, core/moments.py: what an update adds
+trials to)::
+
+    moments_weight     (1,) f8      total row weight (trials for summary, frames for raw)
+    moments_mean       (D,) f8      the rows' mean
+    moments_scatter    (D, D) f8    their centred scatter
+    moments_maxabs     (D,) f8      their largest |x| (the constant-feature rule)
+    moments_ymean      (k,) f8      the rows' mean target
+    moments_cross      (D, k) f8    the centred feature-target cross moments
+
 and, for a readout calibrated at training time (metadata ``calibration`` not null; version 3),
 all of these too (:data:`CALIBRATION_ARRAYS`; core/confidence.py and core/novelty.py)::
 
@@ -39,7 +50,9 @@ channel list, another delay, a changed array - is refused as a checksum mismatch
 inference node's model id is derived from ``model_sha256``, so two different models never share
 an id.
 
-Version 2 is version 3 without the calibration (never any of its members); version 1 (the same
+Version 4 adds the moments and the metadata ``lineage`` (one record per update: the parent's
+model and data checksums, the added trial ids, the forgetting factor). Version 3 is version 4
+without them; version 2 is version 3 without the calibration (never any of its members); version 1 (the same
 members, no ``model_sha256``: only the arrays were checksummed) is still
 read, with its own rule: the arrays are verified, and ``model_sha256`` is computed on reading so
 the model id still changes with any edit of the metadata (which a version 1 file cannot detect).
@@ -68,19 +81,29 @@ ARRAYS = ("coef", "mean", "scale", "active", "train_targets", "target_vectors")
 #: the arrays of a calibrated readout (format version 3): all of them or none
 CALIBRATION_ARRAYS = ("conformal_scores", "novelty_mean", "novelty_scale", "novelty_active",
                       "novelty_location", "novelty_loadings", "novelty_precision", "novelty_held_out")
+#: the training rows' sufficient statistics (format version 4, core/moments.py): all or none
+MOMENTS_ARRAYS = ("moments_weight", "moments_mean", "moments_scatter", "moments_maxabs", "moments_ymean",
+                  "moments_cross")
+#: the optional groups of members, each all or none: (members, the format version that added
+#: them, what they are)
+OPTIONAL_GROUPS = ((CALIBRATION_ARRAYS, 3, "calibration"), (MOMENTS_ARRAYS, 4, "moments"))
 
 
 def members(names) -> tuple[str, ...] | None:
     """The array members of a state or file, in file order (None: not a model's).
 
-    A model's are ARRAYS, optionally with every one of CALIBRATION_ARRAYS.
+    A model's are ARRAYS, optionally with every one of CALIBRATION_ARRAYS and of MOMENTS_ARRAYS.
     """
     names = set(names)
-    if names == set(ARRAYS):
-        return ARRAYS
-    if names == set(ARRAYS) | set(CALIBRATION_ARRAYS):
-        return ARRAYS + CALIBRATION_ARRAYS
-    return None
+    out = ARRAYS
+    rest = names - set(ARRAYS)
+    if not set(ARRAYS) <= names:
+        return None
+    for group, _, _ in OPTIONAL_GROUPS:
+        if set(group) <= rest:
+            out += group
+            rest -= set(group)
+    return out if not rest else None
 
 
 def _array_digest(a: np.ndarray) -> str:
@@ -219,14 +242,19 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             missing = sorted((set(ARRAYS) | {"metadata"}) - names)
             if missing:
                 raise ModelFileError(f"{path} is not a complete s2l readout file (missing {missing}); {fix}")
-            extra = sorted(names - set(ARRAYS) - set(CALIBRATION_ARRAYS) - {"metadata"})
+            known = set(ARRAYS).union(*(g for g, _, _ in OPTIONAL_GROUPS), {"metadata"})
+            extra = sorted(names - known)
             if extra:
                 raise ModelFileError(f"{path} has members an s2l readout file does not have ({extra}); {fix}")
-            calib = sorted(names & set(CALIBRATION_ARRAYS))
-            if calib and len(calib) != len(CALIBRATION_ARRAYS):
-                raise ModelFileError(f"{path} has only part of a readout's calibration ({calib} of "
-                                     f"{list(CALIBRATION_ARRAYS)}); {fix}")
-            arrays = {n: z[n] for n in ARRAYS + (CALIBRATION_ARRAYS if calib else ())}
+            present = []
+            for group, since, what in OPTIONAL_GROUPS:
+                have = sorted(names & set(group))
+                if have and len(have) != len(group):
+                    raise ModelFileError(f"{path} has only part of a readout's {what} ({have} of "
+                                         f"{list(group)}); {fix}")
+                if have:
+                    present.append((group, since, what))
+            arrays = {n: z[n] for n in ARRAYS + sum((g for g, _, _ in present), ())}
             raw_meta = z["metadata"]
     except ModelFileError:
         raise
@@ -251,8 +279,9 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             f"{path} uses model format version {ver} (written by s2l_inference "
             f"{meta.get('library_version', '?')}); this is s2l_inference {__version__}, which reads "
             f"format version <= {MODEL_FORMAT_VERSION}; upgrade s2l_inference to load it")
-    if ver < 3 and len(arrays) > len(ARRAYS):
-        raise ModelFileError(f"{path}: format version {ver} has no calibration arrays, this file has; {fix}")
+    for _, since, what in present:
+        if ver < since:
+            raise ModelFileError(f"{path}: format version {ver} has no {what} arrays, this file has; {fix}")
     digests = meta.get("arrays_sha256")
     digests = digests if isinstance(digests, dict) else {}
     for n in arrays:
@@ -271,4 +300,5 @@ def read_model_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
     return arrays, meta
 
 
-__all__ = ["ARRAYS", "CALIBRATION_ARRAYS", "members", "model_digest", "write_model_file", "read_model_file"]
+__all__ = ["ARRAYS", "CALIBRATION_ARRAYS", "MOMENTS_ARRAYS", "OPTIONAL_GROUPS", "members", "model_digest",
+           "write_model_file", "read_model_file"]

@@ -68,15 +68,18 @@ from .features import (
     summary_features,
 )
 from .model_file import read_model_file, write_model_file
+from .moments import GRAM_RTOL, Moments, gram_solve
 from .novelty import DEFAULT_FALSE_ALARM, NoveltyModel
 from .state_checks import check_state
 from .targets import Decoding, TargetScheme, as_scheme
 from .trials import WindowSpec
 
-GRAM_RTOL = 1e-12
 #: the NoveltyModel fields a model file stores, as its ``novelty_<field>`` members
 NOVELTY_ARRAYS = ("mean", "scale", "active", "location", "loadings", "precision", "held_out")
 HASH_RECIPE = "s2l-train-sha256-v1"
+#: an updated readout's training-data hash: sha256 of the parent's data_sha256 (hex) followed by
+#: the added trials' s2l-train-sha256-v1 (hex), so it names the whole history
+UPDATE_HASH_RECIPE = "s2l-update-sha256-v1"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -210,38 +213,14 @@ def raw_stats(frames: Sequence[np.ndarray]) -> RawStats:
     return RawStats(np.array(n, dtype=np.int64), np.array(mus), np.array(Ss), np.array(mx))
 
 
-def gram_solve(R: np.ndarray, c: np.ndarray, ridge: float) -> np.ndarray:
-    """``R^+ c`` (ridge 0) or ``(R + ridge I)^-1 c`` for a symmetric PSD ``R``, via eigh."""
-    if R.shape[0] == 0:
-        return np.zeros((0, c.shape[1]))
-    lam, V = np.linalg.eigh(R)
-    if ridge == 0.0:
-        keep = lam > GRAM_RTOL * max(lam[-1], 0.0)
-        inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
-    else:
-        inv = 1.0 / (np.maximum(lam, 0.0) + ridge)
-    return V @ (inv[:, None] * (V.T @ c))
-
-
 def fit_raw_stats(st: RawStats, Y: np.ndarray, ridge: float = 0.0) -> LinearParams:
     """Exact raw-frame readout from per-trial statistics; ``Y`` is (N, k), one row per trial."""
-    n = float(st.n.sum())
-    w = st.n.astype(np.float64)
-    mean = (w[:, None] * st.mean).sum(axis=0) / n
-    dmu = st.mean - mean
-    S = st.scatter.sum(axis=0) + np.einsum("i,id,ie->de", w, dmu, dmu)
-    std = np.sqrt(np.maximum(np.diag(S), 0.0) / n)
-    scale, active = normalisation(mean, std, st.maxabs.max(axis=0))
-    a = np.flatnonzero(active)
-    sa = scale[a]
-    R = S[np.ix_(a, a)] / np.outer(sa, sa) / n          # z-scored Gram / n
-    zbar = dmu[:, a] / sa                               # per-trial mean z-scored frame
-    ybar = (w[:, None] * Y).sum(axis=0) / n
-    c = np.einsum("i,id,ik->dk", w, zbar, Y - ybar) / n  # Z^T Y / n
-    coef = np.zeros((1 + mean.size, Y.shape[1]))
-    coef[0] = ybar
-    coef[1 + a] = gram_solve(R, c, ridge)
-    return LinearParams(mean, scale, active, coef)
+    return LinearParams(*raw_moments(st, Y).solve(ridge))
+
+
+def raw_moments(st: RawStats, Y: np.ndarray) -> Moments:
+    """The moments of the raw frames of trials (their per-trial statistics and targets)."""
+    return Moments.of_groups(st.n, st.mean, st.scatter, st.maxabs, Y)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -342,6 +321,11 @@ class Readout:
         self.calibration: ConformalCalibration | None = None
         self.novelty: NoveltyModel | None = None
         self.calibration_protocol: str = ""
+        #: the training rows' sufficient statistics (core/moments.py): what :meth:`update` adds
+        #: trials to; None for a readout loaded from a model file of format < 4
+        self.moments: Moments | None = None
+        #: one record per update since the first fit (:meth:`update`): parent, added trials
+        self.lineage: list[dict[str, Any]] = []
 
     # -- fitting ---------------------------------------------------------------------------
 
@@ -396,9 +380,102 @@ class Readout:
         return self.fit(prep, scheme.targets_for(labels), scheme=scheme, **kw)
 
     def _fit_prepared(self, prep: Sequence[Prepared], Y: np.ndarray) -> LinearParams:
-        if self.representation == "summary":
+        """The fit's parameters; sets :attr:`moments` and starts a new lineage."""
+        self.moments, self.lineage = self._moments_of(prep, Y), []
+        if self.representation == "summary":   # the paper's pinv of the design (ridge 0), literally
             return fit_design(summary_features(prep, self.early, self.late), Y, self.ridge)
-        return fit_raw_stats(raw_stats([raw_frames(p) for p in prep]), Y, self.ridge)
+        return LinearParams(*self.moments.solve(self.ridge))
+
+    def _moments_of(self, prep: Sequence[Prepared], Y: np.ndarray) -> Moments:
+        if self.representation == "summary":
+            return Moments.of_rows(summary_features(prep, self.early, self.late), Y)
+        return raw_moments(raw_stats([raw_frames(p) for p in prep]), Y)
+
+    # -- updating (issue 15) ---------------------------------------------------------------
+
+    def update(self, trials: Sequence[Any], targets: Any, *, trial_ids: Sequence[str] | None = None,
+               forgetting: float = 1.0) -> Readout:
+        """A new readout: this one's training trials plus ``trials``, without their raw history.
+
+        The training rows' moments (core/moments.py) get the new trials' (after multiplying the
+        old ones' weight by ``forgetting``), and the readout is solved from them: the weights,
+        the z-scoring and the constant-feature rule of a refit on all the trials (weighted by
+        ``forgetting`` per update), to rounding; a summary readout with ridge 0 is then solved
+        through the Gram (its refit is the pseudoinverse of the design: both the minimum-norm
+        solution, equal to ~1e-6 with fewer trials than features; docs/readout.md, "Updating").
+        A calibrated readout keeps its out-of-distribution model and adds the new trials'
+        prequential scores (the distance of this readout's output to their true target, before
+        they are added) to its conformal scores. This readout is not changed.
+
+        Args:
+            trials: the new labelled trials, of this readout's streams and window length.
+            targets: (k_new, n_outputs) their target vectors.
+            trial_ids: their ids (default: each Trial's id, or ``#<n>``).
+            forgetting: in (0, 1]; 1 = the exact refit on every trial so far.
+
+        Returns:
+            The updated readout (its :attr:`lineage` records this update).
+
+        Raises:
+            S2LConfigError: the readout has no moments (a model file of format < 4).
+            NotFittedError: the readout is not fitted.
+            ModelCompatibilityError: trials of other streams or another window length.
+            S2LDataError: no trials, wrong targets, a bad forgetting factor.
+        """
+        params = self.params
+        if self.moments is None:
+            raise S2LConfigError("this readout has no training statistics to update (a model file of format < 4, "
+                                 "written before updates existed); refit it with s2l-train on its bags once, "
+                                 "then it can be updated")
+        prep = prepare(trials, what="new trials")
+        if not prep:
+            raise S2LDataError("no new trials to add; give at least one labelled trial")
+        for i, p in enumerate(prep):
+            self._check_input(p, i, True)
+        Y = as_targets(targets, len(prep))
+        if Y.shape[1] != self.n_outputs:
+            raise S2LDataError(f"the new targets are {Y.shape[1]}-D, the readout's outputs {self.n_outputs}-D")
+        before = _finite(params.predict, self._features_prepared(prep))   # prequential: not yet seen
+        total = self.moments.decay(forgetting).merge(self._moments_of(prep, Y))
+        ids = ([str(t) for t in trial_ids] if trial_ids is not None else
+               [p.trial_id or f"#{len(self.train_trial_ids) + i}" for i, p in enumerate(prep)])
+        if len(ids) != len(prep):
+            raise S2LDataError(f"{len(ids)} trial ids for {len(prep)} trials")
+        ro = Readout(self.representation, ridge=self.ridge, early=self.early, late=self.late)
+        ro._params = LinearParams(*total.solve(self.ridge))
+        ro.moments = total
+        ro.layout, ro.n_frames, ro.window, ro.scheme = self.layout, self.n_frames, self.window, self.scheme
+        ro.train_targets = np.vstack([self.train_targets, Y])
+        ro.train_trial_ids = list(self.train_trial_ids) + ids
+        added = training_data_hash(prep, Y)
+        ro.train_data_sha256 = hashlib.sha256((self.train_data_sha256 + added).encode("ascii")).hexdigest()
+        ro.created_utc = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        if self.is_calibrated:
+            fresh = np.sqrt(((before - Y) ** 2).sum(axis=1))
+            ro.calibration = ConformalCalibration(np.sort(np.concatenate([self.calibration.scores, fresh])),
+                                                  self.calibration.level)
+            ro.novelty = self.novelty
+            ro.calibration_protocol = f"{self.calibration_protocol} + prequential"
+        ro.lineage = list(self.lineage) + [{
+            "parent_model_sha256": self.metadata.get("model_sha256"),
+            "parent_train_data_sha256": self.train_data_sha256,
+            "parent_n_trials": len(self.train_trial_ids),
+            "added_trial_ids": ids,
+            "added_data_sha256": added,
+            "forgetting": float(forgetting),
+            "created_utc": ro.created_utc,
+        }]
+        return ro
+
+    def update_labels(self, trials: Sequence[Any], labels: Sequence[Any] | None = None, **kw: Any) -> Readout:
+        """:meth:`update` from class labels of the readout's scheme (``None``: each Trial's label)."""
+        if self.scheme is None:
+            raise S2LConfigError("this readout has no target scheme; update it with target vectors (update())")
+        prep = prepare(trials, what="new trials")
+        labels = [p.label for p in prep] if labels is None else list(labels)
+        if len(labels) != len(prep):
+            raise S2LDataError(f"{len(labels)} labels for {len(prep)} trials")
+        return self.update(prep, self.scheme.targets_for(labels), **kw)
 
     def calibrate(self, trials: Sequence[Any], result: Any, *, level: float = DEFAULT_LEVEL,
                   false_alarm: float = DEFAULT_FALSE_ALARM) -> Readout:
@@ -683,6 +760,8 @@ class Readout:
             calibration = {"level": self.calibration.level, "false_alarm": nv.false_alarm,
                            "protocol": self.calibration_protocol or "unknown",
                            "n_scores": self.calibration.n}
+        if self.moments is not None:
+            arrays.update(self.moments.arrays())
         metadata = {
             "library_version": self.library_version,
             "created_utc": self.created_utc,
@@ -704,9 +783,12 @@ class Readout:
                 "n_trials": int(self.train_targets.shape[0]),
                 "trial_ids": list(self.train_trial_ids),
                 "data_sha256": self.train_data_sha256,
-                "hash_recipe": HASH_RECIPE,
+                "hash_recipe": UPDATE_HASH_RECIPE if self.lineage else HASH_RECIPE,
             },
             "calibration": calibration,
+            "moments": ({"rows": "trials" if self.representation == "summary" else "frames"}
+                        if self.moments is not None else None),
+            "lineage": [dict(u) for u in self.lineage],
         }
         return {"arrays": arrays, "metadata": metadata}
 
@@ -757,6 +839,9 @@ class Readout:
             ro.novelty = NoveltyModel(**{n: np.asarray(arrays[f"novelty_{n}"]) for n in NOVELTY_ARRAYS},
                                       false_alarm=cal["false_alarm"])
             ro.calibration_protocol = cal["protocol"]
+        if meta.get("moments") is not None:
+            ro.moments = Moments.from_arrays(arrays)
+        ro.lineage = [dict(u) for u in meta.get("lineage") or []]
         ro.metadata = dict(meta)
         return ro
 

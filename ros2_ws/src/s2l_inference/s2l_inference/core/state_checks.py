@@ -34,11 +34,12 @@ from .features import (
     layout_sample_rate,
     segment_lengths,
 )
-from .model_file import ARRAYS, CALIBRATION_ARRAYS
+from .model_file import ARRAYS, CALIBRATION_ARRAYS, MOMENTS_ARRAYS
 
 #: metadata fields of a state (:meth:`Readout.state`); ``window``, ``n_frames``, ``targets``
 #: and a stream's ``channels`` / ``sample_rate`` may be null (not known at fit time). The
-#: optional ``calibration`` (format 3; absent = null) is checked by :func:`_calibration`.
+#: optional ``calibration`` (format 3; absent = null) is checked by :func:`_calibration`, the
+#: optional ``moments`` and ``lineage`` (format 4; absent = null / empty) by :func:`_moments`.
 FIELDS = ("library_version", "created_utc", "representation", "ridge", "early", "late", "window",
           "streams", "channels", "sample_rate", "n_frames", "n_features", "n_outputs",
           "feature_names", "targets", "train")
@@ -260,6 +261,60 @@ def check_state(arrays: Mapping[str, Any], meta: Mapping[str, Any]) -> None:
     if n_targets and len(np.unique(vectors, axis=0)) != n_targets:
         raise S2LDataError("array 'target_vectors' gives two labels the same target vector")
     _calibration(arrays, meta.get("calibration"), sum(channels) * N_SUMMARY, k)
+    _moments(arrays, meta.get("moments"), rep, d, k)
+    _lineage(meta.get("lineage"), train["hash_recipe"])
+
+
+def _moments(arrays: Mapping[str, Any], moments: Any, rep: str, d: int, k: int) -> None:
+    """The optional training statistics: metadata ``moments`` and the MOMENTS_ARRAYS together."""
+    present = [n for n in MOMENTS_ARRAYS if n in arrays]
+    if moments is None:
+        if present:
+            raise _bad("moments", f"is null, but the moments arrays {present} are there")
+        return
+    moments = _mapping("moments", moments, ("rows",))
+    rows = "trials" if rep == "summary" else "frames"
+    if moments["rows"] != rows:
+        raise _bad("moments.rows", f"must be {rows!r} for a {rep} readout, got {moments['rows']!r}")
+    missing = [m for m in MOMENTS_ARRAYS if m not in arrays]
+    if missing:
+        raise S2LDataError(f"array '{missing[0]}' is missing (the readout says it has its training statistics)")
+    weight = _array(arrays, "moments_weight", (1,), "f")
+    if not weight[0] > 0:
+        raise S2LDataError("array 'moments_weight' must be > 0 (the training rows' total weight)")
+    _array(arrays, "moments_mean", (d,), "f")
+    scatter = _array(arrays, "moments_scatter", (d, d), "f")
+    if (np.diag(scatter) < -1e-9 * max(1.0, float(np.abs(scatter).max()))).any():
+        raise S2LDataError("array 'moments_scatter' must have a non-negative diagonal (a scatter matrix)")
+    if (_array(arrays, "moments_maxabs", (d,), "f") < 0).any():
+        raise S2LDataError("array 'moments_maxabs' must be >= 0 (largest absolute values)")
+    _array(arrays, "moments_ymean", (k,), "f")
+    _array(arrays, "moments_cross", (d, k), "f")
+
+
+def _lineage(lineage: Any, recipe: str) -> None:
+    """The optional update history: a list of records, one per update (Readout.update)."""
+    if lineage is None:
+        lineage = []
+    if not isinstance(lineage, list):
+        raise _bad("lineage", f"must be a list of update records, got {type(lineage).__name__}")
+    for i, u in enumerate(lineage):
+        u = _mapping(f"lineage[{i}]", u, ("parent_model_sha256", "parent_train_data_sha256", "parent_n_trials",
+                                            "added_trial_ids", "added_data_sha256", "forgetting", "created_utc"))
+        if u["parent_model_sha256"] is not None and not (isinstance(u["parent_model_sha256"], str)
+                                                         and _SHA256.fullmatch(u["parent_model_sha256"])):
+            raise _bad(f"lineage[{i}].parent_model_sha256", "must be 64 lowercase hex digits or null")
+        for f in ("parent_train_data_sha256", "added_data_sha256"):
+            if not isinstance(u[f], str) or not _SHA256.fullmatch(u[f]):
+                raise _bad(f"lineage[{i}].{f}", f"must be 64 lowercase hex digits, got {u[f]!r}")
+        _int(f"lineage[{i}].parent_n_trials", u["parent_n_trials"], 2)
+        if not _strings(f"lineage[{i}].added_trial_ids", u["added_trial_ids"]):
+            raise _bad(f"lineage[{i}].added_trial_ids", "is empty; an update adds at least one trial")
+        if not _is_number(u["forgetting"]) or not 0 < u["forgetting"] <= 1:
+            raise _bad(f"lineage[{i}].forgetting", f"must be in (0, 1], got {u['forgetting']!r}")
+        _text(f"lineage[{i}].created_utc", u["created_utc"])
+    if lineage and recipe != "s2l-update-sha256-v1":
+        raise _bad("train.hash_recipe", f"must be 's2l-update-sha256-v1' for an updated readout, got {recipe!r}")
 
 
 def _calibration(arrays: Mapping[str, Any], cal: Any, d_summary: int, k: int) -> None:

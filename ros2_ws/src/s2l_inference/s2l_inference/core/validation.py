@@ -26,7 +26,17 @@ import numpy as np
 
 from .errors import InsufficientDataError, LabelError, S2LConfigError, S2LDataError
 from .features import Prepared, prepare, raw_frames, segment_lengths, summary_features
-from .readout import REPRESENTATIONS, check_ridge, fit_design, fit_raw_stats, normalisation, pinv_rcond, raw_stats
+from .moments import Moments
+from .readout import (
+    REPRESENTATIONS,
+    LinearParams,
+    check_ridge,
+    fit_design,
+    normalisation,
+    pinv_rcond,
+    raw_moments,
+    raw_stats,
+)
 from .targets import TargetScheme, as_scheme
 
 
@@ -353,13 +363,23 @@ def cross_validate(trials: Sequence[Any], labels: Sequence[Any] | None, targets_
             fold_of[f.test] = j
     elif representation == "summary":
         F = summary_features(prep, early, late)
-        for j, f in enumerate(folds):
-            outputs[f.test] = fit_design(F[f.train], Y[f.train], ridge).predict(F[f.test])
-            fold_of[f.test] = j
+        if ridge > 0 or min(len(f.train) for f in folds) >= GRAM_ROWS_PER_FEATURE * (F.shape[1] + 1):
+            # the Gram solves the fold exactly (to rounding): take the held-out rows out of the total
+            folds_out = _downdated(Moments.of_rows(F, Y), np.abs(F), folds,
+                                   lambda t: Moments.of_rows(F[t], Y[t]), ridge)
+            for j, (f, params) in enumerate(zip(folds, folds_out)):
+                outputs[f.test] = params.predict(F[f.test])
+                fold_of[f.test] = j
+        else:   # ridge 0 with few rows per feature: the paper's pseudoinverse of the design, per fold
+            for j, f in enumerate(folds):
+                outputs[f.test] = fit_design(F[f.train], Y[f.train], ridge).predict(F[f.test])
+                fold_of[f.test] = j
     else:
         st = raw_stats([raw_frames(p) for p in prep])
-        for j, f in enumerate(folds):
-            outputs[f.test] = fit_raw_stats(st.take(f.train), Y[f.train], ridge).predict(st.mean[f.test])
+        folds_out = _downdated(raw_moments(st, Y), st.maxabs, folds,
+                               lambda t: raw_moments(st.take(t), Y[t]), ridge)
+        for j, (f, params) in enumerate(zip(folds, folds_out)):
+            outputs[f.test] = params.predict(st.mean[f.test])
             fold_of[f.test] = j
     tested = np.flatnonzero(seen)
     dec = cand.decode(outputs[tested])
@@ -370,6 +390,46 @@ def cross_validate(trials: Sequence[Any], labels: Sequence[Any] | None, targets_
         margins=dec.margin, distances=dec.distances, fold_of=fold_of[tested], n_folds=len(folds),
         params={"ridge": ridge, "early": early, "late": late, "engine": engine},
     )
+
+
+#: the summary's ridge-0 folds are solved through the Gram (downdated) from this many training
+#: rows per feature on; below it the Gram's squared condition number costs digits against the
+#: paper's pseudoinverse of the design (core/moments.py), which is then refitted per fold
+GRAM_ROWS_PER_FEATURE = 2
+
+
+def _downdated(total: Moments, maxabs: np.ndarray, folds: Sequence[Fold], part_of, ridge: float):
+    """Each fold's readout from the total moments without the rows the fold does not train on.
+
+    A fold of a leave-some-out protocol leaves out k trials: O(k D^2 + D^3), so the protocol
+    grows linearly with the number of trials. A fold that trains on fewer trials than it
+    leaves out (train_test_by_label) takes the moments of its training trials directly.
+
+    Args:
+        total: the moments of every trial.
+        maxabs: (N, D) each trial's largest |x| (a maximum cannot be downdated: the largest of
+            the trials that stay is looked up among each feature's top values).
+        folds: the folds.
+        part_of: trial indices -> the moments of those trials.
+        ridge: the ridge strength.
+
+    Returns:
+        One LinearParams per fold.
+    """
+    n = maxabs.shape[0]
+    outs = [_complement(n, f.train) for f in folds]
+    m = min(max(len(o) for o in outs) + 1, n)
+    order = np.argsort(-maxabs, axis=0, kind="stable")[:m]          # (m, D) each feature's top trials
+    cols = np.arange(maxabs.shape[1])
+    params = []
+    for f, out in zip(folds, outs):
+        if len(out) > len(f.train):
+            params.append(LinearParams(*part_of(f.train).solve(ridge)))
+            continue
+        first = np.argmax(~np.isin(order, out), axis=0)               # the largest trial that stays
+        kept = maxabs[order[first, cols], cols]
+        params.append(LinearParams(*total.remove(part_of(out), kept).solve(ridge)))
+    return params
 
 
 def _prepare_labelled(trials: Sequence[Any], labels: Sequence[Any] | None,

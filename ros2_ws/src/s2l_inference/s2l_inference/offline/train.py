@@ -4,12 +4,19 @@
     s2l-train data/task3_train data/task3_test --protocol train-test --train-labels -3 +3 \
         --test-labels +4 --model task3.npz
     s2l-train recorded/ --labels labels.csv --sensing both --window 2.5 --delay 0.1
+    s2l-train --update task1.npz new_trials/ --model task1-week2.npz [--forget 0.9]
 
 The trials are cut by :mod:`.bag_trials` (windows by the live engine's cutter, ``windows.py``);
 validation and fitting are the readout core's (``s2l_inference.core``). The chosen protocol
 measures the readout on held-out trials; the saved model is then fitted on all selected trials
 (for ``train-test``: on the training-label trials), which is the model a live run would use. See
 docs/offline.md.
+
+``--update MODEL`` adds the labelled trials of the bags to an existing readout without its
+training trials (``Readout.update``: the exact refit from the model's stored moments,
+docs/readout.md "Updating"): the trials are cut as the model's were (its sensing, window and
+delay), the parent's prequential accuracy on them is reported (how far the rig has drifted from
+the model), and a new model file records its lineage; the parent is never overwritten.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import datetime as _dt
 import json
 import math
 import os
+import re
 import secrets
 import sys
 import tempfile
@@ -172,13 +180,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "TrialEvents, validate a linear readout with one of the paper's protocols and "
                     "save the readout (model file) plus a JSON report.")
     ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 folder(s) (metadata.yaml + .mcap)")
-    ap.add_argument("--model", "-o", default="readout.npz", help="model file to write (default: readout.npz)")
+    ap.add_argument("--model", "-o", help="model file to write (default: readout.npz; with --update: "
+                                          "<name>.update<N>.npz beside the parent, N = its update count)")
     ap.add_argument("--report", help="JSON report to write (default: the model path with .json)")
+    u = ap.add_argument_group("updating a readout (docs/readout.md, Updating)")
+    u.add_argument("--update", metavar="MODEL",
+                   help="add the bags' labelled trials to this readout (its moments; the exact refit) and "
+                        "write a new model file; the trials are cut as the model's were")
+    u.add_argument("--forget", type=float, default=1.0, metavar="G",
+                   help="with --update: weigh the model's earlier trials by G in (0, 1] (drift; default 1: "
+                        "keep everything, the exact refit on all trials)")
     g = ap.add_argument_group("trials")
-    g.add_argument("--sensing", choices=SENSINGS, default="bending",
-                   help="bending gauges, camera markers, or both fused (default: bending)")
-    g.add_argument("--window", type=float, default=3.0, help="observation window [s] (default 3.0)")
-    g.add_argument("--delay", type=float, default=0.0, help="window start after SHAKE_END [s] (default 0)")
+    g.add_argument("--sensing", choices=SENSINGS,
+                   help="bending gauges, camera markers, or both fused (default: bending; --update: the model's)")
+    g.add_argument("--window", type=float, help="observation window [s] (default 3.0; --update: the model's)")
+    g.add_argument("--delay", type=float, help="window start after SHAKE_END [s] (default 0; --update: the model's)")
     g.add_argument("--labels", metavar="FILE", help="label override file (CSV or YAML keyed by trial_id)")
     g.add_argument("--mass", type=float, nargs="+", metavar="G", help="use only trials with these payload masses [g]")
     g.add_argument("--select-labels", nargs="+", metavar="L", help="use only trials with these labels")
@@ -283,7 +299,12 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     """
     t_start = time.perf_counter()
     prog = _Progress(not a.no_progress)
-    model_path = Path(a.model)
+    if a.forget != 1.0:
+        raise S2LConfigError("--forget applies to --update (it weighs the updated model's earlier trials)")
+    a.sensing = a.sensing or "bending"
+    a.window = 3.0 if a.window is None else a.window
+    a.delay = 0.0 if a.delay is None else a.delay
+    model_path = Path(a.model or "readout.npz")
     report_path = Path(a.report) if a.report else model_path.with_suffix(".json")
     check_output(model_path, "--model", "readout.npz")
     check_output(report_path, "--report" if a.report else "--report (the model path with .json)",
@@ -400,10 +421,108 @@ def train(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str,
     return report
 
 
+def _model_sensing(ro: Readout) -> str:
+    """The --sensing of a readout's streams (bending, camera or both)."""
+    names = [s.sensing for s in ro.layout]
+    if names in (["bending"], ["camera"]):
+        return names[0]
+    if sorted(names) == ["bending", "camera"]:
+        return "both"
+    raise S2LConfigError(f"the model's streams {names} are not those s2l-train cuts (bending, camera, both)")
+
+
+def update(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run ``s2l-train --update``: the parent readout plus the bags' labelled trials (module text).
+
+    Returns:
+        The report (also written to disk).
+
+    Raises:
+        S2LError: a parent without moments, options that contradict the parent, trials that do
+            not fit it, an output that would overwrite the parent.
+    """
+    t_start = time.perf_counter()
+    prog = _Progress(not a.no_progress, desc="s2l-train --update: reading bags")
+    parent_path = Path(a.update)
+    parent = Readout.load(parent_path)
+    gen = len(parent.lineage) + 1
+    base = re.sub(r"\.update\d+$", "", parent_path.stem)   # task1.update1.npz -> task1.update2.npz
+    model_path = Path(a.model) if a.model else parent_path.with_name(f"{base}.update{gen}.npz")
+    if model_path.absolute() == parent_path.absolute():
+        raise S2LConfigError(f"--model {model_path} is the model being updated; write the update to a new file "
+                             "(the parent stays as it is)")
+    report_path = Path(a.report) if a.report else model_path.with_suffix(".json")
+    check_output(model_path, "--model", "readout.npz")
+    check_output(report_path, "--report", "report.json")
+    if not (math.isfinite(a.forget) and 0 < a.forget <= 1):
+        raise S2LConfigError(f"--forget must be in (0, 1] (1 = keep every earlier trial), got {a.forget:g}")
+    sensing = _model_sensing(parent)
+    window = parent.window
+    if window is None:
+        raise S2LConfigError("the model does not record its window; retrain it with s2l-train to update it")
+    for opt, given, own in (("--sensing", a.sensing, sensing), ("--window", a.window, window.window_s),
+                            ("--delay", a.delay, window.delay_s)):
+        if given is not None and given != own:
+            raise S2LConfigError(f"{opt} {given} differs from the model's {own}: an update cuts the new trials "
+                                 "as the model's were (leave the option out)")
+    for opt in ("representation", "ridge", "protocol", "scheme", "anytime_windows", "train_labels", "test_labels"):
+        default = build_parser().get_default(opt)
+        if getattr(a, opt) != default:
+            raise S2LConfigError(f"--{opt.replace('_', '-')} does not apply to --update: the model's own is used")
+    try:
+        ex = load_trials(a.bags, sensing=sensing, window_s=window.window_s, delay_s=window.delay_s,
+                         label_file=a.labels, masses_g=a.mass, select_labels=_labels_arg(a.select_labels),
+                         camera_rate=a.camera_rate, skip_bad=a.skip_bad_trials, progress=prog.messages)
+    finally:
+        prog.close()
+    scheme = parent.scheme
+    if scheme is None:
+        raise S2LConfigError("the model has no target scheme; update it in code with Readout.update(trials, targets)")
+    resolved = scheme.resolve_all(ex.labels)
+    prog.stage(f"{len(ex.trials)} new trials from {len(ex.bags)} bag(s); {len(ex.skipped)} skipped; parent "
+               f"{parent_path} ({len(parent.train_trial_ids)} trials, update {gen})")
+    before = parent.predict_labels(ex.trials)
+    ro = parent.update(ex.trials, scheme.targets_for(ex.labels), trial_ids=[t.trial_id for t in ex.trials],
+                       forgetting=a.forget)
+    after = ro.predict_labels(ex.trials)
+    pre = sum(p == t for p, t in zip(before.labels, resolved))
+    prog.stage(f"the parent decoded {pre}/{len(resolved)} of the new trials (prequential); updated readout: "
+               f"{sum(p == t for p, t in zip(after.labels, resolved))}/{len(resolved)} (in-sample)")
+    with _staged(model_path, report_path) as (model_tmp, report_tmp):
+        ro.save(model_tmp)
+        report = jsonable({
+            "tool": "s2l-train --update",
+            "library_version": __version__,
+            "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "command": ["s2l-train", *(argv if argv is not None else sys.argv[1:])],
+            "parent": {"path": str(parent_path), "sha256": sha256_file(parent_path),
+                       "model_sha256": parent.metadata.get("model_sha256"), "n_trials": len(parent.train_trial_ids)},
+            "bags": [vars(b) for b in ex.bags],
+            "trials": {"n": len(ex.trials), "skipped": ex.skipped, "records": ex.records},
+            "forgetting": a.forget,
+            "prequential": {"correct": int(pre), "total": len(resolved), "labels": list(before.labels),
+                            "truth": list(resolved)},
+            "lineage": ro.lineage,
+            "model": {"path": str(model_path), "sha256": sha256_file(model_tmp),
+                      "n_training_trials": len(ro.train_trial_ids), "n_features": ro.n_features,
+                      "train_data_sha256": ro.train_data_sha256, "calibrated": ro.is_calibrated},
+            "timing_s": {"total": time.perf_counter() - t_start},
+        })
+        report_tmp.write_text(json.dumps(report, indent=1))
+    prog.stage(f"model ({len(ro.train_trial_ids)} trials) -> {model_path}; report -> {report_path}")
+    return report
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     a = ap.parse_args(argv)
     try:
+        if a.update:
+            rep = update(a, argv)
+            print(f"update {len(rep['lineage'])} of {rep['parent']['path']}: the parent decoded "
+                  f"{rep['prequential']['correct']}/{rep['prequential']['total']} new trials; model "
+                  f"{rep['model']['path']} ({rep['model']['n_training_trials']} trials)")
+            return 0
         rep = train(a, argv)
     except S2LError as exc:
         print(f"s2l-train: error: {exc}", file=sys.stderr)
@@ -412,7 +531,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     v = rep["validation"]
     print(f"{v['protocol']} ({v['representation']}): {v['counts']} correct; model {rep['model']['path']}; "
-          f"report {Path(a.report) if a.report else Path(a.model).with_suffix('.json')}")
+          f"report {Path(a.report) if a.report else Path(rep['model']['path']).with_suffix('.json')}")
     return 0
 
 
