@@ -32,6 +32,12 @@ arguments:
   ood_action:
     default: reject
     description: "a window the readout flags out of distribution: reject (no label) | warn (estimate + flag)"
+  online_update:
+    default: false
+    description: "labelled trials (CollectTrials) update the live readout (Readout.update, the exact refit; docs/inference_node.md)"
+  online_update_dir:
+    default: ""
+    description: "folder inference_node saves each online update to (<model>.update<N>.npz; empty: in memory only)"
   max_shakes:
     default: 1
     description: "re-shake when unsure: the most shakes per regrasp decision (1 = the paper's single shot; a calibrated readout re-grasps and shakes again while its confidence is below 1 - reshake_error_rate)"
@@ -87,6 +93,8 @@ nodes:
       readout: $(arg readout)
       candidates: $(arg candidates)
       ood_action: $(arg ood_action)
+      online_update: $(arg online_update)
+      online_update_dir: $(arg online_update_dir)
 
   - name: sequencer_node
     package: s2l_tasks

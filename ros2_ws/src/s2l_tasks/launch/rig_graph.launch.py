@@ -38,6 +38,12 @@ def generate_launch_description():
         DeclareLaunchArgument("ood_action", default_value="reject",
                               description="a window the readout flags out of distribution: reject (no label) | "
                                           "warn (estimate + flag)"),
+        DeclareLaunchArgument("online_update", default_value="false",
+                              description="labelled trials (CollectTrials) update the live readout (Readout.update, "
+                                          "the exact refit; docs/inference_node.md)"),
+        DeclareLaunchArgument("online_update_dir", default_value="",
+                              description="folder inference_node saves each online update to "
+                                          "(<model>.update<N>.npz; empty: in memory only)"),
         DeclareLaunchArgument("max_shakes", default_value="1",
                               description="re-shake when unsure: the most shakes per regrasp decision (1 = the "
                                           "paper's single shot; a calibrated readout re-grasps and shakes again "
