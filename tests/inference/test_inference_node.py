@@ -268,3 +268,28 @@ def test_online_update_over_dds_saves_each_update_and_decodes_with_it(ros, bar, 
     proc.wait(timeout=30)
     out = proc.stdout.read()
     assert proc.returncode == 2 and "online_update and anytime_readouts cannot be combined" in out
+
+
+def test_fused_bending_and_camera_readout_over_dds(ros, bar, models, held_out):
+    """A fused readout (s2l-train --sensing both) live: the node decodes a trial from both the
+    gauges' SensorBlocks and the camera's MarkerFrames, as the core does offline."""
+    from s2l_msgs.msg import MarkerFrame
+
+    from sim_streams import camera_trial
+
+    paths, readouts = models
+    ros.launch("s2l_inference", "inference_node", readout=str(paths["fused"]), candidates="-3,+3")
+    rig = Rig(ros, bar)
+    frames = ros.publisher(MarkerFrame, "/s2l/camera/markers")
+    rig.wait_for_node()
+    assert ros.spin_until(lambda: frames.get_subscription_count() > 0, timeout=30)
+    tr = held_out[1]
+    rig.send_events(bar.event(tr, SHAKE_END, "fused-1"))
+    for m in bar.frames(tr):
+        frames.publish(m)
+        ros.executor.spin_once(timeout_sec=0)
+    rig.send_blocks(bar.blocks(tr))
+    est = rig.estimate("fused-1")
+    expected = readouts["fused"].predict_one((bending_trial(bar, tr), camera_trial(bar, tr)))
+    assert est.status == "ok" and est.sensing == "bending+camera" and est.label == tr.spec.label
+    assert list(est.output) == pytest.approx(list(expected), rel=1e-6, abs=1e-6)

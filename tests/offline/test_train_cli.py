@@ -197,3 +197,18 @@ def test_update_adds_new_bags_exactly_and_records_the_lineage(cross_bag, bend_pa
         p = run(*args)
         assert p.returncode == 2 and msg in p.stderr and "Traceback" not in p.stderr, (args, p.stderr)
     assert sha256_file(parent) == digest
+
+
+def test_sensing_both_trains_the_fused_readout_of_the_core(cross_bag, tmp_path):
+    """--sensing both: gauges and markers of each trial fused (docs/readout.md, Fusion); the model
+    has both streams and is the core's fused fit on the same trials."""
+    path, _ = cross_bag
+    model = tmp_path / "fused.npz"
+    p = run(path, "--sensing", "both", "--representation", "summary", "--ridge", "0.1", "--model", model,
+            "--no-progress")
+    assert p.returncode == 0, p.stderr
+    ro = Readout.load(model)
+    assert sorted(s.sensing for s in ro.layout) == ["bending", "camera"] and ro.n_features == 8 * (12 + 38)
+    ex = load_trials([path], "both", 3.0)
+    direct = Readout("summary", ridge=0.1).fit_labels(ex.trials, None, "cross")
+    np.testing.assert_allclose(ro.predict(ex.trials), direct.predict(ex.trials), rtol=0, atol=1e-9)

@@ -17,7 +17,8 @@ def test_paper_quick_report(tmp_path):
                     command="s2l-paper --quick --seed-sets 3 4")
     readme = (out / "README.md").read_text()
     for section in ("## Summary: the target table", "## Task I", "## Task II", "## Task III", "## Figure 6A",
-                    "## Figure 6B", "## Beyond the paper", "## Findings", "## Datasets", "## Run"):
+                    "## Figure 6B", "## Beyond the paper", "## Beyond the paper: camera markers and bending gauges",
+                    "## Beyond the paper: a readout that keeps up", "## Findings", "## Datasets", "## Run"):
         assert section in readme
     assert readme.index("## Summary") < readme.index("## Task I")
     assert f"Tuning seeds: {T.TUNING_SEEDS_TEXT}; evaluation seed sets: 3, 4" in readme
@@ -25,7 +26,7 @@ def test_paper_quick_report(tmp_path):
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == sorted(["task1_confusion.png", "task1_fisher.png", "task2_outputs.png", "task2_pls.png",
                            "task3.png", "fig6a.png", "fig6b.png", "coverage.png", "anytime.png",
-                           "reshake.png"])
+                           "reshake.png", "fusion.png", "drift.png"])
     for p in out.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 200_000
         assert f"]({p.name})" in readme
@@ -42,18 +43,23 @@ def test_paper_quick_report(tmp_path):
 
     # seed sets: the first through bags, the second in memory; seeds from the mapping
     assert saved["sources"] == {"3": "bags", "4": "memory"}
-    # 22 of the paper, 22 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
-    # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets, 2 re-shake sets)
-    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 22
+    # 22 of the paper, 36 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
+    # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets, 2 re-shake sets, 4 fused-sensing
+    # sets, per drift task a training set and the test, new-trials and refit sets of the hours 0 and 8)
+    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 36
     for ds in saved["datasets"]:
         assert ds["seed"] == T.dataset_seed(ds["seed_set"], ds["key"])
         meta = yaml.safe_load((out / "datasets" / f"{ds['name']}.yaml").read_text())
         assert meta["seed"] == ds["seed"] and meta["n_trials"] == ds["n_trials"]
         assert f"| {ds['seed']} |" in readme
     # (re-shakes of one grasp exist only in memory: s2l-sim generate records one shake per grasp)
-    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3 and ds["shakes"] == 1} == {"bags"}
+    # (and the fused-sensing and drift sets: in memory too, they are not Task I-III's bag path)
+    assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3 and ds["shakes"] == 1
+            and not ds["key"].startswith(("fusion_", "drift_"))} == {"bags"}
     reshake = [ds for ds in saved["datasets"] if ds["shakes"] > 1]
     assert len(reshake) == 4 and {ds["source"] for ds in reshake} == {"memory"}
+    drift = [ds for ds in saved["datasets"] if ds["key"].startswith("drift_")]
+    assert {ds["session_h"] for ds in drift} == {0.0, 8.0} and len(drift) == 20
     assert "Re-shake when unsure" in readme
     assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 4} == {"memory"}
 

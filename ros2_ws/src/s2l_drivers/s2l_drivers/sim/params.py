@@ -414,6 +414,61 @@ class VariabilityParams:
 
 
 @dataclass
+class DriftParams:
+    """How the rig changes over hours of use (issue 15's drift scenario; docs/simulation.md).
+
+    Nothing drifts at ``session_h`` = 0 (the default: every dataset of the paper's experiments is
+    simulated on the fresh rig); a dataset simulated at ``session_h`` = h sees the rig after h
+    hours of use:
+
+    * the creases creep and the polymer relaxes: every module's stiffness falls by
+      ``stiffness_loss_max * (1 - exp(-h / stiffness_loss_tau_h))`` (a saturating relaxation);
+    * each bending sensor's zero drifts: a per-channel rate (``gauge_zero_v_per_h`` times a
+      standard normal drawn from the rig seed) times h;
+    * at ``remount_at_h`` one gauge (``remount_channel``) is taken off and glued on again: from then
+      on its gain is times ``remount_gain`` and its zero moves by ``remount_offset_v``.
+    """
+
+    session_h: float = 0.0              #: hours of use of the rig when the dataset is taken [h]
+    stiffness_loss_max: float = 0.15    #: long-run relative loss of module stiffness [-]
+    stiffness_loss_tau_h: float = 3.0   #: time constant of that loss [h]
+    gauge_zero_v_per_h: float = 0.06    #: std of the per-channel zero drift rate [V/h]
+    remount_at_h: float = 5.0           #: when a gauge is re-mounted [h] (inf: never)
+    remount_channel: int = 4            #: which channel (0-based, gauge_channel_names order)
+    remount_gain: float = 0.8           #: its gain after the re-mount (times the old one) [-]
+    remount_offset_v: float = 0.4       #: its zero after the re-mount (plus this) [V]
+
+    def validate(self) -> None:
+        """Check the drift parameters.
+
+        Raises:
+            SimParamError: a negative time, rate or offset magnitude, a loss outside [0, 0.9], a
+                non-positive time constant or gain.
+        """
+        check(math.isfinite(self.session_h) and self.session_h >= 0, f"drift.session_h must be >= 0, got "
+              f"{self.session_h!r}")
+        check(0 <= self.stiffness_loss_max <= 0.9, f"drift.stiffness_loss_max must be in [0, 0.9], got "
+              f"{self.stiffness_loss_max!r}")
+        check(self.stiffness_loss_tau_h > 0, "drift.stiffness_loss_tau_h must be > 0")
+        check(math.isfinite(self.gauge_zero_v_per_h) and self.gauge_zero_v_per_h >= 0,
+              "drift.gauge_zero_v_per_h must be >= 0")
+        check(self.remount_at_h >= 0, "drift.remount_at_h must be >= 0 (inf: never)")
+        check(self.remount_gain > 0 and math.isfinite(self.remount_offset_v),
+              "drift.remount_gain must be > 0 and remount_offset_v finite")
+        check(isinstance(self.remount_channel, int) and self.remount_channel >= 0,
+              "drift.remount_channel must be a channel index >= 0")
+
+    def stiffness_factor(self) -> float:
+        """The modules' stiffness after session_h hours, relative to the fresh rig."""
+        return 1.0 - self.stiffness_loss_max * (1.0 - math.exp(-self.session_h / self.stiffness_loss_tau_h))
+
+    @property
+    def remounted(self) -> bool:
+        """Whether the gauge has been re-mounted by session_h."""
+        return self.session_h >= self.remount_at_h
+
+
+@dataclass
 class SimParams:
     """The complete parameter set of one simulated rig."""
 
@@ -424,6 +479,7 @@ class SimParams:
     camera: CameraParams = field(default_factory=CameraParams)
     timing: TimingParams = field(default_factory=TimingParams)
     variability: VariabilityParams = field(default_factory=VariabilityParams)
+    drift: DriftParams = field(default_factory=DriftParams)
     #: stamp of sample 0 on the sim clock [ns since the Unix epoch] (2026-12-01T00:00:00Z)
     epoch_ns: int = 1_796_083_200_000_000_000
     #: regrasp displacement of the Task III demo, toward the inferred COM [cells]
@@ -468,6 +524,9 @@ class SimParams:
         self.camera.validate()
         self.timing.validate()
         self.variability.validate()
+        self.drift.validate()
+        check(self.drift.remount_channel < self.n_gauges,
+              f"drift.remount_channel must be < {self.n_gauges} (the arm's gauge channels)")
         check(abs(self.gauges.rate_hz * self.timing.timestep - 1.0) < 1e-9,
                "gauges.rate_hz must equal 1 / timing.timestep")
         return self
@@ -495,7 +554,8 @@ class SimParams:
         """
         d = dict(d)
         sub = {"arm": ArmParams, "container": ContainerParams, "gauges": GaugeParams,
-               "camera": CameraParams, "timing": TimingParams, "variability": VariabilityParams}
+               "camera": CameraParams, "timing": TimingParams, "variability": VariabilityParams,
+               "drift": DriftParams}
         kw: dict[str, Any] = {}
         for k, v in d.items():
             if k in sub:

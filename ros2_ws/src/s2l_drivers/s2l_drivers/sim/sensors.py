@@ -56,6 +56,13 @@ class GaugeModel:
         nch = n * len(ang)
         self.gain = g.gain_v * (1.0 + g.gain_spread * rng.standard_normal(nch))
         self.bias = g.offset_v + g.offset_spread_v * rng.standard_normal(nch)
+        dr = params.drift
+        if dr.session_h > 0:   # hours of use: each zero drifts; a re-mounted gauge reads differently
+            rates = np.random.default_rng(np.random.SeedSequence(params.rig_seed, spawn_key=(5,))).standard_normal(nch)
+            self.bias = self.bias + dr.gauge_zero_v_per_h * rates * dr.session_h
+            if dr.remounted:
+                self.gain[dr.remount_channel] *= dr.remount_gain
+                self.bias[dr.remount_channel] += dr.remount_offset_v
         self.lsb = 2.0 * g.range_v / (2 ** int(g.bits) - 1)
         self.channel_names = params.gauge_channel_names()
 

@@ -65,13 +65,15 @@ def build_draws(params: SimParams) -> BuildDraws:
         params: the rig (its rig_seed, the build spreads and n_modules).
 
     Returns:
-        The module and grasp stiffness multipliers, clipped to [0.5, 1.5].
+        The module and grasp stiffness multipliers, clipped to [0.5, 1.5]; the modules' times
+        the drift's stiffness factor after ``params.drift.session_h`` hours of use.
     """
     v = params.variability
     rng = np.random.default_rng(np.random.SeedSequence(params.rig_seed, spawn_key=(0,)))
     s = 1.0 + v.build_stiffness_spread * rng.standard_normal((params.arm.n_modules, 3))
     g = 1.0 + v.build_grasp_spread * rng.standard_normal()
-    return BuildDraws(np.clip(s, 0.5, 1.5), float(np.clip(g, 0.5, 1.5)))
+    # hours of use relax the creases (params.drift; 1 on the fresh rig)
+    return BuildDraws(np.clip(s, 0.5, 1.5) * params.drift.stiffness_factor(), float(np.clip(g, 0.5, 1.5)))
 
 
 def trial_rng(dataset_seed: int, index: int) -> np.random.Generator:

@@ -63,6 +63,7 @@ class Dataset:
     purpose: str = ""
     source: str = "bags"
     shakes: int = 1               # shakes per grasp (> 1: the sequencer's re-shake; memory only)
+    session_h: float = 0.0        # the rig's hours of use (SimParams.drift.session_h; 0: fresh)
     path: Path | None = None      # the bag folder (source "bags")
     n_trials: int = 0
     seconds: float = 0.0
@@ -104,6 +105,7 @@ class Generator:
         p = SimParams.default(ds.arm)
         for k, v in ds.timing.items():
             setattr(p.timing, k, v)
+        p.drift.session_h = float(ds.session_h)
         return p.validate()
 
     def make(self, ds: Dataset) -> Dataset:

@@ -35,7 +35,7 @@ from s2l_inference.core import (
     window_sweep,
 )
 
-from . import beyond
+from . import beyond, beyond_drift, beyond_fusion
 from .datasets import Dataset, Generator
 from .seed_sets import SEED_SET_STRIDE, dataset_seed, seed_table
 from .targets import PAPER, TASK2_CANDIDATES, TASK3_HEAVY_Y
@@ -48,9 +48,10 @@ FIG6B_SUMMARY_CURVE = "bar LOO summary (o = +-2, +-3)"
 #: trial counts of a full and a --quick run
 CONFIGS = {
     "full": dict(t1_masses=[100.0, 40.0, 20.0], per_class={"bending": 20, "camera": 12}, t2_n=6,
-                 t3=(14, 10), f6a=(6, 8), f6b=(10, 20, [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0], 6.0, True)),
+                 t3=(14, 10), f6a=(6, 8), f6b=(10, 20, [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0], 6.0, True),
+                 drift_quick=False),
     "quick": dict(t1_masses=[100.0, 20.0], per_class={"bending": 3, "camera": 3}, t2_n=3, t3=(3, 3),
-                  f6a=(2, 3), f6b=(3, 0, [1.0, 2.0, 3.0], 3.0, False)),
+                  f6a=(2, 3), f6b=(3, 0, [1.0, 2.0, 3.0], 3.0, False), drift_quick=True),
 }
 
 # Labels come as the bag reader gives them ("-3" is the int -3, "+3" the string): the bar
@@ -344,6 +345,14 @@ def run_seed_set(gen: Generator, ss: int, source: str, cfg: dict[str, Any]) -> d
     n_bar, n_cross, windows, ringdown, with_cross = cfg["f6b"]
     res["fig6b"] = fig6b(gen, ss, source, n_bar, n_cross, windows, ringdown, with_cross)
     res["beyond"] = beyond.run(gen, ss, source, cfg["per_class"], cfg["t1_masses"], cfg["t2_n"] + 4, cfg["t3"])
+    res["fusion"] = beyond_fusion.run(gen, ss, cfg["per_class"]["bending"], cfg["t2_n"], cfg["t3"])
+    log(f"seed set {ss} fused sensing: " + "; ".join(
+        f"{case} " + " ".join(f"{s}/{rep} {v['correct']}/{v['total']}" for s, reps in r.items() for rep, v in reps.items())
+        for case, r in res["fusion"].items()))
+    res["drift"] = beyond_drift.run(gen, ss, quick=cfg["drift_quick"])
+    log(f"seed set {ss} drift: " + "; ".join(
+        f"{task} {name} " + "/".join(f"{100 * a:.0f}" for a in c) for task, r in res["drift"].items()
+        for name, c in r["curves"].items() if name in ("frozen", "full refit")))
     return res
 
 

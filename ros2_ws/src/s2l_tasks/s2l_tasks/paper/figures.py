@@ -49,6 +49,10 @@ def figures(res: dict[str, Any], out: Path) -> dict[str, str]:
     figs["anytime"] = _fig_anytime(plt, sets, out)
     if "reshake" in sets[0].get("beyond", {}):
         figs["reshake"] = _fig_reshake(plt, sets, out)
+    if "fusion" in sets[0]:
+        figs["fusion"] = _fig_fusion(plt, sets, out)
+    if "drift" in sets[0]:
+        figs["drift"] = _fig_drift(plt, sets, out)
     return figs
 
 
@@ -289,6 +293,44 @@ def _fig_reshake(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
                  "open diamond: at most 2 shakes)",
                  fontsize=8)
     return _save(fig, out / "reshake.png")
+
+
+def _fig_fusion(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
+    """Beyond the paper: accuracy of each sensing alone and fused, per case and representation."""
+    from .beyond_fusion import SENSINGS
+    groups = [(case, rep) for case in sets[0]["fusion"] for rep in sets[0]["fusion"][case][SENSINGS[0]]]
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    x = np.arange(len(groups))
+    for k, s in enumerate(SENSINGS):
+        acc = np.array([[100 * r["fusion"][c][s][rep]["correct"] / r["fusion"][c][s][rep]["total"] for r in sets]
+                        for c, rep in groups])
+        ax.bar(x + (k - 1) * 0.27, acc.mean(axis=1), 0.27, yerr=acc.std(axis=1, ddof=1) if len(sets) > 1 else None,
+               capsize=2, color=f"C{k}", label=s)
+    ax.set_xticks(x, [f"{c.replace('_', ' ')}\n{rep}" for c, rep in groups], fontsize=6)
+    ax.set_ylabel("accuracy [%]")
+    ax.set_ylim(0, 105)
+    ax.set_title(f"Fused sensing vs each alone ({len(sets)} seed sets, mean ± std)", fontsize=8)
+    ax.legend(fontsize=6)
+    return _save(fig, out / "fusion.png")
+
+
+def _fig_drift(plt, sets: Sequence[dict[str, Any]], out: Path) -> str:
+    """Beyond the paper: accuracy over simulated hours of use, frozen vs updated vs refitted."""
+    tasks = list(sets[0]["drift"])
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.4 * len(tasks), 3.6), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        r0 = sets[0]["drift"][task]
+        for k, name in enumerate(r0["curves"]):
+            A = 100 * np.array([s["drift"][task]["curves"][name] for s in sets])
+            fmt = {"frozen": "--", "full refit": ":"}.get(name, "o-")
+            color = "k" if name in ("frozen", "full refit") else f"C{k}"
+            ax.plot(r0["hours"], A.mean(axis=0), fmt, ms=3, lw=1.0, color=color, label=name)
+        ax.set_xlabel("hours of use (simulated)")
+        ax.set_ylabel("accuracy [%]")
+        ax.set_title(task.replace("_", " "), fontsize=8)
+        ax.legend(fontsize=5.5)
+    fig.suptitle(f"A readout on a drifting rig ({len(sets)} seed sets, mean)", fontsize=8)
+    return _save(fig, out / "drift.png")
 
 
 __all__ = ["figures"]

@@ -88,6 +88,8 @@ def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path,
     _section_fig6a(w, sets, figs)
     _section_fig6b(w, sets, figs)
     _section_beyond(w, sets, figs)
+    _section_fusion(w, sets, figs)
+    _section_drift(w, sets, figs)
 
     w("## Findings (simulation vs paper)\n")
     for line in res.get("findings", []):
@@ -385,6 +387,61 @@ def _section_reshake(w, sets, figs) -> None:
     w("")
     if "reshake" in figs:
         w(f"![re-shake when unsure]({figs['reshake']})\n")
+
+
+def _section_fusion(w, sets, figs) -> None:
+    """Fused sensing (paper/beyond_fusion.py)."""
+    if "fusion" not in sets[0]:
+        return
+    from .beyond_fusion import REPRESENTATIONS, SENSINGS
+    w("## Beyond the paper: camera markers and bending gauges fused (issue 15)\n")
+    w("One trial, both streams: the simulated bending arm carries the 19 markers too, so `camera` here is the "
+      "bending arm seen by the camera (not the paper's camera arm). Fusion as in docs/readout.md \"Fusion\" "
+      "(summary: each stream's xi at its own rate, concatenated; raw: the gauges averaged onto the 30 Hz "
+      "frames, channels concatenated); the paper's protocols, lambda = 0, nothing tuned (`s2l-train --sensing "
+      "both` trains the same readout from bags; inference_node decodes it live). Correct, mean ± std over the "
+      "seed sets:\n")
+    w("| case | representation | " + " | ".join(SENSINGS) + " | fused better than both alone? |")
+    w("|---|---|" + "---|" * (len(SENSINGS) + 1))
+    for case in sets[0]["fusion"]:
+        for rep in REPRESENTATIONS:
+            if rep not in sets[0]["fusion"][case][SENSINGS[0]]:
+                continue
+            total = sets[0]["fusion"][case][SENSINGS[0]][rep]["total"]
+            vals = {s: np.array([x["fusion"][case][s][rep]["correct"] for x in sets], float) for s in SENSINGS}
+            better = "yes" if vals["both"].mean() > max(vals["bending"].mean(), vals["camera"].mean()) else "no"
+            w(f"| {case} (of {total}) | {rep} | " + " | ".join(fmt_pm(vals[s], 1) for s in SENSINGS) + f" | {better} |")
+    w("")
+    if "fusion" in figs:
+        w(f"![fused vs single sensing]({figs['fusion']})\n")
+
+
+def _section_drift(w, sets, figs) -> None:
+    """A readout on a drifting rig (paper/beyond_drift.py)."""
+    if "drift" not in sets[0]:
+        return
+    from s2l_drivers.sim.params import DriftParams
+    dp = DriftParams()
+    w("## Beyond the paper: a readout that keeps up with a drifting rig (issue 15)\n")
+    w(f"The simulated rig after hours of use (`SimParams.drift`, docs/simulation.md \"Drift\"): module stiffness "
+      f"down by up to {100 * dp.stiffness_loss_max:g} % (time constant {dp.stiffness_loss_tau_h:g} h), each "
+      f"bending sensor's zero drifting ({dp.gauge_zero_v_per_h:g} V/h std per channel), one gauge re-mounted at "
+      f"{dp.remount_at_h:g} h (gain x {dp.remount_gain:g}, zero + {dp.remount_offset_v:g} V); the scenario's "
+      "values were set before it was measured. A readout trained at hour 0 is tested on new trials at each "
+      "hour: frozen, updated with k new labelled trials per hour (`Readout.update`, the exact refit from its "
+      "moments; `s2l-train --update`, inference_node `online_update`), and a full refit on a new training set "
+      "at that hour. Accuracy in %, mean ± std over the seed sets:\n")
+    for task in sets[0]["drift"]:
+        r0 = sets[0]["drift"][task]
+        w(f"**{task}** ({r0['representation']} readout, {r0['n_test']} test trials per hour)\n")
+        w("| readout | " + " | ".join(f"{h:g} h" for h in r0["hours"]) + " |")
+        w("|---|" + "---|" * len(r0["hours"]))
+        for name in r0["curves"]:
+            A = 100 * np.array([s["drift"][task]["curves"][name] for s in sets])
+            w(f"| {name} | " + " | ".join(fmt_pm(A[:, k], 0) for k in range(A.shape[1])) + " |")
+        w("")
+    if "drift" in figs:
+        w(f"![accuracy vs simulated hours]({figs['drift']})\n")
 
 
 def _section_datasets(w, datasets) -> None:

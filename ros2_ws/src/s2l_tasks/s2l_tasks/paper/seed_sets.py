@@ -19,6 +19,12 @@ MAX_SEED_SET = TUNING_SEED_MIN // SEED_SET_STRIDE - 1   # 899: its seeds 899001.
 DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
 TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
 
+#: the drift scenario's test hours and tasks (paper/beyond_drift.py), whose datasets get slots
+#: 100 + i (hour-0 training) and 110 + 40 i + 10 j + m (task i, kind j, hour number m)
+DRIFT_HOURS = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
+DRIFT_TASKS = ("task1_40g", "task2_bar")
+DRIFT_KINDS = ("test", "pool", "refit")
+
 #: fixed slot k of every dataset (and of the live demo's RigSim seed) inside a seed set
 DATASET_SLOTS: dict[str, int] = {
     "task1_bending_100g": 1, "task1_bending_40g": 2, "task1_bending_20g": 3,
@@ -36,6 +42,12 @@ DATASET_SLOTS: dict[str, int] = {
     "conf_bar_train": 77, "conf_bar_test": 78, "conf_task3_train": 79, "conf_task3_test": 80,
     "ood_bar_0g": 81, "ood_bar_120g": 82, "ood_bar_30g": 83, "ood_cross_for_bar": 84,
     "reshake_task1_bending": 86, "reshake_task3": 87,
+    # beyond the paper (paper/beyond_fusion.py): both sensings of one trial
+    "fusion_task1_20g": 88, "fusion_bar": 89, "fusion_task3_train": 90, "fusion_task3_test": 91,
+    # beyond the paper (paper/beyond_drift.py): the rig after hours of use
+    **{f"drift_{t}_train": 100 + i for i, t in enumerate(DRIFT_TASKS)},
+    **{f"drift_{t}_{kind}_h{h:g}": 110 + 40 * i + 10 * j + m for i, t in enumerate(DRIFT_TASKS)
+       for j, kind in enumerate(DRIFT_KINDS) for m, h in enumerate(DRIFT_HOURS)},
 }
 
 
