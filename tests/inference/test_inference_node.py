@@ -274,7 +274,6 @@ def test_fused_bending_and_camera_readout_over_dds(ros, bar, models, held_out):
     """A fused readout (s2l-train --sensing both) live: the node decodes a trial from both the
     gauges' SensorBlocks and the camera's MarkerFrames, as the core does offline."""
     from s2l_msgs.msg import MarkerFrame
-
     from sim_streams import camera_trial
 
     paths, readouts = models

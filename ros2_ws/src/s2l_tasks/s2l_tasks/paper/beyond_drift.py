@@ -26,8 +26,7 @@ import numpy as np
 from s2l_inference.core import Readout
 
 from .datasets import Dataset, Generator
-from .seed_sets import DRIFT_HOURS as HOURS
-from .seed_sets import DRIFT_TASKS, dataset_seed
+from .seed_sets import DRIFT_HOURS as HOURS, DRIFT_TASKS, dataset_seed
 from .targets import TASK2_CANDIDATES
 
 UPDATE_K = (2, 5, 10)

@@ -347,7 +347,8 @@ def run_seed_set(gen: Generator, ss: int, source: str, cfg: dict[str, Any]) -> d
     res["beyond"] = beyond.run(gen, ss, source, cfg["per_class"], cfg["t1_masses"], cfg["t2_n"] + 4, cfg["t3"])
     res["fusion"] = beyond_fusion.run(gen, ss, cfg["per_class"]["bending"], cfg["t2_n"], cfg["t3"])
     log(f"seed set {ss} fused sensing: " + "; ".join(
-        f"{case} " + " ".join(f"{s}/{rep} {v['correct']}/{v['total']}" for s, reps in r.items() for rep, v in reps.items())
+        f"{case} " + " ".join(f"{s}/{rep} {v['correct']}/{v['total']}" for s, reps in r.items()
+                              for rep, v in reps.items())
         for case, r in res["fusion"].items()))
     res["drift"] = beyond_drift.run(gen, ss, quick=cfg["drift_quick"])
     log(f"seed set {ss} drift: " + "; ".join(
