@@ -43,10 +43,10 @@ def test_paper_quick_report(tmp_path):
 
     # seed sets: the first through bags, the second in memory; seeds from the mapping
     assert saved["sources"] == {"3": "bags", "4": "memory"}
-    # 22 of the paper, 36 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
+    # 22 of the paper (+ 12 per seed set: Task III's spread over 6 more pairs), 36 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
     # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets, 2 re-shake sets, 4 fused-sensing
     # sets, per drift task a training set and the test, new-trials and refit sets of the hours 0 and 8)
-    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * 36
+    assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * (12 + 36)
     for ds in saved["datasets"]:
         assert ds["seed"] == T.dataset_seed(ds["seed_set"], ds["key"])
         meta = yaml.safe_load((out / "datasets" / f"{ds['name']}.yaml").read_text())
@@ -55,12 +55,12 @@ def test_paper_quick_report(tmp_path):
     # (re-shakes of one grasp exist only in memory: s2l-sim generate records one shake per grasp)
     # (and the fused-sensing and drift sets: in memory too, they are not Task I-III's bag path)
     assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 3 and ds["shakes"] == 1
-            and not ds["key"].startswith(("fusion_", "drift_"))} == {"bags"}
+            and not ds["key"].startswith(("fusion_", "drift_", "task3_spread_"))} == {"bags"}
     reshake = [ds for ds in saved["datasets"] if ds["shakes"] > 1]
     assert len(reshake) == 4 and {ds["source"] for ds in reshake} == {"memory"}
     drift = [ds for ds in saved["datasets"] if ds["key"].startswith("drift_")]
     assert {ds["session_h"] for ds in drift} == {0.0, 8.0} and len(drift) == 20
-    assert "Re-shake when unsure" in readme
+    assert "Re-shake when unsure" in readme and "more training/test dataset pairs" in readme
     assert {ds["source"] for ds in saved["datasets"] if ds["seed_set"] == 4} == {"memory"}
 
     # the row values are the per-seed-set results

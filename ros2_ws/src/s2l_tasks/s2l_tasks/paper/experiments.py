@@ -37,7 +37,7 @@ from s2l_inference.core import (
 
 from . import beyond, beyond_drift, beyond_fusion
 from .datasets import Dataset, Generator
-from .seed_sets import SEED_SET_STRIDE, dataset_seed, seed_table
+from .seed_sets import SEED_SET_STRIDE, TASK3_SPREAD_PAIRS, dataset_seed, seed_table
 from .targets import PAPER, TASK2_CANDIDATES, TASK3_HEAVY_Y
 
 BAR_ALL = ["-4", "-3", "-2", "-1", "0", "+1", "+2", "+3", "+4"]
@@ -208,6 +208,7 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> di
         d["cells"] = res.exact_cell_accuracy().counts
         d["heavy"] = int((res.outputs[:, 0] > TASK3_HEAVY_Y).sum())
         out[rep] = d
+    out["spread"] = task3_spread(gen, ss, source, n_train, n_test)
     # labels come as the bag reader gives them ("-3" is the int -3, "+3" the string): compare keys
     train_idx = [i for i, l in enumerate(ex.labels) if _bar_key(l) in ("-3", "+3")]
     ro = Readout("summary").fit_labels([ex.trials[i] for i in train_idx], [ex.labels[i] for i in train_idx], "bar")
@@ -218,6 +219,25 @@ def task3(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> di
     log(f"seed set {ss} Task III: summary {out['summary']['counts']} decoded +4, {out['summary']['heavy']} "
         f"beyond +{TASK3_HEAVY_Y:g}; demo ybar {d['ybar']:+.2f}, static tilt {d['static_first']:.2f} -> "
         f"{d['static_second']:.2f} deg, step-wise {d['tilt_first']:.2f} -> {d['tilt_second']:.2f} deg")
+    return out
+
+
+def task3_spread(gen: Generator, ss: int, source: str, n_train: int, n_test: int) -> dict[str, list]:
+    """Task III (summary) on TASK3_SPREAD_PAIRS more training/test dataset pairs of the seed set:
+    how much its numbers depend on which 28 training and 10 test trials were drawn."""
+    out: dict[str, list] = {"exact": [], "heavy": [], "ybar": []}
+    for k in range(TASK3_SPREAD_PAIRS):
+        tr = gen.make(_dataset(ss, f"task3_spread_train_{k}", "memory", "bending", "bar", [BAR_MASS_G], ["-3", "+3"],
+                               n_train, ["gauges"], f"Task III spread, pair {k}: training"))
+        te = gen.make(_dataset(ss, f"task3_spread_test_{k}", "memory", "bending", "bar", [BAR_MASS_G], ["+4"], n_test,
+                               ["gauges"], f"Task III spread, pair {k}: +4 test"))
+        ex = gen.load([tr, te], "bending", 3.0)
+        gen.forget([tr, te])
+        res = train_test_by_label(ex.trials, None, "bar", ["-3", "+3"], ["+4"], representation="summary",
+                                  candidates=BAR_ALL)
+        out["exact"].append(int(res.correct))
+        out["heavy"].append(int((res.outputs[:, 0] > TASK3_HEAVY_Y).sum()))
+        out["ybar"].append(float(res.outputs[:, 0].mean()))
     return out
 
 

@@ -23,6 +23,7 @@ from .judging import (
     judge_tilt,
     window_curve_verdict,
 )
+from .targets import TASK3_HEAVY_Y
 
 
 def summary_rows(sets: Sequence[dict[str, Any]]) -> list[RowResult]:
@@ -91,6 +92,17 @@ def findings(res: dict[str, Any]) -> list[str]:
             dec[k] = dec.get(k, 0) + v
     f.append(f"Task III: the summary readout's +4 tests were decoded as {dict(sorted(dec.items()))} over all seed "
              f"sets; {rows['task3']['why']}.")
+    spread = [s["task3"]["spread"] for s in sets if "spread" in s["task3"]]
+    if spread:
+        ex = np.concatenate([x["exact"] for x in spread])
+        hv = np.concatenate([x["heavy"] for x in spread])
+        yb = np.concatenate([x["ybar"] for x in spread])
+        total = sets[0]["task3"]["summary"]["total"]
+        f.append(f"Task III on {len(ex)} more training/test dataset pairs ({len(ex) // n} per seed set, the same "
+                 f"design): decoded exactly +4 in {ex.mean():.1f} ± {ex.std(ddof=1):.1f} of {total} (per pair "
+                 f"{int(ex.min())}..{int(ex.max())}), beyond +{TASK3_HEAVY_Y:g} in {hv.mean():.1f}, mean ybar(+4) "
+                 f"{yb.mean():+.2f} ± {yb.std(ddof=1):.2f}: the row above is judged on each seed set's first pair, "
+                 "and which 28 training trials were drawn moves it by more than a cell's share.")
     demos = [s["task3"]["demo"] for s in sets]
     tilt = rows["tilt"]["values"]
     f.append(f"Tilt: static equilibrium {tilt['first_mean']:.2f} -> {tilt['second_mean']:.2f} deg, "

@@ -19,6 +19,9 @@ MAX_SEED_SET = TUNING_SEED_MIN // SEED_SET_STRIDE - 1   # 899: its seeds 899001.
 DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
 TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
 
+#: Task III repeated on this many more dataset pairs per seed set (its spread: paper/experiments.py)
+TASK3_SPREAD_PAIRS = 6
+
 #: the drift scenario's test hours and tasks (paper/beyond_drift.py), whose datasets get slots
 #: 100 + i (hour-0 training) and 110 + 40 i + 10 j + m (task i, kind j, hour number m)
 DRIFT_HOURS = (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
@@ -44,6 +47,9 @@ DATASET_SLOTS: dict[str, int] = {
     "reshake_task1_bending": 86, "reshake_task3": 87,
     # beyond the paper (paper/beyond_fusion.py): both sensings of one trial
     "fusion_task1_20g": 88, "fusion_bar": 89, "fusion_task3_train": 90, "fusion_task3_test": 91,
+    # Task III's spread over more training/test pairs (slots 200 + 2k, 201 + 2k)
+    **{f"task3_spread_{part}_{k}": 200 + 2 * k + j for k in range(TASK3_SPREAD_PAIRS)
+       for j, part in enumerate(("train", "test"))},
     # beyond the paper (paper/beyond_drift.py): the rig after hours of use
     **{f"drift_{t}_train": 100 + i for i, t in enumerate(DRIFT_TASKS)},
     **{f"drift_{t}_{kind}_h{h:g}": 110 + 40 * i + 10 * j + m for i, t in enumerate(DRIFT_TASKS)
