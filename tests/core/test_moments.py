@@ -148,3 +148,20 @@ def test_update_refuses_what_it_cannot_add():
                                          if not k.startswith("moments_")}})
     with pytest.raises(S2LConfigError, match="no training statistics"):
         old.update_labels(trials(2, 16))
+
+
+def test_a_feature_constant_without_the_held_out_rows_stays_inactive_in_the_downdate():
+    """The held-out rows carry all of a feature's spread: downdating leaves rounding, never a
+    tiny std that would make the feature active (the direct refit marks it constant)."""
+    from s2l_inference.core.readout import LinearParams, fit_design
+
+    rng = np.random.default_rng(8)
+    X, Y = rng.normal(size=(200, 6)), rng.normal(size=(200, 2))
+    X[:, 4] = 3.0
+    X[17, 4] = 5.0                      # the only row where feature 4 varies
+    keep = np.r_[0:17, 18:200]
+    down = Moments.of_rows(X, Y).remove(Moments.of_rows(X[17:18], Y[17:18]), np.abs(X[keep]).max(axis=0))
+    got = LinearParams(*down.solve(0.1))
+    ref = fit_design(X[keep], Y[keep], 0.1)
+    assert not got.active[4] and not ref.active[4]
+    np.testing.assert_allclose(got.predict(X[17:18]), ref.predict(X[17:18]), rtol=0, atol=1e-9)

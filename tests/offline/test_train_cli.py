@@ -189,7 +189,17 @@ def test_update_adds_new_bags_exactly_and_records_the_lineage(cross_bag, bend_pa
     # a second update of the child (with forgetting) gets the next default name
     assert run("--update", child, second, "--forget", "0.5", "--no-progress").returncode == 0
     assert len(Readout.load(tmp_path / "task1.update2.npz").lineage) == 2
+    # an update of the same parent again: a new name, the first update stays
+    first_update = sha256_file(child)
+    assert run("--update", parent, second, "--no-progress").returncode == 0
+    assert sha256_file(child) == first_update and (tmp_path / "task1.update1-2.npz").is_file()
     for args, msg in ((("--update", parent, second, "--model", parent), "is the model being updated"),
+                      (("--update", parent, second, "--model", tmp_path / ".." / tmp_path.name / "task1.npz"),
+                       "is the model being updated"),
+                      (("--update", parent, second, "--model", tmp_path / "n.npz", "--report", parent),
+                       "is the model being updated"),
+                      (("--update", parent, second, "--model", tmp_path / "n.npz", "--report", tmp_path / "n.npz"),
+                       "are the same file"),
                       (("--update", parent, second, "--window", "2"), "differs from the model's"),
                       (("--update", parent, second, "--forget", "1.5"), "--forget must be in (0, 1]"),
                       (("--update", parent, second, "--ridge", "0.5"), "does not apply to --update"),

@@ -43,7 +43,8 @@ def test_paper_quick_report(tmp_path):
 
     # seed sets: the first through bags, the second in memory; seeds from the mapping
     assert saved["sources"] == {"3": "bags", "4": "memory"}
-    # 22 of the paper (+ 12 per seed set: Task III's spread over 6 more pairs), 36 per seed set beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
+    # 22 of the paper (+ 12 per seed set: Task III's spread over 6 more pairs), 36 per seed set
+    # beyond it (quick: 2 masses x 2 sensings x train/test, 3 + 1 OOD
     # cross sets, 2 + 2 bar calibration / test sets, 3 + 1 OOD bar sets, 2 re-shake sets, 4 fused-sensing
     # sets, per drift task a training set and the test, new-trials and refit sets of the hours 0 and 8)
     assert len(saved["datasets"]) == len(list((out / "datasets").glob("*.yaml"))) == 22 + 2 * (12 + 36)

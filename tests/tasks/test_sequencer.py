@@ -230,19 +230,36 @@ def test_no_reshake_when_sure_single_shot_or_uncalibrated(prims):
         assert states(log).count("SHAKE") == 1 and seq.state == "DONE" and seq.outcome.shakes == 1
 
 
-def test_failed_reshake_estimate_aborts_and_collect_never_reshakes(prims):
-    seq = Sequencer(prims, ReshakePolicy(max_shakes=2))
+def test_a_reshake_without_estimate_keeps_the_decision_and_collect_never_reshakes(prims):
+    """A re-shake whose window gave no estimate (here rejected as OOD) does not throw away the
+    first shake's answer: the goal goes on with it and says why there was no fusion."""
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=3))
 
     def est(s):
         if s.trial_id == "g4":
             return calibrated("g4", "+4", 3.6, (0.01, 0.4, 0.6), 0.6)
         return Estimate(s.trial_id, "ood: score 9 > threshold 2", "", math.nan, math.nan)
     _, log = run(seq, seq.start_regrasp(0.0, "g4"), 0.0, 120.0, estimate=est)
-    assert seq.state == "ABORT" and "ood: score 9" in seq.detail
-    assert [e.trial_id for e in log if isinstance(e, PublishEvent) and e.kind == "ABORTED"] == ["g4-s2"]
+    assert seq.state == "DONE" and seq.outcome.label == "+4" and seq.outcome.shakes == 1
+    assert "re-shake 2 gave no estimate (ood: score 9" in seq.detail
+    assert states(log).count("SHAKE") == 2 and "REPOSITION" in states(log)
     seq = Sequencer(prims, ReshakePolicy(max_shakes=3))
     _, log = run(seq, seq.start_collect(0.0, ["a", "b"]), 0.0, 120.0)
     assert states(log).count("SHAKE") == 2 and seq.outcome.completed == ["a", "b"]
+
+
+def test_a_reshake_estimate_that_cannot_be_fused_is_decided_alone(prims):
+    """The readout swapped mid-goal for an uncalibrated one: the re-shake's estimate has no
+    p-values; the sequencer neither crashes nor fuses it with the first, and stops re-shaking."""
+    seq = Sequencer(prims, ReshakePolicy(max_shakes=3))
+
+    def est(s):
+        if s.trial_id == "g5":
+            return calibrated("g5", "+4", 3.6, (0.01, 0.4, 0.6), 0.6)
+        return Estimate(s.trial_id, "ok", "+3", 3.2, 0.4)          # uncalibrated
+    _, log = run(seq, seq.start_regrasp(0.0, "g5"), 0.0, 120.0, estimate=est)
+    assert seq.state == "DONE" and seq.outcome.label == "+3" and seq.outcome.shakes == 2
+    assert states(log).count("SHAKE") == 2
 
 
 def test_reshake_policy_validates():

@@ -1,4 +1,8 @@
-"""Where a package's installed data files are (config/, ...), with the source tree as fallback."""
+"""Package data files and new file names.
+
+Where a package's installed data files are (config/, ...), with the source tree as fallback;
+and new file names that never replace a file.
+"""
 from __future__ import annotations
 
 import pathlib
@@ -18,3 +22,20 @@ def package_file(package: str, relative: str, source_root) -> pathlib.Path:
     except Exception:  # no ament index / package not installed: the source tree
         pass
     return pathlib.Path(source_root) / relative
+
+
+def free_path(path) -> pathlib.Path:
+    """``path`` if no file is there, else ``<stem>-2<suffix>``, ``-3``, ...: a name that overwrites nothing.
+
+    Args:
+        path: the preferred file path.
+
+    Returns:
+        The first of those names that does not exist.
+    """
+    path = pathlib.Path(path)
+    k, out = 1, path
+    while out.exists():
+        k += 1
+        out = path.with_name(f"{path.stem}-{k}{path.suffix}")
+    return out

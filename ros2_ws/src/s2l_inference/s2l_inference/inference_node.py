@@ -17,7 +17,6 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
-import re
 import time
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from s2l_common.contract import set_stamp
 from s2l_common.diagnostics import diagnostic_array, diagnostic_status, status_name
 from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
+from s2l_common.paths import free_path
 from s2l_common.topics import DIAGNOSTICS, qos_profile
 from s2l_msgs.msg import ComEstimate, MarkerFrame, SensorBlock, TrialEvent
 from s2l_msgs.srv import LoadReadout
@@ -35,6 +35,7 @@ from s2l_msgs.srv import LoadReadout
 from .active_readout import model_id_of
 from .core import Readout, S2LError
 from .engine import InferenceEngine, WindowResult
+from .offline.update_names import update_base
 from .windows import SATURATION_V
 
 LOAD_SERVICE = "inference/load_readout"
@@ -101,6 +102,9 @@ class InferenceNode(Node):
         if self.p.online_update and self.p.anytime_readouts:
             raise ParameterError("online_update and anytime_readouts cannot be combined: the ladder's shorter "
                                  "readouts would no longer match the updated one (leave one of them empty)")
+        if self.p.online_update_dir and not self.p.online_update:
+            raise ParameterError("online_update_dir is set but online_update is false: set online_update:=true "
+                                 "(or leave online_update_dir empty)")
         if self.p.online_update_dir and not Path(self.p.online_update_dir).is_dir():
             raise ParameterError(f"parameter 'online_update_dir': {self.p.online_update_dir} is not a folder; "
                                  "create it first (or leave it empty to keep updates in memory)")
@@ -135,6 +139,9 @@ class InferenceNode(Node):
                                         f"{reason}")
             return False, reason, ""
         self.get_logger().info(active.describe())
+        if self.p.online_update and active.readout.moments is None:
+            self.get_logger().warning(f"online_update: {path} has no training statistics (model file format < 4): "
+                                      "labelled trials cannot update it; refit it once with s2l-train")
         return True, active.describe(), active.model_id
 
     def on_load_readout(self, request, response):
@@ -160,8 +167,8 @@ class InferenceNode(Node):
             ro = active.readout
             where = "in memory"
             if self.p.online_update_dir:
-                stem = re.sub(r"\.update\d+$", "", Path(active.path).stem)
-                path = _free_path(Path(self.p.online_update_dir) / f"{stem}.update{len(ro.lineage)}.npz")
+                stem = update_base(Path(active.path))
+                path = free_path(Path(self.p.online_update_dir) / f"{stem}.update{len(ro.lineage)}.npz")
                 try:
                     ro.save(path)
                     saved = dataclasses.replace(active, readout=Readout.load(path), path=str(path),
@@ -229,15 +236,6 @@ class InferenceNode(Node):
              "model_id": e.active.model_id if e.active else "",
              "online_updates": len(e.active.readout.lineage) if e.active else 0,
              **_latency_stats(self.latencies_ms)})))
-
-
-def _free_path(path: Path) -> Path:
-    """``path``, or ``<stem>-2.npz``, ``-3``, ... if it exists: an update never overwrites a file."""
-    k, out = 1, path
-    while out.exists():
-        k += 1
-        out = path.with_name(f"{path.stem}-{k}{path.suffix}")
-    return out
 
 
 def _latency_stats(values) -> dict:

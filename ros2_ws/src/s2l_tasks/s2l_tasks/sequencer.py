@@ -229,12 +229,17 @@ class Sequencer:
             est = self._estimate
             if est is None:
                 return []
+            self._estimate = None
             if est.status != "ok":
-                return self._abort(now, f"no COM estimate: {est.status}")
-            self._shakes.append(est)
-            self._decide()
-            if self._unsure():
-                return self._shake_again(now)
+                if not self._shakes:
+                    return self._abort(now, f"no COM estimate: {est.status}")
+                # a re-shake that gave no estimate: the decision of the shakes before it stands
+                self.outcome.message = f"re-shake {len(self._shakes) + 1} gave no estimate ({est.status})"
+            else:
+                self._shakes.append(est)
+                self._decide()
+                if self._unsure():
+                    return self._shake_again(now)
             if self._plan_contains_next("REPOSITION") and self.outcome.label not in self.p.reposition:
                 return self._abort(now, f"no reposition primitive for inferred label '{self.outcome.label}' "
                                         f"(have: {', '.join(sorted(self.p.reposition))})")
@@ -247,18 +252,27 @@ class Sequencer:
             return actions + self._advance(now)
         return []
 
+    def _fusable(self) -> list[Estimate]:
+        """The shakes whose evidence can be fused: calibrated, over the first shake's candidates."""
+        first = tuple(self._shakes[0].target_labels)
+        return [e for e in self._shakes if e.calibrated and tuple(e.target_labels) == first]
+
     def _decide(self) -> None:
-        """The outcome from the estimates so far: one shake as it is; several fused (module text)."""
+        """The outcome from the estimates so far: one shake as it is; several fused (module text).
+
+        A shake that cannot be fused with the first (an uncalibrated estimate, other candidates:
+        the readout was swapped mid-goal) is decided on alone, and no further shake is made.
+        """
         o, shakes = self.outcome, self._shakes
         last = shakes[-1]
+        usable = self._fusable()
         o.shakes = len(shakes)
-        if len(shakes) == 1:
+        if len(usable) < 2 or usable[-1] is not last:
             o.label, o.offset, o.margin, o.confidence = last.label, last.offset, last.margin, last.confidence
             return
-        fused = fuse(last.target_labels, [e.target_p_values for e in shakes],
-                     [e.target_distances for e in shakes])
+        fused = fuse(last.target_labels, [e.target_p_values for e in usable], [e.target_distances for e in usable])
         o.label, o.confidence, o.margin = fused.label, fused.confidence, math.nan
-        o.offset = float(sum(e.offset for e in shakes) / len(shakes))
+        o.offset = float(sum(e.offset for e in usable) / len(usable))
 
     def _unsure(self) -> bool:
         """Whether the regrasp goal shakes again (the policy, and every shake so far calibrated
@@ -266,7 +280,7 @@ class Sequencer:
         pol, shakes = self.reshake, self._shakes
         if pol.max_shakes <= len(shakes) or not self._plan_contains_next("RELEASE"):
             return False
-        if not all(e.calibrated and tuple(e.target_labels) == tuple(shakes[0].target_labels) for e in shakes):
+        if len(self._fusable()) != len(shakes):
             return False
         return self.outcome.confidence < 1.0 - pol.error_rate
 
@@ -289,8 +303,9 @@ class Sequencer:
 
     def _advance(self, now: float) -> list:
         # The bar's tilt at rest: before = at the end of the ringdown (3 s after the shake, the
-        # first grasp's swing has died out); after = at the end of the last LIFT's settle.
-        if self.busy and self.state == "RINGDOWN" and math.isnan(self.outcome.tilt_before_deg):
+        # grasp's swing has died out; with re-shakes, the last grasp's: the one the regrasp moves
+        # from); after = at the end of the last LIFT's settle.
+        if self.busy and self.state == "RINGDOWN":
             self.outcome.tilt_before_deg = self._tilt
         if self.busy and self.state == "LIFT" and self._plan_contains_next("DONE"):
             self.outcome.tilt_after_deg = self._tilt
@@ -352,6 +367,8 @@ class Sequencer:
         if o.label:
             how = (f"margin {o.margin:.2f}" if o.shakes <= 1 else
                    f"{o.shakes} shakes fused, confidence {o.confidence:.2f}")
+            if o.message:   # a re-shake that gave no estimate
+                how += f"; {o.message}"
             return (f"inferred {o.label} (offset {o.offset:+.2f}, {how}); "
                     f"tilt {o.tilt_before_deg:.2f} -> {o.tilt_after_deg:.2f} deg")
         return f"{len(o.trial_ids)} trial(s) done"

@@ -314,8 +314,9 @@ class BatchSimulator:
         """Yield, for each spec (in order), ``shakes`` trials of one grasp: the sequencer's re-shake.
 
         The container is grasped once; shake k (0-based) starts k trial lengths
-        (``timing.nstep`` samples) after the first one, which is exactly trial i of
-        :meth:`iter_simulate`. In between the arm keeps holding it: the previous shake's ringdown,
+        (``timing.nstep`` samples) after the first one, which is trial i of :meth:`iter_simulate`
+        (the same gauges; the same camera frames as long as a trial is a whole number of frame
+        periods, as the default 3.3 s at 30 Hz). In between the arm keeps holding it: the previous shake's ringdown,
         the crease creep and the gauges' drift carry on in the one simulation. Every shake has
         its own impulse draws and sensor noise (variability.reshake_draws); what belongs to the
         grasp is the trial's.

@@ -47,6 +47,9 @@ from .features import normalisation
 
 #: relative eigenvalue cut-off of the lambda = 0 Gram solve (only exactly/near collinear features)
 GRAM_RTOL = 1e-12
+#: Moments.remove: a feature keeping at most this share of its scatter is constant in the rest
+#: (what is left of an exact cancellation is rounding, a few eps)
+REMOVE_RTOL = 1e3 * np.finfo(np.float64).eps
 
 
 def gram_solve(R: np.ndarray, c: np.ndarray, ridge: float, rtol: float = GRAM_RTOL) -> np.ndarray:
@@ -150,8 +153,17 @@ class Moments:
         y_a = (self.weight * self.ymean - part.weight * part.ymean) / Wa
         dx, dy = part.mean - mu_a, part.ymean - y_a
         g = Wa * part.weight / self.weight
-        return Moments(Wa, mu_a, self.scatter - part.scatter - g * np.outer(dx, dx), np.asarray(maxabs, np.float64),
-                       y_a, self.cross - part.cross - g * np.outer(dx, dy))
+        S = self.scatter - part.scatter - g * np.outer(dx, dx)
+        C = self.cross - part.cross - g * np.outer(dx, dy)
+        # A feature whose whole spread was in the rows taken out is constant in the rest: the
+        # subtraction leaves only rounding (~eps of the total scatter), which would read as a
+        # tiny std and make the feature active. Such a feature's scatter is exactly 0 instead.
+        gone = np.diag(S) <= REMOVE_RTOL * np.diag(self.scatter)
+        if gone.any():
+            S[gone, :] = 0.0
+            S[:, gone] = 0.0
+            C[gone, :] = 0.0
+        return Moments(Wa, mu_a, S, np.asarray(maxabs, np.float64), y_a, C)
 
     def decay(self, factor: float) -> Moments:
         """Every row's weight times ``factor`` in (0, 1] (forgetting; the means are unchanged)."""

@@ -455,7 +455,8 @@ class Readout:
             ro.calibration = ConformalCalibration(np.sort(np.concatenate([self.calibration.scores, fresh])),
                                                   self.calibration.level)
             ro.novelty = self.novelty
-            ro.calibration_protocol = f"{self.calibration_protocol} + prequential"
+            proto = self.calibration_protocol
+            ro.calibration_protocol = proto if proto.endswith(" + prequential") else f"{proto} + prequential"
         ro.lineage = list(self.lineage) + [{
             "parent_model_sha256": self.metadata.get("model_sha256"),
             "parent_train_data_sha256": self.train_data_sha256,

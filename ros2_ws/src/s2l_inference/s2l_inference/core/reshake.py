@@ -13,13 +13,16 @@ distance); its **confidence** is ``1 - P(runner-up)``, the single-shot definitio
 back its own p-values, label and confidence exactly.
 
 **Stopping rule**: shake again while ``confidence < 1 - error_rate`` and fewer than
-``max_shakes`` shakes were made. A wrong label is accepted only when the true target's combined
-p-value is below ``error_rate``, which for independent shakes happens with probability at most
-``error_rate`` - the threshold follows from the calibration's target error rate, it is not
-tuned. The guarantee needs independent shakes: a re-shake of the *same grasp* shares the
-grasp's variability (the bridges' zeros, where the fingers hold the container), so its p-values
-are correlated and the combination overstates the evidence; re-grasping first makes the
-shakes independent (what the report measures, docs/readout.md).
+``max_shakes`` shakes were made. At one look a wrong label is accepted only when the true
+target's combined p-value is below ``error_rate``, which for independent shakes happens with
+probability at most ``error_rate``: the threshold follows from the calibration's target error
+rate, it is not tuned. Over the rule's up to ``max_shakes`` looks the bound is only
+``max_shakes * error_rate`` (a union bound), the last shake's decision is taken whatever its
+confidence, and the shakes' p-values share one calibration set - so the rate of wrong accepted
+decisions is *measured* (make paper), not guaranteed. A re-shake of the *same grasp* also
+shares the grasp's variability (the bridges' zeros, where the fingers hold the container): its
+p-values are correlated and the combination overstates the evidence; re-grasping first makes
+the shakes independent of each other (docs/readout.md).
 
 Plain numpy/scipy; nothing here knows the ROS graph.
 """

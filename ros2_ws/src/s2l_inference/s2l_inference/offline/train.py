@@ -26,7 +26,6 @@ import datetime as _dt
 import json
 import math
 import os
-import re
 import secrets
 import sys
 import tempfile
@@ -40,6 +39,7 @@ import numpy as np
 
 from s2l_common.bags.digest import sha256_file
 from s2l_common.labels import label_value
+from s2l_common.paths import free_path
 from s2l_common.plain import jsonable
 
 from ..core import (
@@ -58,6 +58,7 @@ from ..core.confidence import DEFAULT_LEVEL
 from ..core.errors import S2LConfigError
 from ..core.novelty import DEFAULT_FALSE_ALARM
 from .bag_trials import SENSINGS, Extraction, load_trials
+from .update_names import update_path
 
 PROTOCOLS = ("balanced-loo", "loo", "kfold", "train-test")
 
@@ -446,12 +447,16 @@ def update(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str
     parent_path = Path(a.update)
     parent = Readout.load(parent_path)
     gen = len(parent.lineage) + 1
-    base = re.sub(r"\.update\d+$", "", parent_path.stem)   # task1.update1.npz -> task1.update2.npz
-    model_path = Path(a.model) if a.model else parent_path.with_name(f"{base}.update{gen}.npz")
-    if model_path.absolute() == parent_path.absolute():
-        raise S2LConfigError(f"--model {model_path} is the model being updated; write the update to a new file "
-                             "(the parent stays as it is)")
+    # the default name never replaces a file: a second update of the same parent gets -2, ...
+    model_path = Path(a.model) if a.model else free_path(update_path(parent_path, gen))
     report_path = Path(a.report) if a.report else model_path.with_suffix(".json")
+    same = lambda x, y: x.resolve() == y.resolve()  # noqa: E731 - '..' and symlinks too
+    for opt, path in (("--model", model_path), ("--report", report_path)):
+        if same(path, parent_path):
+            raise S2LConfigError(f"{opt} {path} is the model being updated; write the update to a new file "
+                                 "(the parent stays as it is)")
+    if same(model_path, report_path):
+        raise S2LConfigError(f"--model and --report are the same file {model_path}; give the report another path")
     check_output(model_path, "--model", "readout.npz")
     check_output(report_path, "--report", "report.json")
     if not (math.isfinite(a.forget) and 0 < a.forget <= 1):
