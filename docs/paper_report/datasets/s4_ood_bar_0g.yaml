@@ -1,0 +1,165 @@
+generator: s2l_drivers.sim (s2l-sim generate)
+seed: 4081
+container: bar
+n_trials: 5
+trials:
+- index: 0
+  trial_id: 20261201T000000-0000
+  label: '0'
+  payload_mass_g: 0.0
+  grasp_cell: 0.0
+  radius: outer
+- index: 1
+  trial_id: 20261201T000000-0001
+  label: '0'
+  payload_mass_g: 0.0
+  grasp_cell: 0.0
+  radius: outer
+- index: 2
+  trial_id: 20261201T000000-0002
+  label: '0'
+  payload_mass_g: 0.0
+  grasp_cell: 0.0
+  radius: outer
+- index: 3
+  trial_id: 20261201T000000-0003
+  label: '0'
+  payload_mass_g: 0.0
+  grasp_cell: 0.0
+  radius: outer
+- index: 4
+  trial_id: 20261201T000000-0004
+  label: '0'
+  payload_mass_g: 0.0
+  grasp_cell: 0.0
+  radius: outer
+params:
+  arm_variant: bending
+  arm:
+    n_modules: 4
+    module_length: 0.065
+    module_radius: 0.028
+    module_mass: 0.03
+    bend_stiffness: 0.55
+    torsion_stiffness: 1.6
+    bend_damping: 0.00015
+    torsion_damping: 0.00015
+    drag_rate: 0.114297
+    mount_length: 0.025
+    mount_mass: 0.02
+    shake_axis_deg: 60.0
+    gripper_length: 0.045
+    gripper_mass: 0.045
+    jaw_mass: 0.006
+    jaw_travel: 0.018
+    grasp_pitch_stiffness: 0.0432197
+    grasp_roll_stiffness: 0.08
+    grasp_damping: 0.0003
+    grasp_drop: 0.012
+    shake_kp: 30.0
+    shake_torque: 1.1
+    shake_armature: 0.0027
+    shake_speed: 6.2
+    bend_speed: 6.2
+    bend_horn_radius: 0.025
+    tendon_kp: 400.0
+    tendon_force: 15.0
+    tendon_anchor_x: 0.09
+    tendon_slack: 0.015
+    gripper_speed: 10.5
+    gripper_closed_angle: 1.2
+    jaw_kp: 60.0
+    creep_fraction: 4.3568
+    creep_tau_s: 3.92412
+    creep_modules: 2
+    creep_armature: 0.008
+  container:
+    cross_mass: 0.03
+    cross_arm_length: 0.07
+    cross_outer_radius: 0.06
+    cross_near_radius: 0.03
+    bar_mass: 0.0124865
+    bar_cells: 9
+    bar_cell_pitch: 0.02
+    payload_radius: 0.008
+  gauges:
+    rate_hz: 1000.0
+    angles_deg:
+    - 90.0
+    - 210.0
+    - 330.0
+    gain_v: 60.0
+    gain_spread: 0.05
+    offset_v: 0.0
+    offset_spread_v: 1.0
+    nonlinearity: 0.05
+    nonlin_ref: 0.05
+    torsion_coupling: 0.08
+    range_v: 10.0
+    bits: 16
+    noise_v: 0.004
+  camera:
+    rate_hz: 30.0
+    width: 640
+    height: 480
+    fovy_deg: 40.0
+    position:
+    - 0.42
+    - -0.62
+    - -0.16
+    target:
+    - 0.0
+    - 0.0
+    - -0.19
+    n_markers: 19
+    marker_radius: 0.0045
+    pixel_noise_px: 0.25
+  timing:
+    timestep: 0.001
+    physics_dt: 0.002
+    rest_s: 0.08
+    impulse_s: 0.2
+    ringdown_s: 3.0
+    tail_s: 0.02
+    window_delay_s: 0.0
+    window_s: 3.0
+    impulse_amplitude_deg: 14.0
+    impulse_out_fraction: 0.35
+    load_age_s: 1.0
+    lift_s: 0.4
+  variability:
+    build_stiffness_spread: 0.06
+    build_grasp_spread: 0.05
+    impulse_amplitude_rel: 0.0580251
+    impulse_latency_max_s: 0.02
+    impulse_duration_jitter_s: 0.004
+    trial_stiffness_rel: 0.01
+    grasp_position_jitter: 0.0003
+    cross_grasp_position_jitter: 0.00550043
+    container_yaw_jitter_deg: 3.3117
+    residual_angle_rad: 0.0018
+    residual_rate_rad_s: 0.018
+    gauge_offset_v: 0.341124
+    gauge_common_offset_v: 0.015
+    gauge_drift_v_per_s: 0.000833207
+    gauge_gain_rel: 0.00359916
+    camera_shift_px: 1.36459
+    camera_marker_offset_px: 0.12
+    camera_drift_px_per_s: 0.1
+    camera_outlier_prob: 0.08
+    camera_outlier_px: 8.27588
+    gauge_outlier_prob: 0.0
+    gauge_outlier_v: 1.0
+    load_age_jitter_s: 0.0352273
+  drift:
+    session_h: 0.0
+    stiffness_loss_max: 0.15
+    stiffness_loss_tau_h: 3.0
+    gauge_zero_v_per_h: 0.06
+    remount_at_h: 5.0
+    remount_channel: 4
+    remount_gain: 0.8
+    remount_offset_v: 0.4
+  epoch_ns: 1796083200000000000
+  regrasp_cells: 2.0
+  rig_seed: 20261201
