@@ -326,10 +326,8 @@ class InferenceEngine:
             self.warn(f"trial {w.trial_id} not added: an anytime ladder cannot be updated (its rungs would "
                       "no longer match the readout)")
             return
-        trials = tuple(Trial(x.data, lay.sample_rate, x.channels, trial_id=w.trial_id, sensing=lay.sensing)
-                       for x, lay in zip(res.windows, ar.readout.layout))
         try:
-            new = ar.readout.update_labels([trials[0] if len(trials) == 1 else trials], [label_value(w.label)],
+            new = ar.readout.update_labels([_window_trial(ar.readout, res.windows, w.trial_id)], [label_value(w.label)],
                                            trial_ids=[w.trial_id], forgetting=self.online_forgetting)
         except S2LError as exc:
             self.warn(f"trial {w.trial_id} (label {w.label}) not added to the readout: {exc}")
@@ -410,10 +408,7 @@ class InferenceEngine:
         ro = ar.readout
         t0 = time.perf_counter()
         try:
-            trials = tuple(Trial(x.data, lay.sample_rate, x.channels, trial_id=base["trial_id"],
-                                 sensing=lay.sensing)
-                           for x, lay in zip(windows, ro.layout))
-            y, dec, a = ro.estimate_one(trials[0] if len(trials) == 1 else trials, ar.candidates)
+            y, dec, a = ro.estimate_one(_window_trial(ro, windows, base["trial_id"]), ar.candidates)
         except S2LError as exc:  # e.g. a model/stream mismatch the checks above did not foresee
             self.counters.trials_failed += count
             return WindowResult(status=f"readout failed: {exc}", **base)
@@ -435,6 +430,13 @@ class InferenceEngine:
             c.trials_estimated += 1
             c.last_compute_ms = compute_ms
         return WindowResult(status="ok", label=dec.labels[0], **decoded, **base)
+
+
+def _window_trial(ro, windows: tuple[Window, ...], trial_id: str):
+    """The cut windows of one trial as the readout takes them: a Trial, or a tuple per stream."""
+    trials = tuple(Trial(x.data, lay.sample_rate, x.channels, trial_id=trial_id, sensing=lay.sensing)
+                   for x, lay in zip(windows, ro.layout))
+    return trials[0] if len(trials) == 1 else trials
 
 
 __all__ = ["NO_READOUT", "MAX_OPEN_WINDOWS", "WindowResult", "OpenWindow", "Counters", "InferenceEngine"]

@@ -171,8 +171,9 @@ class InferenceNode(Node):
                 path = free_path(Path(self.p.online_update_dir) / f"{stem}.update{len(ro.lineage)}.npz")
                 try:
                     ro.save(path)
-                    saved = dataclasses.replace(active, readout=Readout.load(path), path=str(path),
-                                                model_id=model_id_of(Readout.load(path), str(path)))
+                    back = Readout.load(path)   # the file's checksum names the model
+                    saved = dataclasses.replace(active, readout=back, path=str(path),
+                                                model_id=model_id_of(back, str(path)))
                 except (S2LError, OSError) as exc:
                     self.get_logger().error(f"updated readout not saved to {path} ({exc}); it stays active in memory")
                 else:

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 from s2l_common.contract import reshake_trial_id
-from s2l_inference.core.reshake import DEFAULT_ERROR_RATE, check_error_rate, fuse
+from s2l_inference.core.reshake import DEFAULT_ERROR_RATE, check_error_rate, fuse, threshold_of
 
 from .primitives import Primitive, Primitives
 
@@ -282,7 +282,7 @@ class Sequencer:
             return False
         if len(self._fusable()) != len(shakes):
             return False
-        return self.outcome.confidence < 1.0 - pol.error_rate
+        return self.outcome.confidence < threshold_of(pol.error_rate)
 
     def _shake_again(self, now: float) -> list:
         """Insert one more shake after INFER, as trial <first id>-s<k>."""

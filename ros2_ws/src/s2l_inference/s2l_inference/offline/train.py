@@ -470,9 +470,9 @@ def update(a: argparse.Namespace, argv: Sequence[str] | None = None) -> dict[str
         if given is not None and given != own:
             raise S2LConfigError(f"{opt} {given} differs from the model's {own}: an update cuts the new trials "
                                  "as the model's were (leave the option out)")
+    defaults = build_parser()
     for opt in ("representation", "ridge", "protocol", "scheme", "anytime_windows", "train_labels", "test_labels"):
-        default = build_parser().get_default(opt)
-        if getattr(a, opt) != default:
+        if getattr(a, opt) != defaults.get_default(opt):
             raise S2LConfigError(f"--{opt.replace('_', '-')} does not apply to --update: the model's own is used")
     try:
         ex = load_trials(a.bags, sensing=sensing, window_s=window.window_s, delay_s=window.delay_s,

@@ -132,8 +132,8 @@ def _regrasp_partners(truth: Sequence[str], shakes: int) -> list[list[int]]:
 def _reshake(ro: Readout, shake_trials: Sequence[Sequence[Any]], labels, candidates: Sequence[str] | None = None
              ) -> dict[str, Any]:
     """Re-shake when unsure on grasps shaken ``len(shake_trials)`` times (module text)."""
-    decs = [ro.decode(ro.predict(trials), candidates) for trials in shake_trials]
     outputs = [ro.predict(trials) for trials in shake_trials]
+    decs = [ro.decode(y, candidates) for y in outputs]
     cands = list(decs[0].candidates)
     key = ro.scheme.resolve
     truth = [key(l) for l in labels]
@@ -183,16 +183,10 @@ def run(gen: Generator, ss: int, source: str, per_class: dict[str, int], masses:
     ood_mass = 40.0 if 40.0 in masses else float(masses[0])   # the OOD flag of the Task I readout
 
     def load(ds: Dataset, sensing: str):
-        gen.make(ds)
-        ex = gen.load([ds], sensing, 3.0)
-        gen.forget([ds])
-        return ex
+        return gen.take(ds, [sensing])[0][sensing]
 
     def load_shakes(ds: Dataset, sensing: str):
-        gen.make(ds)
-        out = [gen.load([ds], sensing, 3.0, shake=k) for k in range(ds.shakes)]
-        gen.forget([ds])
-        return out
+        return [shake[sensing] for shake in gen.take(ds, [sensing])]
 
     reshake_mass = 20.0 if 20.0 in masses else float(masses[-1])   # Task I's hardest mass
     out["reshake"] = {}

@@ -48,9 +48,7 @@ def _ds(ss: int, key: str, task: str, n: int, hours: float, purpose: str) -> Dat
 
 
 def _trials(gen: Generator, ds: Dataset):
-    gen.make(ds)
-    ex = gen.load([ds], "bending", 3.0)
-    gen.forget([ds])
+    ex = gen.take(ds, ["bending"])[0]["bending"]
     return ex.trials, ex.labels
 
 

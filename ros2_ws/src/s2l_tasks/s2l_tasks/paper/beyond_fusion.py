@@ -40,10 +40,8 @@ def _ds(ss: int, key: str, container: str, masses: list[float], positions, n: in
 
 def _streams(gen: Generator, ds: Dataset) -> tuple[dict[str, list[Any]], list[Any]]:
     """The dataset's trials per sensing (fused: a (bending, camera) pair per trial) and labels."""
-    gen.make(ds)
-    b = gen.load([ds], "bending", 3.0)
-    c = gen.load([ds], "camera", 3.0)
-    gen.forget([ds])
+    x = gen.take(ds, ["bending", "camera"])[0]
+    b, c = x["bending"], x["camera"]
     return {"bending": b.trials, "camera": c.trials, "both": list(zip(b.trials, c.trials))}, b.labels
 
 

@@ -201,6 +201,23 @@ class Generator:
         return memory_trials([self._memory[_shake_key(d.name, shake)] for d in datasets],
                              [d.name for d in datasets], sensing, window_s)
 
+    def take(self, ds: Dataset, sensings: Sequence[str], window_s: float | None = 3.0) -> list[dict[str, Extraction]]:
+        """Make ``ds``, cut its trials per sensing and per shake, and free it: the one-dataset path.
+
+        Args:
+            ds: the dataset (not yet made).
+            sensings: the streams to cut (e.g. ``["bending"]``, or both for fused sensing).
+            window_s: the window from SHAKE_END (None: the whole recorded ringdown).
+
+        Returns:
+            One ``{sensing: Extraction}`` per shake of its grasps (one for ``ds.shakes`` = 1).
+        """
+        self.make(ds)
+        try:
+            return [{s: self.load([ds], s, window_s, shake=k) for s in sensings} for k in range(ds.shakes)]
+        finally:
+            self.forget([ds])
+
     def forget(self, datasets: Sequence[Dataset]) -> None:
         """Free the in-memory trials of ``datasets`` (the report keeps only its numbers)."""
         for d in datasets:
