@@ -14,7 +14,7 @@ from s2l_tasks.paper import cli, seed_sets as T
 def test_paper_quick_report(tmp_path):
     out = tmp_path / "report"
     res = cli.run(out, quick=True, seed_sets=[3, 4], keep_data=None, progress=False,
-                    command="s2l-paper --quick --seed-sets 3 4")
+                    command="s2l-paper --quick --seed-sets 3 4", robustness_sets=[9])
     readme = (out / "README.md").read_text()
     for section in ("## Summary: the target table", "## Task I", "## Task II", "## Task III", "## Figure 6A",
                     "## Figure 6B", "## Beyond the paper", "## Beyond the paper: camera markers and bending gauges",
@@ -91,6 +91,17 @@ def test_paper_quick_report(tmp_path):
             assert f"| {case} |" in readme
     assert saved["findings"] and saved["findings"][0].startswith(f"{sum(r['met'] for r in saved['rows'])} of 10")
 
+    # the robustness table: the same ten rows on its own seed set, each in the README with its verdict
+    rb = saved["robustness"]
+    assert rb["seed_sets"] == [9] and len(rb["per_set"]) == 1
+    assert [r["name"] for r in rb["rows"]] == [r.name for r in __import__("s2l_tasks.paper.targets",
+                                                                             fromlist=["ROWS"]).ROWS]
+    assert "### The same table on 1 more seed sets (9)" in readme
+    for r in rb["rows"]:
+        assert f"| {r['name']} | {r['value']} | {'met' if r['met'] else '**not met**'} | {r['met_sets']}/1 |" in readme
+        assert r["met_sets"] == int(r["met"])   # one seed set: its verdict is the mean's
+    assert any(line.startswith("Robustness: on 1 more seed sets") for line in saved["findings"])
+
 
 def test_paper_cli_refuses_bad_seed_sets(capsys):
     import pytest
@@ -100,3 +111,12 @@ def test_paper_cli_refuses_bad_seed_sets(capsys):
     assert e.value.code == 2 and "given twice" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["--out", "/nonexistent", "--seed", "1", "--seed-sets", "2"])
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--out", "/nonexistent", "--seed-sets", "1", "2", "--robustness-seed-sets", "2", "3"])
+    assert e.value.code == 2 and "also evaluation seed sets" in capsys.readouterr().err
+
+
+def test_default_robustness_sets_follow_the_evaluation_sets():
+    assert cli.default_robustness_sets([1, 2, 3, 4, 5]) == list(range(6, 16))
+    assert cli.default_robustness_sets([3, 8]) == list(range(9, 19))
+    assert cli.default_robustness_sets([T.MAX_SEED_SET - 1]) == [T.MAX_SEED_SET]

@@ -24,6 +24,11 @@ def test_dataset_seed_formula_and_defaults():
     assert T.dataset_seed(5, "fig6b_cross40") == 5042
     assert T.DEFAULT_SEED_SETS == (1, 2, 3, 4, 5)
     assert "900000" in T.TUNING_SEEDS_TEXT
+    # the robustness table: the calibration's dataset numbers k (0..99) on evaluation seeds
+    assert T.DEFAULT_ROBUSTNESS_SEED_SETS == tuple(range(6, 16))
+    assert T.robustness_seed(6, 0) == 6900 and T.robustness_seed(15, 56) == 15956
+    with pytest.raises(KeyError):
+        T.robustness_seed(6, 100)
 
 
 @pytest.mark.parametrize("bad, msg", [([], "at least one"), ([0], "1..899"), ([900], "1..899"),

@@ -175,6 +175,44 @@ def test_viscoelastic_creep_drifts_toward_the_static_bias(bend_params):
     assert r0.creep_qpos is None and r0.model.nq == rig.model.nq - 2 * nc
 
 
+def _creep_after_loading(params, times_s):
+    """The top module's creep hinge (about the bar's tilt axis) at ``times_s`` after the whole
+    load of 60 g at o = +3 comes on the arm at once, from the unloaded rest pose."""
+    import mujoco
+
+    with BatchSimulator(params, "bar", nthread=1) as sim:
+        spec = TrialSpec.make("bar", 60, "+3", params=params)
+        m = sim.rig.trial_model(spec)
+        d = mujoco.MjData(m)
+        d.qpos[:] = sim.rest_pose(m, spec, holding=False)
+        static = sim.rest_pose(m, spec, holding=True)
+        d.ctrl[:] = sim.rest_ctrl()
+    j = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "creep_y_1")])
+    out, k = [], 0
+    for t in times_s:
+        while k * m.opt.timestep < t - 1e-12:
+            mujoco.mj_step(m, d)
+            k += 1
+        out.append(float(d.qpos[j]))
+    return np.array(out), float(static[j])
+
+
+def test_the_creases_still_creep_through_the_window(bend_params):
+    """The lift's swing loads the creases with several times the static moment for half a second;
+    with the creases' retardation time (10 s) they have not crept out by the window (1.3-4.3 s
+    after the grasp) but keep creeping toward the static angle through it, so the summary's
+    late - early drift is the payload's creep. (At the earlier 3.9 s the hinge was past its static
+    angle 1.5 s after the grasp and crept back through the window: the swing's recovery.)"""
+    q, static = _creep_after_loading(bend_params, (1.5, 3.0, 4.5))
+    assert static > 0
+    assert q[0] < 0.8 * static                 # not crept out when the window starts
+    assert q[2] - q[0] > 0.25 * static         # and still creeping through it
+    fast = bend_params.copy()
+    fast.arm.creep_tau_s = 3.9
+    qf, _ = _creep_after_loading(fast, (1.5, 4.5))
+    assert qf[0] > static and qf[1] < qf[0]   # past its static angle, creeping back: recovery
+
+
 def test_chord_equilibrium_matches_newton(bend_params):
     """BatchSimulator solves each trial's rest pose by chord Newton with the nominal rig's
     Jacobian; it must land on the same equilibrium as the full Newton solve."""

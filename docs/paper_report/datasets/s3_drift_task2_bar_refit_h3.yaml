@@ -166,7 +166,7 @@ params:
     gripper_mass: 0.045
     jaw_mass: 0.006
     jaw_travel: 0.018
-    grasp_pitch_stiffness: 0.0432197
+    grasp_pitch_stiffness: 0.0432469
     grasp_roll_stiffness: 0.08
     grasp_damping: 0.0003
     grasp_drop: 0.012
@@ -183,8 +183,8 @@ params:
     gripper_speed: 10.5
     gripper_closed_angle: 1.2
     jaw_kp: 60.0
-    creep_fraction: 4.3568
-    creep_tau_s: 3.92412
+    creep_fraction: 4.8698
+    creep_tau_s: 10.0
     creep_modules: 2
     creep_armature: 0.008
   container:
@@ -258,7 +258,7 @@ params:
     gauge_drift_v_per_s: 0.000833207
     gauge_gain_rel: 0.00359916
     camera_shift_px: 1.36459
-    camera_marker_offset_px: 0.12
+    camera_marker_offset_px: 0.06
     camera_drift_px_per_s: 0.1
     camera_outlier_prob: 0.08
     camera_outlier_px: 8.27588

@@ -176,8 +176,12 @@ def _trials(sim: BatchSimulator, specs, seed: int, sensing: str = "bending", ful
     return out
 
 
-def task1_metrics(sims: dict, seed_set: int, masses=(100, 40, 20)) -> dict:
-    """Task I raw balanced LOO accuracy and the spectral Fisher area A_m per sensing and mass."""
+def task1_metrics(sims: dict, seed_set: int, masses=(100, 40, 20),
+                  seed_of: Callable[[int, int], int] = tuning_seed) -> dict:
+    """Task I raw balanced LOO accuracy and the spectral Fisher area A_m per sensing and mass.
+
+    ``seed_of(seed_set, k)`` is the seed of dataset k (default: the tuning seeds).
+    """
     from s2l_inference.core import balanced_loo, spectral_fisher_ratio
     out = {}
     for sensing, sim in sims.items():
@@ -185,7 +189,7 @@ def task1_metrics(sims: dict, seed_set: int, masses=(100, 40, 20)) -> dict:
         for k, m in enumerate(masses):
             specs = [TrialSpec.make("cross", m, lab, params=p) for _ in range(PER_CLASS[sensing])
                      for lab in CROSS_LABELS]
-            tr = _trials(sim, specs, tuning_seed(seed_set, k + (10 if sensing == "camera" else 0)), sensing)
+            tr = _trials(sim, specs, seed_of(seed_set, k + (10 if sensing == "camera" else 0)), sensing)
             res = balanced_loo(tr, None, "cross", representation="raw")
             out[f"t1_{sensing}_{m:g}"] = res.correct / res.total
             fr = spectral_fisher_ratio(tr, [s.label for s in specs], tr[0].sample_rate)
@@ -193,8 +197,9 @@ def task1_metrics(sims: dict, seed_set: int, masses=(100, 40, 20)) -> dict:
     return out
 
 
-def bar_metrics(sim: BatchSimulator, seed_set: int) -> dict:
-    """Task II (+-2, +-3 LOO, interpolation), Task III (+4 from +-3) and Fig. 6A/6B on the bar."""
+def bar_metrics(sim: BatchSimulator, seed_set: int, seed_of: Callable[[int, int], int] = tuning_seed) -> dict:
+    """Task II (+-2, +-3 LOO, interpolation), Task III (+4 from +-3) and Fig. 6A/6B on the bar
+    (``seed_of`` as in :func:`task1_metrics`)."""
     from s2l_inference.core import leave_one_out, train_test_by_label, window_sweep
     p = sim.params
 
@@ -202,7 +207,7 @@ def bar_metrics(sim: BatchSimulator, seed_set: int) -> dict:
         return [TrialSpec.make("bar", BAR_MASS_G, lab, params=p) for _ in range(n) for lab in labels]
 
     def seed(k):
-        return tuning_seed(seed_set, 50 + k)
+        return seed_of(seed_set, 50 + k)
 
     out = {}
     t2, t3 = _trials(sim, specs(["-2", "+2"], 6), seed(0)), _trials(sim, specs(["-3", "+3"], 6), seed(1))
@@ -246,16 +251,29 @@ def static_tilts(p: SimParams) -> tuple[float, float]:
 
 
 def table_metrics(p_bending: SimParams, p_camera: SimParams, seed_sets: Sequence[int],
-                  progress: Callable[[str], None] | None = None) -> list[dict]:
-    """The metrics of :mod:`s2l_tasks.paper.targets` for each tuning seed set."""
+                  progress: Callable[[str], None] | None = None,
+                  seed_of: Callable[[int, int], int] = tuning_seed) -> list[dict]:
+    """The metrics of :mod:`s2l_tasks.paper.targets` for each seed set.
+
+    Args:
+        p_bending: the bending rig's parameters (Task I bending and the bar).
+        p_camera: the camera rig's parameters (Task I camera).
+        seed_sets: the seed sets, one metrics dict each.
+        progress: called with a line after each seed set.
+        seed_of: ``seed_of(seed_set, k)`` = the seed of the set's dataset k (k < 100); the default
+            gives the tuning seeds, ``seed_sets.robustness_seed`` evaluation seeds.
+
+    Returns:
+        One metrics dict per seed set, in order.
+    """
     t1, t2 = static_tilts(p_bending)
     rows = []
     with BatchSimulator(p_bending, "cross") as sb, BatchSimulator(p_camera, "cross") as sc, \
             BatchSimulator(p_bending, "bar") as sbar:
         for s in seed_sets:
             m = {"tilt_first": t1, "tilt_second": t2}
-            m.update(task1_metrics({"bending": sb, "camera": sc}, s))
-            m.update(bar_metrics(sbar, s))
+            m.update(task1_metrics({"bending": sb, "camera": sc}, s, seed_of=seed_of))
+            m.update(bar_metrics(sbar, s, seed_of=seed_of))
             rows.append(m)
             if progress:
                 progress(f"seed set {s} done")
@@ -271,7 +289,7 @@ FIT_PARAMETERS = (
     ("variability.gauge_offset_v", 0.03, 0.6),              # per-trial bridge offset [V]
     ("variability.cross_grasp_position_jitter", 0.001, 0.015),  # grasp scatter on the cross [m]
     ("arm.creep_fraction", 0.3, 6.0),                       # delayed / instantaneous crease compliance
-    ("arm.creep_tau_s", 0.8, 6.0),                          # crease retardation time [s]
+    ("arm.creep_tau_s", 0.8, 30.0),                         # crease retardation time [s]
     ("variability.residual_angle_rad", 0.0005, 0.004),      # sway left by grasp + lift [rad] (rate 10x per s)
     ("variability.gauge_drift_v_per_s", 0.0003, 0.004),     # bridge drift during a trial [V/s]
     ("arm.drag_rate", 0.05, 0.4),                           # viscous medium: the ringdown's time scale

@@ -40,7 +40,15 @@ from .figures import figures
 from .findings import findings, summary_rows
 from .judging import RowResult
 from .report import summary_table, write_readme
-from .seed_sets import DEFAULT_SEED_SETS, MAX_SEED_SET, SEED_SET_STRIDE, TUNING_SEEDS_TEXT, check_seed_sets
+from .robustness import robustness_table
+from .seed_sets import (
+    DEFAULT_ROBUSTNESS_SEED_SETS,
+    DEFAULT_SEED_SETS,
+    MAX_SEED_SET,
+    SEED_SET_STRIDE,
+    TUNING_SEEDS_TEXT,
+    check_seed_sets,
+)
 
 
 def _sources(seed_sets: Sequence[int], bag_sets: int) -> dict[int, str]:
@@ -50,12 +58,38 @@ def _sources(seed_sets: Sequence[int], bag_sets: int) -> dict[int, str]:
     return {s: ("bags" if i < bag_sets else "memory") for i, s in enumerate(seed_sets)}
 
 
+def default_robustness_sets(seed_sets: Sequence[int]) -> list[int]:
+    """The ten seed sets after the largest of ``seed_sets`` (6..15 for the default 1..5)."""
+    top = max(seed_sets)
+    n = len(DEFAULT_ROBUSTNESS_SEED_SETS)
+    return [s for s in range(top + 1, top + 1 + n) if s <= MAX_SEED_SET]
+
+
+def _robustness_sets(seed_sets: Sequence[int], robustness_sets: Sequence[int]) -> list[int]:
+    """The robustness table's seed sets, checked: in range, none twice, none among ``seed_sets``."""
+    sets = check_seed_sets(robustness_sets) if len(robustness_sets) else []
+    both = sorted(set(sets) & set(seed_sets))
+    if both:
+        raise ValueError(f"robustness seed set(s) {both} are also evaluation seed sets; the robustness table "
+                         "needs seed sets of its own (e.g. --robustness-seed-sets 6 7 8 9 10)")
+    return sets
+
+
 def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, keep_data: Path | None = None,
-        progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1) -> dict[str, Any]:
-    """The whole report into ``out``; returns everything that results.json holds."""
+        progress: bool = True, command: str = "s2l-paper", bag_sets: int = 1,
+        robustness_sets: Sequence[int] | None = None) -> dict[str, Any]:
+    """The whole report into ``out``; returns everything that results.json holds.
+
+    ``robustness_sets``: seed sets of the robustness table (:mod:`.robustness`); None = the
+    default (the ten seed sets after the largest evaluation one: 6..15 for 1..5; none for a
+    --quick run), empty = no robustness table.
+    """
     t0 = time.perf_counter()
     seed_sets = check_seed_sets(seed_sets)
     sources = _sources(seed_sets, bag_sets)
+    if robustness_sets is None:
+        robustness_sets = () if quick else default_robustness_sets(seed_sets)
+    robustness_sets = _robustness_sets(seed_sets, robustness_sets)
     out.mkdir(parents=True, exist_ok=True)
     for old in list(out.glob("*.png")) + list((out / "datasets").glob("*.yaml")):
         old.unlink()
@@ -81,6 +115,9 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, ke
             res["sets"][str(ss)] = run_seed_set(gen, ss, sources[ss], cfg)
         sets = seed_set_results(res)
         res["rows"] = [r.to_dict() for r in summary_rows(sets)]
+        if robustness_sets:
+            log(f"robustness: the target table on seed sets {robustness_sets}")
+            res["robustness"] = robustness_table(robustness_sets, progress=log)
         res["bar_diagnosis"] = bar_signal_diagnosis()
         res["findings"] = findings(res)
         figs = figures(res, out)
@@ -111,22 +148,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--bag-sets", type=int, default=1, metavar="N",
                     help="the first N seed sets go through rosbag2 bags and bag_trials, the others are "
                          "simulated in memory with identical results (default 1; more costs ~1 min each)")
+    r = ap.add_mutually_exclusive_group()
+    r.add_argument("--robustness-seed-sets", type=int, nargs="+", metavar="S",
+                   help="the target table once more on these seed sets, not among --seed-sets (default: the "
+                        f"{len(DEFAULT_ROBUSTNESS_SEED_SETS)} after the largest evaluation seed set, "
+                        f"{DEFAULT_ROBUSTNESS_SEED_SETS[0]}..{DEFAULT_ROBUSTNESS_SEED_SETS[-1]} for the default; "
+                        "none with --quick)")
+    r.add_argument("--no-robustness", action="store_true", help="no robustness table")
     ap.add_argument("--keep-data", type=Path, help="keep the generated bags in this new folder")
     ap.add_argument("--no-progress", action="store_true", help="no tqdm bars (stage lines stay)")
     a = ap.parse_args(argv)
     seed_sets = [a.seed] if a.seed is not None else (a.seed_sets or list(DEFAULT_SEED_SETS))
+    robustness_sets = [] if a.no_robustness else a.robustness_seed_sets
     try:
         check_seed_sets(seed_sets)
         _sources(seed_sets, a.bag_sets)
+        if robustness_sets:
+            _robustness_sets(seed_sets, robustness_sets)
     except ValueError as exc:
         ap.error(str(exc))
     args = sys.argv[1:] if argv is None else list(argv)
     command = "s2l-paper " + " ".join(args)
-    res = run(Path(a.out), a.quick, seed_sets, a.keep_data, not a.no_progress, command, a.bag_sets)
+    res = run(Path(a.out), a.quick, seed_sets, a.keep_data, not a.no_progress, command, a.bag_sets,
+              robustness_sets)
     rows = [RowResult(**r) for r in res["rows"]]
     print("\n".join(summary_table(rows)))
     print(f"\n{sum(r.met for r in rows)}/{len(rows)} rows met; seed sets {seed_sets}; "
           f"wall time {res['meta']['wall_s']:.0f} s; report in {a.out}/README.md")
+    if "robustness" in res:
+        rb = res["robustness"]
+        print(f"robustness: {sum(r['met'] for r in rb['rows'])}/{len(rb['rows'])} rows met on seed sets "
+              f"{rb['seed_sets']}")
     return 0
 
 

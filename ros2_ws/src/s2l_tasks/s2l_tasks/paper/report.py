@@ -70,6 +70,8 @@ def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path,
     L.extend(summary_table(rows))
     w("")
     w(f"**{sum(r.met for r in rows)} of {len(rows)} rows met.**\n")
+    if "robustness" in res:
+        _section_robustness(w, res["robustness"], rows)
     w(f"How the datasets were made: seed set(s) {_ranges(bag_sets) or 'none'} through rosbag2 MCAP bags written "
       "by the simulated rig's own tool (`generate_bag`, the code of `s2l-sim generate`) and read back through "
       "`s2l_inference.offline.bag_trials` (the path recorded data takes); the other seed sets with the same "
@@ -105,6 +107,25 @@ def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path,
     L.extend(log_lines)
     w("```")
     (out / "README.md").write_text("\n".join(L) + "\n")
+
+
+def _section_robustness(w, rb: dict[str, Any], rows: Sequence[RowResult]) -> None:
+    """The target table once more on seed sets of its own (paper/robustness.py)."""
+    n = len(rb["seed_sets"])
+    w(f"### The same table on {n} more seed sets ({_ranges(rb['seed_sets'])})\n")
+    w("How firm each verdict above is: the target table of the same rig measured again on evaluation seed sets "
+      f"{_ranges(rb['seed_sets'])} (dataset seeds {SEED_SET_STRIDE} * s + 900 + k, never used for tuning), with the "
+      "calibration's in-memory design of every experiment (`s2l_tasks.paper.calibrate.table_metrics`: the same "
+      "dataset sizes, 3 s windows and protocols as above). `mean` is judged on the mean over these seed sets, "
+      "`seed sets met` counts the seed sets in which the row is met on its own. A row met above but not here "
+      "(or the reverse) lies within the seed-set variance of its threshold.\n")
+    w(f"| result | simulated (mean over {n} seed sets) | mean | seed sets met | verdict above |")
+    w("|---|---|---|---|---|")
+    for r, main in zip(rb["rows"], rows):
+        w(f"| {r['name']} | {r['value']} | {'met' if r['met'] else '**not met**'} | {r['met_sets']}/{n} | "
+          f"{'met' if main.met else 'not met'} |")
+    w("")
+    w(f"**{sum(r['met'] for r in rb['rows'])} of {len(rb['rows'])} rows met on these {n} seed sets.**\n")
 
 
 def _ranges(seed_sets: Sequence[int]) -> str:
