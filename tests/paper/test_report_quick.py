@@ -8,7 +8,8 @@ import json
 
 import yaml
 
-from s2l_tasks.paper import cli, seed_sets as T
+from s2l_tasks.paper import cli, robustness, seed_sets as T
+from s2l_tasks.paper.targets import ROWS, TUNING_SEED_MIN
 
 
 def test_paper_quick_report(tmp_path):
@@ -94,13 +95,12 @@ def test_paper_quick_report(tmp_path):
     # the robustness table: the same ten rows on its own seed set, each in the README with its verdict
     rb = saved["robustness"]
     assert rb["seed_sets"] == [9] and len(rb["per_set"]) == 1
-    assert [r["name"] for r in rb["rows"]] == [r.name for r in __import__("s2l_tasks.paper.targets",
-                                                                             fromlist=["ROWS"]).ROWS]
-    assert "### The same table on 1 more seed sets (9)" in readme
+    assert [r["key"] for r in rb["rows"]] == keys      # the same rows as the judged table, by key
+    assert "### The same table on 1 more seed set (9)" in readme
     for r in rb["rows"]:
         assert f"| {r['name']} | {r['value']} | {'met' if r['met'] else '**not met**'} | {r['met_sets']}/1 |" in readme
         assert r["met_sets"] == int(r["met"])   # one seed set: its verdict is the mean's
-    assert any(line.startswith("Robustness: on 1 more seed sets") for line in saved["findings"])
+    assert any(line.startswith("Robustness: on 1 more seed set the same table") for line in saved["findings"])
 
 
 def test_paper_cli_refuses_bad_seed_sets(capsys):
@@ -113,10 +113,39 @@ def test_paper_cli_refuses_bad_seed_sets(capsys):
         cli.main(["--out", "/nonexistent", "--seed", "1", "--seed-sets", "2"])
     with pytest.raises(SystemExit) as e:
         cli.main(["--out", "/nonexistent", "--seed-sets", "1", "2", "--robustness-seed-sets", "2", "3"])
-    assert e.value.code == 2 and "also evaluation seed sets" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "also evaluation seed sets" in err and "--robustness-seed-sets 3 4" in err
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--out", "/nonexistent", "--robustness-seed-sets", "900"])
+    assert e.value.code == 2 and "--robustness-seed-sets: seed sets must be 1..899" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--out", "/nonexistent", "--no-robustness", "--robustness-seed-sets", "7"])
+    assert e.value.code == 2 and "not allowed with" in capsys.readouterr().err
+
+
+def test_the_robustness_table_is_measured_on_evaluation_seeds_only(monkeypatch):
+    """Every dataset seed the robustness table asks for lies in its own slots of its seed sets,
+    below the tuning seeds (a table measured on tuning seeds would judge the rig on its own fit)."""
+    seen = []
+
+    def fake_table_metrics(pb, pc, sets, progress=None, seed_of=None):
+        seen.extend(seed_of(s, k) for s in sets for k in (0, 12, 50, 56))
+        return [{"tilt_first": 0.0} for _ in sets]
+
+    monkeypatch.setattr(robustness, "table_metrics", fake_table_metrics)
+    monkeypatch.setattr(robustness, "mean_metrics", lambda per: per[0])
+    monkeypatch.setattr(robustness, "ROWS", [])
+    out = robustness.robustness_table([6, 7])
+    assert out["seed_sets"] == [6, 7] and out["rows"] == []
+    assert seen == [T.robustness_seed(s, k) for s in (6, 7) for k in (0, 12, 50, 56)]
+    assert all(1000 * s + T.ROBUSTNESS_SLOT0 <= x < 1000 * (s + 1) and x < TUNING_SEED_MIN
+               for x, s in zip(seen, [6] * 4 + [7] * 4))
+    assert all(r.key for r in ROWS) and len({r.key for r in ROWS}) == len(ROWS)
 
 
 def test_default_robustness_sets_follow_the_evaluation_sets():
     assert cli.default_robustness_sets([1, 2, 3, 4, 5]) == list(range(6, 16))
     assert cli.default_robustness_sets([3, 8]) == list(range(9, 19))
-    assert cli.default_robustness_sets([T.MAX_SEED_SET - 1]) == [T.MAX_SEED_SET]
+    # near the last seed set they are topped up from 1 upward, never an evaluation set
+    assert cli.default_robustness_sets([T.MAX_SEED_SET - 1]) == [T.MAX_SEED_SET] + list(range(1, 10))
+    assert cli.default_robustness_sets([T.MAX_SEED_SET, 2]) == [1] + list(range(3, 12))

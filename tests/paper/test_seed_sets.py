@@ -24,11 +24,16 @@ def test_dataset_seed_formula_and_defaults():
     assert T.dataset_seed(5, "fig6b_cross40") == 5042
     assert T.DEFAULT_SEED_SETS == (1, 2, 3, 4, 5)
     assert "900000" in T.TUNING_SEEDS_TEXT
-    # the robustness table: the calibration's dataset numbers k (0..99) on evaluation seeds
-    assert T.DEFAULT_ROBUSTNESS_SEED_SETS == tuple(range(6, 16))
+    # the robustness table: the calibration's dataset numbers k (0..99) on evaluation seeds, in
+    # slots above every dataset's, so no robustness seed is any dataset's seed
+    assert T.ROBUSTNESS_SET_COUNT == 10
     assert T.robustness_seed(6, 0) == 6900 and T.robustness_seed(15, 56) == 15956
-    with pytest.raises(KeyError):
-        T.robustness_seed(6, 100)
+    assert max(T.DATASET_SLOTS.values()) < T.ROBUSTNESS_SLOT0
+    assert T.ROBUSTNESS_SLOT0 + T.ROBUSTNESS_SLOTS <= T.SEED_SET_STRIDE
+    assert T.robustness_seed(T.MAX_SEED_SET, T.ROBUSTNESS_SLOTS - 1) < TUNING_SEED_MIN
+    for bad in ((6, 100), (6, -1), (0, 0), (900, 0)):
+        with pytest.raises(ValueError):
+            T.robustness_seed(*bad)
 
 
 @pytest.mark.parametrize("bad, msg", [([], "at least one"), ([0], "1..899"), ([900], "1..899"),

@@ -201,8 +201,9 @@ def test_the_creases_still_creep_through_the_window(bend_params):
     """The lift's swing loads the creases with several times the static moment for half a second;
     with the creases' retardation time (10 s) they have not crept out by the window (1.3-4.3 s
     after the grasp) but keep creeping toward the static angle through it, so the summary's
-    late - early drift is the payload's creep. (At the earlier 3.9 s the hinge was past its static
-    angle 1.5 s after the grasp and crept back through the window: the swing's recovery.)"""
+    late - early drift is the payload's creep. (With a 3.9 s retardation time, the previous
+    calibration's, and the same creep fraction the hinge is past its static angle 1.5 s after the
+    grasp and creeps back through the window: the swing's recovery.)"""
     q, static = _creep_after_loading(bend_params, (1.5, 3.0, 4.5))
     assert static > 0
     assert q[0] < 0.8 * static                 # not crept out when the window starts

@@ -42,9 +42,9 @@ from .judging import RowResult
 from .report import summary_table, write_readme
 from .robustness import robustness_table
 from .seed_sets import (
-    DEFAULT_ROBUSTNESS_SEED_SETS,
     DEFAULT_SEED_SETS,
     MAX_SEED_SET,
+    ROBUSTNESS_SET_COUNT,
     SEED_SET_STRIDE,
     TUNING_SEEDS_TEXT,
     check_seed_sets,
@@ -59,19 +59,47 @@ def _sources(seed_sets: Sequence[int], bag_sets: int) -> dict[int, str]:
 
 
 def default_robustness_sets(seed_sets: Sequence[int]) -> list[int]:
-    """The ten seed sets after the largest of ``seed_sets`` (6..15 for the default 1..5)."""
-    top = max(seed_sets)
-    n = len(DEFAULT_ROBUSTNESS_SEED_SETS)
-    return [s for s in range(top + 1, top + 1 + n) if s <= MAX_SEED_SET]
+    """The robustness table's default seed sets.
+
+    Args:
+        seed_sets: the evaluation seed sets.
+
+    Returns:
+        ROBUSTNESS_SET_COUNT seed sets not among ``seed_sets``: those after the largest of them
+        (6..15 for the default 1..5), topped up from 1 upward where they would pass
+        MAX_SEED_SET (fewer only if fewer are free).
+    """
+    used = set(seed_sets)
+    after = [s for s in range(max(seed_sets) + 1, MAX_SEED_SET + 1)]
+    rest = [s for s in range(1, MAX_SEED_SET + 1) if s not in used and s not in after]
+    return [s for s in after + rest if s not in used][:ROBUSTNESS_SET_COUNT]
 
 
 def _robustness_sets(seed_sets: Sequence[int], robustness_sets: Sequence[int]) -> list[int]:
-    """The robustness table's seed sets, checked: in range, none twice, none among ``seed_sets``."""
-    sets = check_seed_sets(robustness_sets) if len(robustness_sets) else []
+    """The robustness table's seed sets, checked.
+
+    Args:
+        seed_sets: the evaluation seed sets.
+        robustness_sets: the requested robustness seed sets (empty: none).
+
+    Returns:
+        The robustness seed sets as a list.
+
+    Raises:
+        ValueError: naming --robustness-seed-sets: a set out of range, given twice or also an
+            evaluation seed set.
+    """
+    if not len(robustness_sets):
+        return []
+    try:
+        sets = check_seed_sets(robustness_sets)
+    except ValueError as exc:
+        raise ValueError(f"--robustness-seed-sets: {exc}") from None
     both = sorted(set(sets) & set(seed_sets))
     if both:
-        raise ValueError(f"robustness seed set(s) {both} are also evaluation seed sets; the robustness table "
-                         "needs seed sets of its own (e.g. --robustness-seed-sets 6 7 8 9 10)")
+        free = " ".join(map(str, default_robustness_sets(seed_sets)))
+        raise ValueError(f"--robustness-seed-sets: {both} are also evaluation seed sets; the robustness table "
+                         f"needs seed sets of its own (e.g. --robustness-seed-sets {free})")
     return sets
 
 
@@ -81,8 +109,8 @@ def run(out: Path, quick: bool, seed_sets: Sequence[int] = DEFAULT_SEED_SETS, ke
     """The whole report into ``out``; returns everything that results.json holds.
 
     ``robustness_sets``: seed sets of the robustness table (:mod:`.robustness`); None = the
-    default (the ten seed sets after the largest evaluation one: 6..15 for 1..5; none for a
-    --quick run), empty = no robustness table.
+    default (:func:`default_robustness_sets`: 6..15 for 1..5; none for a --quick run), empty =
+    no robustness table.
     """
     t0 = time.perf_counter()
     seed_sets = check_seed_sets(seed_sets)
@@ -150,9 +178,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "simulated in memory with identical results (default 1; more costs ~1 min each)")
     r = ap.add_mutually_exclusive_group()
     r.add_argument("--robustness-seed-sets", type=int, nargs="+", metavar="S",
-                   help="the target table once more on these seed sets, not among --seed-sets (default: the "
-                        f"{len(DEFAULT_ROBUSTNESS_SEED_SETS)} after the largest evaluation seed set, "
-                        f"{DEFAULT_ROBUSTNESS_SEED_SETS[0]}..{DEFAULT_ROBUSTNESS_SEED_SETS[-1]} for the default; "
+                   help="the target table once more on these seed sets, not among --seed-sets, with the "
+                        "calibration's full-size design (~8 s per seed set; default: the "
+                        f"{ROBUSTNESS_SET_COUNT} after the largest evaluation seed set, 6..15 for the default; "
                         "none with --quick)")
     r.add_argument("--no-robustness", action="store_true", help="no robustness table")
     ap.add_argument("--keep-data", type=Path, help="keep the generated bags in this new folder")

@@ -64,15 +64,15 @@ def findings(res: dict[str, Any]) -> list[str]:
              + ("; not met: " + "; ".join(r["result"] for r in res["rows"] if not r["met"])
                 if len(met) < len(res["rows"]) else "") + ".")
     rb = res.get("robustness")
-    if rb and len(rb["rows"]) == len(res["rows"]):
+    if rb:
         nr = len(rb["seed_sets"])
-        flips = [f"{a['result']} ({'met' if a['met'] else 'not met'} here, "
+        above = {r["key"]: r for r in res["rows"]}
+        flips = [f"{above[b['key']]['result']} ({'met' if above[b['key']]['met'] else 'not met'} here, "
                  f"{'met' if b['met'] else 'not met'} there, met alone in {b['met_sets']}/{nr})"
-                 for a, b in zip(res["rows"], rb["rows"]) if a["met"] != b["met"]]
-        f.append(f"Robustness: on {nr} more seed sets the same table has {sum(b['met'] for b in rb['rows'])} of "
-                 f"{len(rb['rows'])} rows met" + ("; the verdict differs for " + "; ".join(flips)
-                                                  + ": within seed-set variance of the threshold" if flips
-                                                  else ", every verdict the same") + ".")
+                 for b in rb["rows"] if b["key"] in above and above[b["key"]]["met"] != b["met"]]
+        f.append(f"Robustness: on {nr} more seed set{'s' if nr != 1 else ''} the same table has "
+                 f"{sum(b['met'] for b in rb['rows'])} of {len(rb['rows'])} rows met"
+                 + ("; the verdict differs for " + "; ".join(flips) if flips else ", every verdict the same") + ".")
     t1 = [r for r in res["rows"] if r["key"] in ("task1_bending", "task1_camera")]
     worst = max(((r, m, d) for r in t1 for m, d in r["values"]["diff_pp"].items()), key=lambda x: abs(x[2]))
     stds = [v for r in t1 for v in r["values"]["std"].values() if np.isfinite(v)]

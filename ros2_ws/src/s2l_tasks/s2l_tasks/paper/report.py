@@ -16,7 +16,7 @@ from s2l_inference.core import __version__
 
 from .experiments import BAR_MASS_G, FISHER_BAND_HZ as FISHER_BAND, seed_set_results
 from .judging import RowResult, fmt_pm, window_curve_verdict
-from .seed_sets import DATASET_SLOTS, SEED_SET_STRIDE, TUNING_SEEDS_TEXT
+from .seed_sets import DATASET_SLOTS, ROBUSTNESS_SLOT0, SEED_SET_STRIDE, TUNING_SEEDS_TEXT
 from .targets import PAPER, TASK3_HEAVY_Y
 
 
@@ -110,22 +110,27 @@ def write_readme(res: dict[str, Any], figs: dict[str, str], datasets, out: Path,
 
 
 def _section_robustness(w, rb: dict[str, Any], rows: Sequence[RowResult]) -> None:
-    """The target table once more on seed sets of its own (paper/robustness.py)."""
+    """The target table once more on seed sets of its own (paper/robustness.py), joined to the
+    judged rows above by their key."""
     n = len(rb["seed_sets"])
-    w(f"### The same table on {n} more seed sets ({_ranges(rb['seed_sets'])})\n")
+    sets = f"{n} more seed set{'s' if n != 1 else ''}"
+    above = {r.key: r for r in rows}
+    w(f"### The same table on {sets} ({_ranges(rb['seed_sets'])})\n")
     w("How firm each verdict above is: the target table of the same rig measured again on evaluation seed sets "
-      f"{_ranges(rb['seed_sets'])} (dataset seeds {SEED_SET_STRIDE} * s + 900 + k, never used for tuning), with the "
-      "calibration's in-memory design of every experiment (`s2l_tasks.paper.calibrate.table_metrics`: the same "
-      "dataset sizes, 3 s windows and protocols as above). `mean` is judged on the mean over these seed sets, "
-      "`seed sets met` counts the seed sets in which the row is met on its own. A row met above but not here "
-      "(or the reverse) lies within the seed-set variance of its threshold.\n")
-    w(f"| result | simulated (mean over {n} seed sets) | mean | seed sets met | verdict above |")
+      f"{_ranges(rb['seed_sets'])} (dataset seeds {SEED_SET_STRIDE} * s + {ROBUSTNESS_SLOT0} + k, never used for "
+      "tuning), with the calibration's in-memory design of every experiment "
+      "(`s2l_tasks.paper.calibrate.table_metrics`: the full-size datasets, 3 s windows and protocols of a full "
+      "run, also in a --quick run) and the calibration's judge (`s2l_tasks.paper.targets`; its A_m row asks each "
+      "step to fall by at least 2 %). `verdict (mean)` is judged on the mean over these seed sets, `seed sets "
+      "met` counts the seed sets in which the row is met on its own.\n")
+    w(f"| result | simulated (mean over {sets}) | verdict (mean) | seed sets met | verdict above |")
     w("|---|---|---|---|---|")
-    for r, main in zip(rb["rows"], rows):
+    for r in rb["rows"]:
+        main = above.get(r["key"])
         w(f"| {r['name']} | {r['value']} | {'met' if r['met'] else '**not met**'} | {r['met_sets']}/{n} | "
-          f"{'met' if main.met else 'not met'} |")
+          f"{'-' if main is None else ('met' if main.met else 'not met')} |")
     w("")
-    w(f"**{sum(r['met'] for r in rb['rows'])} of {len(rb['rows'])} rows met on these {n} seed sets.**\n")
+    w(f"**{sum(r['met'] for r in rb['rows'])} of {len(rb['rows'])} rows met on these {sets}.**\n")
 
 
 def _ranges(seed_sets: Sequence[int]) -> str:

@@ -17,11 +17,13 @@ from .targets import TUNING_SEED_MIN
 SEED_SET_STRIDE = 1000             #: dataset seed = SEED_SET_STRIDE * seed set + slot
 MAX_SEED_SET = TUNING_SEED_MIN // SEED_SET_STRIDE - 1   # 899: its seeds 899001..899999 stay below
 DEFAULT_SEED_SETS = (1, 2, 3, 4, 5)
-#: the target table measured once more on these seed sets (its robustness: paper/robustness.py)
-DEFAULT_ROBUSTNESS_SEED_SETS = tuple(range(6, 16))
+#: the target table is measured once more on this many further seed sets (paper/robustness.py)
+ROBUSTNESS_SET_COUNT = 10
 #: the robustness table's datasets take slots ROBUSTNESS_SLOT0 + k, k = the calibration's dataset
-#: number (paper/calibrate.py: 0..99), the same design as the calibration on tuning seeds
+#: number (paper/calibrate.py: 0..99, the same design as the calibration on tuning seeds); the
+#: slots lie above every slot of DATASET_SLOTS (a test checks), so no seed is shared
 ROBUSTNESS_SLOT0 = 900
+ROBUSTNESS_SLOTS = 100
 TUNING_SEEDS_TEXT = f">= {TUNING_SEED_MIN} (s2l-sim calibrate)"
 
 #: Task III repeated on this many more dataset pairs per seed set (its spread: paper/experiments.py)
@@ -55,8 +57,6 @@ DATASET_SLOTS: dict[str, int] = {
     # Task III's spread over more training/test pairs (slots 200 + 2k, 201 + 2k)
     **{f"task3_spread_{part}_{k}": 200 + 2 * k + j for k in range(TASK3_SPREAD_PAIRS)
        for j, part in enumerate(("train", "test"))},
-    # the target table once more, on other seed sets (paper/robustness.py)
-    **{f"robustness_{k}": ROBUSTNESS_SLOT0 + k for k in range(100)},
     # beyond the paper (paper/beyond_drift.py): the rig after hours of use
     **{f"drift_{t}_train": 100 + i for i, t in enumerate(DRIFT_TASKS)},
     **{f"drift_{t}_{kind}_h{h:g}": 110 + 40 * i + 10 * j + m for i, t in enumerate(DRIFT_TASKS)
@@ -89,8 +89,23 @@ def dataset_seed(seed_set: int, dataset: str) -> int:
 
 
 def robustness_seed(seed_set: int, k: int) -> int:
-    """Seed of the robustness table's dataset ``k`` (the calibration's numbering) in ``seed_set``."""
-    return dataset_seed(seed_set, f"robustness_{int(k)}")
+    """Seed of the robustness table's dataset ``k`` in ``seed_set``.
+
+    Args:
+        seed_set: an evaluation seed set (1..899).
+        k: the calibration's dataset number (:func:`.calibrate.tuning_seed` numbers them alike),
+            0..ROBUSTNESS_SLOTS - 1.
+
+    Returns:
+        ``1000 * seed_set + ROBUSTNESS_SLOT0 + k``.
+
+    Raises:
+        ValueError: the seed set is out of range or k is not 0..ROBUSTNESS_SLOTS - 1.
+    """
+    check_seed_sets([seed_set])
+    if not 0 <= int(k) < ROBUSTNESS_SLOTS:
+        raise ValueError(f"robustness dataset number {k} is not 0..{ROBUSTNESS_SLOTS - 1}")
+    return SEED_SET_STRIDE * int(seed_set) + ROBUSTNESS_SLOT0 + int(k)
 
 
 def seed_table(seed_set: int) -> dict[str, int]:
@@ -98,6 +113,6 @@ def seed_table(seed_set: int) -> dict[str, int]:
     return {name: dataset_seed(seed_set, name) for name in DATASET_SLOTS}
 
 
-__all__ = ["SEED_SET_STRIDE", "MAX_SEED_SET", "DEFAULT_SEED_SETS", "DEFAULT_ROBUSTNESS_SEED_SETS",
-           "ROBUSTNESS_SLOT0", "TUNING_SEEDS_TEXT", "DATASET_SLOTS", "check_seed_sets", "dataset_seed",
-           "robustness_seed", "seed_table"]
+__all__ = ["SEED_SET_STRIDE", "MAX_SEED_SET", "DEFAULT_SEED_SETS", "ROBUSTNESS_SET_COUNT",
+           "ROBUSTNESS_SLOT0", "ROBUSTNESS_SLOTS", "TUNING_SEEDS_TEXT", "DATASET_SLOTS",
+           "check_seed_sets", "dataset_seed", "robustness_seed", "seed_table"]

@@ -77,6 +77,7 @@ class Row:
     value: Callable[[Metrics], str]       # the simulated result as text (mean metrics)
     loss: Callable[[Metrics], float]      # 0 when met, > 0 outside the target band
     weight: float = 1.0
+    key: str = ""                         # the report's row key (judging.RowResult.key)
 
     def met(self, m: Metrics) -> bool:
         return self.loss(m) <= 1e-12
@@ -99,7 +100,8 @@ def _task1_row(sensing: str) -> Row:
 
     return Row(f"Task I raw, {sensing} 100/40/20 g (of {total})",
                " / ".join(str(paper[g][0]) for g in TASK1_MASSES),
-               "each within +-6 pp" + ("; lighter harder" if sensing == "bending" else ""), value, loss)
+               "each within +-6 pp" + ("; lighter harder" if sensing == "bending" else ""), value, loss,
+               key=f"task1_{sensing}")
 
 
 def _am_loss(m: Metrics) -> float:
@@ -120,7 +122,7 @@ def _t2_row(key: str, label: str) -> Row:
     return Row(label, "summary much better than raw" if key != "interp" else "summary better",
                f"summary >= {need}/{n}, and > raw",
                lambda m: f"summary {float(m[f't2_{key}_summary']):.1f} / raw {float(m[f't2_{key}_raw']):.1f}",
-               loss)
+               loss, key=f"task2_{key}")
 
 
 def _t3_loss(m: Metrics) -> float:
@@ -158,22 +160,23 @@ ROWS: list[Row] = [
     _task1_row("camera"),
     Row("A_m against mass", "falls", "falls for both sensings",
         lambda m: "; ".join(f"{s} " + " > ".join(f"{float(m[f'A_{s}_{g}']):.2f}" for g in TASK1_MASSES)
-                            for s in ("bending", "camera")), _am_loss),
+                            for s in ("bending", "camera")), _am_loss, key="task1_am"),
     _t2_row("pm2", "Task II +-2, LOO, 12 trials"),
     _t2_row("pm3", "Task II +-3, LOO, 12 trials"),
     _t2_row("interp", "Task II interpolation (train +-3, test +-2/+-3)"),
     Row("Task III: train +-3 (14 + 14), test +4 x 10, nine cells", "consistently accurate",
         "10/10 beyond +2.5; >= 8/10 decoded +4; ybar(+4) >= 3.7",
         lambda m: (f"{float(m['t3_heavy']):.1f}/10 beyond +2.5, {float(m['t3_exact']):.1f}/10 decoded +4, "
-                   f"ybar {float(m['t3_ybar']):.2f}"), _t3_loss),
+                   f"ybar {float(m['t3_ybar']):.2f}"), _t3_loss, key="task3"),
     Row("Fig. 6A: train -3, -1, +1, +3, test +-2", "55 %, sigma 0.16-0.22", "exact-cell >= 55 %, sigma <= 0.35 cells",
-        lambda m: f"{float(m['f6a_exact']) * 100:.0f} %, sigma {float(m['f6a_sigma']):.2f}", _f6a_loss),
+        lambda m: f"{float(m['f6a_exact']) * 100:.0f} %, sigma {float(m['f6a_sigma']):.2f}", _f6a_loss,
+        key="fig6a"),
     Row("Fig. 6B bar, summary", "3 s best", "best window in 2.5-3.5 s; <= 1 s windows >= 10 pp below the best",
         lambda m: "best {:.1f} s, <= 1 s {:.0f} pp below".format(
             fig6b_shape(m["f6b_windows"], m["f6b_acc"])[0], 100 * fig6b_shape(m["f6b_windows"], m["f6b_acc"])[1]),
-        _f6b_loss),
+        _f6b_loss, key="fig6b"),
     Row("tilt after the first grasp -> after the regrasp", "43.15 -> 21.51 deg", "+-2 deg (batch)",
-        lambda m: f"{float(m['tilt_first']):.2f} -> {float(m['tilt_second']):.2f} deg", _tilt_loss),
+        lambda m: f"{float(m['tilt_first']):.2f} -> {float(m['tilt_second']):.2f} deg", _tilt_loss, key="tilt"),
 ]
 
 
