@@ -22,6 +22,7 @@ datasets, the run log), PNG figures, ``DIR/results.json`` (every number) and
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -69,10 +70,9 @@ def default_robustness_sets(seed_sets: Sequence[int]) -> list[int]:
         (6..15 for the default 1..5), topped up from 1 upward where they would pass
         MAX_SEED_SET (fewer only if fewer are free).
     """
-    used = set(seed_sets)
-    after = [s for s in range(max(seed_sets) + 1, MAX_SEED_SET + 1)]
-    rest = [s for s in range(1, MAX_SEED_SET + 1) if s not in used and s not in after]
-    return [s for s in after + rest if s not in used][:ROBUSTNESS_SET_COUNT]
+    used, top = set(seed_sets), max(seed_sets)
+    order = itertools.chain(range(top + 1, MAX_SEED_SET + 1), range(1, top))
+    return list(itertools.islice((s for s in order if s not in used), ROBUSTNESS_SET_COUNT))
 
 
 def _robustness_sets(seed_sets: Sequence[int], robustness_sets: Sequence[int]) -> list[int]:

@@ -33,9 +33,8 @@ def robustness_table(seed_sets: Sequence[int], progress: Callable[[str], None] |
 
     Returns:
         ``{"seed_sets", "rows", "per_set"}``: per row its key (the report's row key), name, paper,
-        target, the value and
-        verdict on the mean over the seed sets (``value``, ``met``) and in how many seed sets
-        it is met alone (``met_sets``); ``per_set`` the metrics of each seed set.
+        target, the value and verdict on the mean over the seed sets (``value``, ``met``) and in
+        how many seed sets it is met alone (``met_sets``); ``per_set`` the metrics of each seed set.
 
     Raises:
         ValueError: a seed set out of range or given twice.
