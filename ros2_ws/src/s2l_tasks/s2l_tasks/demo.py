@@ -33,6 +33,7 @@ import time
 import yaml
 
 from .demo_tally import Check, RunRow, judge, reposition_cells, table_lines, tally
+from .estimate_text import prediction_set_text
 from .graph import GraphError, resolve_graph_path
 from .sequencer import MAX_SHAKES_LIMIT
 from .session import LiveSession, SessionError
@@ -325,8 +326,8 @@ def _single(args, scenario, readout, run_dir, seed, t0, validation: str) -> int:
         if math.isfinite(est.confidence):
             flagged = (" - flagged: the window is unlike the training windows (an offset the readout never "
                        "saw is, by design here)" if est.ood_score > est.ood_threshold else "")
-            print(f"  confidence          {est.confidence:.2f}; {100 * est.prediction_level:.0f} % set "
-                  f"{{{', '.join(est.prediction_set)}}}; OOD score {est.ood_score:.2f} (flag above "
+            print(f"  confidence          {est.confidence:.2f}; {prediction_set_text(est)}; OOD score "
+                  f"{est.ood_score:.2f} (flag above "
                   f"{est.ood_threshold:.2f}){flagged}")
     res = run["result"]
     if res.shakes > 1:

@@ -20,6 +20,7 @@ import sys
 import time
 
 from .collect_cli import _Parser, _positive
+from .estimate_text import prediction_set_text
 from .goal_client import GoalError, client_node, send_goal, spin_until
 
 ACTION = "/s2l/regrasp"
@@ -45,8 +46,8 @@ def estimate_lines(est) -> list[str]:
              f"readout {est.model_id})",
              f"  distances   {dist}"]
     if math.isfinite(est.confidence):
-        lines.append(f"  confidence  {est.confidence:.2f}, {100 * est.prediction_level:.0f} % set "
-                     f"{{{', '.join(est.prediction_set)}}}, OOD score {est.ood_score:.2f} / {est.ood_threshold:.2f}")
+        lines.append(f"  confidence  {est.confidence:.2f}, {prediction_set_text(est)}, "
+                     f"OOD score {est.ood_score:.2f} / {est.ood_threshold:.2f}")
     return lines
 
 
