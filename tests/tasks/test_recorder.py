@@ -207,14 +207,19 @@ def test_bad_parameters_refuse_to_start(ros, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tmp_path, request):
+@pytest.mark.parametrize("feedback_qos", ["table", "rcl_action"])
+def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tmp_path, request, feedback_qos):
     """An action server's hidden feedback and status topics are recorded (what `ros2 bag record
     --include-hidden-topics` adds), with the action messages' definitions embedded, so rosbags and
-    the mcap reader decode them from the bag alone, and with the type hashes rcl computes."""
+    the mcap reader decode them from the bag alone, and with the type hashes rcl computes. The
+    feedback as the sequencer offers it (the table's transient local) and as rcl_action's default
+    (volatile), which the recorder's transient-local subscription cannot match until it relaxes it."""
     from action_msgs.msg import GoalStatus
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.action import ActionClient, ActionServer
+    from rclpy.qos import QoSProfile
 
+    from s2l_common.topics import qos_profile
     from s2l_msgs.action import Regrasp
 
     bag = tmp_path / "bag"
@@ -229,12 +234,22 @@ def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tm
 
     # destroyed at the end (request.addfinalizer below): an action server left on the harness's
     # node stays discoverable and would show up in the next module's recordings
-    server = ActionServer(ros.node, Regrasp, "/s2l/regrasp", execute_callback=execute)
+    offered = qos_profile("action_feedback") if feedback_qos == "table" else QoSProfile(depth=10)
+    server = ActionServer(ros.node, Regrasp, "/s2l/regrasp", execute_callback=execute,
+                          feedback_pub_qos_profile=offered)
     feedback, status = "/s2l/regrasp/_action/feedback", "/s2l/regrasp/_action/status"
     # /diagnostics not recorded: the recorder's `received` count is then the action topics' alone
-    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), flush_period_s=0.1, exclude=["/diagnostics"])
-    assert ros.spin_until(lambda: ros.node.count_subscribers(feedback) and ros.node.count_subscribers(status),
-                          timeout=30), ros.stop(proc)
+    proc = ros.launch("s2l_tasks", "recorder", bag_path=str(bag), flush_period_s=0.1, exclude=["/diagnostics"],
+                      graph_poll_s=0.2)
+
+    def matched():   # the recorder's own word: both topics have a publisher matched
+        for d in reversed(diags):
+            for st in d.status:
+                values = {kv.key: kv.value for kv in st.values}
+                if values.get("node") == "/s2l/recorder":
+                    return not {feedback, status} & set(values["without_publisher"].split())
+        return False
+    assert ros.spin_until(matched, timeout=30), ros.stop(proc)
     client = ActionClient(ros.node, Regrasp, "/s2l/regrasp")
     request.addfinalizer(client.destroy)
     request.addfinalizer(server.destroy)
@@ -272,6 +287,8 @@ def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tm
         assert meta["type"] == type_name
         assert meta["type_description_hash"] == rcl_hashes[topic]      # the hash rcl computes
     assert topics[status]["topic_metadata"]["offered_qos_profiles"][0]["durability"] == "transient_local"
+    if feedback_qos == "rcl_action":
+        assert f"{feedback}: a publisher offers reliable, volatile; recording it so" in output, output
 
 
 def test_diagnostics_say_what_is_not_recorded_yet(ros, tmp_path):

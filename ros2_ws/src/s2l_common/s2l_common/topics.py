@@ -158,14 +158,17 @@ CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "sensor", "sim rate",
               "simulation / replay time for use_sim_time")
 
 #: The policies behind each QoS kind, ROS-free (reliability, durability, depth; history keep last):
-#: what qos_profile() builds and what a bag records as a topic's offered QoS. The action kinds are
-#: rcl_action's defaults (what rclpy's ActionServer offers).
+#: what qos_profile() builds and what a bag records as a topic's offered QoS. The action status is
+#: rcl_action's default. The feedback is transient local (rcl_action: volatile, keep last 10), so a
+#: recorder whose subscription the server's writer matches late still gets a goal's first feedback
+#: once it does: DDS matches the two sides separately, and a reader can see the writer before the
+#: writer sees it. Action clients subscribe volatile, which a transient-local writer serves.
 QOS_POLICIES = {
     "stream": ("reliable", "volatile", 200),
     "sensor": ("best_effort", "volatile", 5),
     "latched": ("reliable", "transient_local", 50),
     "command": ("reliable", "volatile", 10),
-    "action_feedback": ("reliable", "volatile", 10),
+    "action_feedback": ("reliable", "transient_local", 50),
     "action_status": ("reliable", "transient_local", 1),
 }
 #: The same in words (the README's QoS line).

@@ -172,7 +172,35 @@ class Recorder(Node):
                           durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
     def poll_graph(self) -> None:
-        """Subscribe to the namespace's topics (and listed extras) that appeared since the last poll."""
+        """Subscribe to the namespace's topics (and listed extras) that appeared since the last
+        poll; relax a subscription that a publisher's QoS cannot match."""
+        self._subscribe_new_topics()
+        self._relax_to_publishers()
+
+    def _relax_to_publishers(self) -> None:
+        """A subscription stricter than one of its publishers (transient local to a volatile
+        writer, reliable to a best-effort one) never matches it, and DDS says nothing. Such a
+        subscription is replaced once by one that takes the publishers as they are, as rosbag2
+        adapts its QoS to the offered one: e.g. an action server with rcl_action's volatile feedback
+        (the table's is transient local), or a bag recorded with it and played back. The bag keeps
+        the table's offered QoS for the topic."""
+        for name, qos in list(self.qos_by_topic.items()):
+            pubs = self.get_publishers_info_by_topic(name) if name in self.subscriptions_by_topic else []
+            volatile = any(p.qos_profile.durability == DurabilityPolicy.VOLATILE for p in pubs)
+            best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in pubs)
+            durability = DurabilityPolicy.VOLATILE if volatile else qos.durability
+            reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else qos.reliability
+            if (durability, reliability) == (qos.durability, qos.reliability):
+                continue
+            relaxed = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=qos.depth, reliability=reliability,
+                                 durability=durability)
+            self.get_logger().info(f"{name}: a publisher offers {reliability.name.lower()}, "
+                                   f"{durability.name.lower()}; recording it so")
+            self.destroy_subscription(self.subscriptions_by_topic.pop(name))
+            self.qos_by_topic[name] = relaxed
+            self._create_subscription(name, message_class(self.topic_infos[name].type), relaxed)
+
+    def _subscribe_new_topics(self) -> None:
         for name, types in self.get_topic_names_and_types():
             if name in self.subscriptions_by_topic or name in self.skipped:
                 continue

@@ -114,10 +114,12 @@ class SequencerNode(Node):
                              CollectTrials: self.resolve_service_name("collect_trials")}
         ActionServer(self, Regrasp, "regrasp", execute_callback=self.execute_regrasp,
                      goal_callback=lambda goal: self.on_goal(Regrasp, goal),
-                     cancel_callback=lambda _g: CancelResponse.ACCEPT)
+                     cancel_callback=lambda _g: CancelResponse.ACCEPT,
+                     feedback_pub_qos_profile=qos_profile("action_feedback"))
         ActionServer(self, CollectTrials, "collect_trials", execute_callback=self.execute_collect,
                      goal_callback=lambda goal: self.on_goal(CollectTrials, goal),
-                     cancel_callback=lambda _g: CancelResponse.ACCEPT)
+                     cancel_callback=lambda _g: CancelResponse.ACCEPT,
+                     feedback_pub_qos_profile=qos_profile("action_feedback"))
         self.create_timer(1.0 / self.p.tick_rate_hz, self.on_tick)
         self.create_timer(1.0 / self.p.state_rate_hz, self.publish_state)
         self.get_logger().info(f"sequencer ready, primitives from {self.seq.p.source}")

@@ -63,11 +63,16 @@ class LiveSession:
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._node is not None:
-            self._node.destroy_node()
-            self._rclpy.shutdown(context=self._context)
-            self._node = None
-        self.exit_codes = self.runner.stop()
+        # The graph first: its processes end (SIGINT, then SIGTERM/SIGKILL) whatever the teardown
+        # of this process's own rclpy node does after; with Fast DDS that has been seen to block.
+        try:
+            self.exit_codes = self.runner.stop()
+        finally:
+            if self._node is not None:
+                self._executor.shutdown(timeout_sec=5.0)
+                self._node.destroy_node()
+                self._rclpy.shutdown(context=self._context)
+                self._node = None
 
     def kill(self, name: str) -> None:
         """SIGKILL one node (a crash) and wait for it; it is not a failure of the graph until it is
