@@ -117,3 +117,45 @@ def test_empty_port_refuses_to_start_naming_it(ros, port):
         out = ros.stop(proc)
     assert proc.returncode == 2, out
     assert "parameter 'port'" in out and "/dev/ttyACM0" in out and "Traceback" not in out, out
+
+
+def test_a_trajectory_that_arrives_after_its_start_is_reported(ros, tmp_path):
+    """A trajectory stamped ahead (as the sequencer stamps them) that arrives after its start has
+    its first part skipped: servo_driver says so in its log and counts it on /diagnostics, where
+    it also reports the longest gap between its control updates while one played."""
+    from builtin_interfaces.msg import Duration
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    board = MaestroEmulator(str(tmp_path / "ttyACM0"))
+    try:
+        diags = ros.collect(DiagnosticArray, "/diagnostics")
+        proc = ros.launch("s2l_drivers", "servo_driver", port=board.path)
+        pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
+        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30), ros.stop(proc)
+
+        def bus():
+            for d in reversed(diags):
+                for s in d.status:
+                    values = {kv.key: kv.value for kv in s.values}
+                    if values.get("node") == "/s2l/servo_driver":
+                        return values
+            return None
+        assert ros.spin_until(lambda: bus() is not None and bus()["late_trajectories"] == "0", timeout=20)
+        traj = JointTrajectory(joint_names=["shake"])
+        traj.header.stamp = (ros.node.get_clock().now() - rclpy_duration(0.3)).to_msg()   # started 0.3 s ago
+        traj.points = [JointTrajectoryPoint(positions=[0.1], time_from_start=Duration(sec=0, nanosec=500_000_000))]
+        pub.publish(traj)
+        assert ros.spin_until(lambda: bus()["late_trajectories"] == "1", timeout=20), ros.stop(proc)
+        assert float(bus()["late_max_ms"]) >= 300.0
+        assert float(bus()["control_gap_max_ms"]) > 0.0    # it played the rest
+        output = ros.stop(proc)
+        assert "ms after its start" in output, output
+    finally:
+        board.unplug()
+
+
+def rclpy_duration(seconds: float):
+    from rclpy.duration import Duration
+
+    return Duration(nanoseconds=int(seconds * 1e9))

@@ -108,6 +108,12 @@ PARAMS = ParamSchema(
           "lost, unlike images over DDS (needs rendering; not with bypass_tracker)", read_only=True),
     Param("rate_factor", 1.0, "sim time per wall time: 1 real time, 2 twice as fast, 0 as fast as "
           "possible", min=0.0, max=100.0, read_only=True),
+    Param("max_catch_up_ms", 10.0, "how far behind its wall-clock schedule the simulation may fall "
+          "and still catch up by stepping faster than rate_factor [ms of wall time]; further behind it "
+          "resumes pacing from now (lag_resets, clock_behind_wall_ms). Short, because while it catches "
+          "up a servo command's wall-time latency (servo_driver's loop, DDS, the serial line) lasts "
+          "longer in sim time: the shake impulse the rig receives would change its shape",
+          min=0.0, max=1000.0, read_only=True),
     Param("block_samples", 20, "gauge samples per SensorBlock", min=1, max=1000, read_only=True),
     Param("clock_period_ms", 5, "sim time between /clock messages (and servo command pick-ups) [ms]",
           min=1, max=100, read_only=True),
@@ -381,9 +387,9 @@ class RigSimNode(Node):
                     delay = target - time.monotonic()
                     if delay > 0:
                         self._stop.wait(delay)
-                    elif delay < -0.25:
-                        # far behind (overloaded machine): resume pacing from now instead of
-                        # bursting to catch up; sample indices stay continuous
+                    elif delay < -1e-3 * p.max_catch_up_ms:
+                        # behind (overloaded machine): resume pacing from now instead of bursting
+                        # to catch up; sample indices stay continuous
                         anchor_wall, anchor_sample = time.monotonic(), sim.sample
                         self.lag_resets += 1
                         self.clock_behind_s -= delay

@@ -69,13 +69,25 @@ class ServoDriver(Node):
         self.create_timer(1.0 / self.p.state_rate_hz, self.on_state)
         self.create_timer(1.0, self.on_diagnostics)
         self._reported_connected: bool | None = None
+        self.late_trajectories, self.late_max_ms = 0, 0.0
+        self._last_control: float | None = None
+        self.control_gap_max_ms = 0.0
         self.bus.ensure_connected()
         self.get_logger().info(f"servo_driver on {self.p.port}: {', '.join(servos)}")
 
     def on_command(self, msg: JointTrajectory) -> None:
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        start = stamp if stamp > 0 else self._now()
+        now = self._now()
+        start = stamp if stamp > 0 else now
+        late = now - start
+        if stamp > 0 and late > 0:
+            # stamped ahead by the sequencer (MOTION_LEAD_S): arriving after its start, the
+            # trajectory's first part is skipped and the motion is not the one commanded
+            self.late_trajectories += 1
+            self.late_max_ms = max(self.late_max_ms, 1e3 * late)
+            self.get_logger().warning(f"servo/command arrived {1e3 * late:.0f} ms after its start: its first "
+                                      f"{1e3 * late:.0f} ms are skipped", throttle_duration_sec=1.0)
         try:
             self.player.load(list(msg.joint_names), times, [list(p.positions) for p in msg.points],
                              start, self.bus.commanded)
@@ -85,7 +97,13 @@ class ServoDriver(Node):
         self.on_control()
 
     def on_control(self) -> None:
-        target = self.player.sample(self._now())
+        now = self._now()
+        if self.player.active and self._last_control is not None:
+            # the longest wait between two control updates while a trajectory plays: a starved
+            # loop holds a target too long and reshapes a fast motion such as the shake
+            self.control_gap_max_ms = max(self.control_gap_max_ms, 1e3 * (now - self._last_control))
+        self._last_control = now
+        target = self.player.sample(now)
         if target is not None:
             for warning in self.bus.set_angles(target):
                 self.get_logger().warning(warning, throttle_duration_sec=1.0)
@@ -127,6 +145,8 @@ class ServoDriver(Node):
             {"state_rate_hz": f"{self.state_rate.rate():.1f}", "connects": s.connects,
              "serial_errors": s.serial_errors, "timeouts": s.timeouts, "clamped": s.clamped,
              "targets_sent": s.targets_sent, "slow_answers": s.slow_answers, "connected": s.connected,
+             "late_trajectories": self.late_trajectories, "late_max_ms": f"{self.late_max_ms:.1f}",
+             "control_gap_max_ms": f"{self.control_gap_max_ms:.1f}",
              "node": self.get_fully_qualified_name()})))
 
     def close(self) -> None:
