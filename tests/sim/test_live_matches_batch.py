@@ -197,3 +197,20 @@ def test_the_lift_hands_the_weight_over_in_stages():
     s = t.lift_support(np.arange(n + 5))
     assert s[0] == pytest.approx(7 / 8) and s[n - 1] == 0.0 and np.all(s[n:] == 0.0)
     assert np.all(np.diff(s) <= 0) and len(np.unique(s)) == 8
+
+
+def test_the_rig_measures_how_long_the_shake_command_stayed_out():
+    """RigSim times the shake servo's command from leaving its rest to coming back (what rig_sim
+    reports as last_shake_out_ms and make demo-check prints): the impulse the rig received."""
+    p = SimParams.default("bending")
+    sim = RigSim(p, "bar", seed=0, noise=False)
+    assert math.isnan(sim.last_shake_out_s)
+    sim.step(10)
+    sim.set_targets(shake=math.radians(14.0))
+    sim.step(70)
+    sim.set_targets(shake=math.radians(14.0) * 0.999)   # still out: not an end
+    sim.step(15)
+    assert math.isnan(sim.last_shake_out_s)
+    sim.set_targets(shake=0.0)
+    sim.close()
+    assert sim.last_shake_out_s == pytest.approx(0.085)

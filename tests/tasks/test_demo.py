@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 
 import pytest
@@ -114,6 +115,9 @@ def test_tally_counts_and_the_claim():
     assert not tally(rows, TASK3)[1][0].ok
     lines = table_lines(rows, tally(rows, TASK3)[0], TASK3)
     assert len(lines) == 11 and "WRONG: moved +1 cells" in lines[1] and lines[2].endswith("right")
+    assert lines[0].split()[4] == "shake" and lines[1].split()[4] == "-"   # not measured
+    rows[0] = row(seed=1, shake_out_ms=90.0)
+    assert table_lines(rows, tally(rows, TASK3)[0], TASK3)[1].split()[4:6] == ["90", "ms"]
 
 
 def test_needed_runs():
@@ -180,4 +184,7 @@ def test_repeat_once_prints_the_tally(tmp_path):
     assert "decoded among the training candidates -3, +3): side right" in out, out
     assert "tally: scenario 'task3', 1 runs" in out and "regrasp right in " in out, out
     assert "paper: Task III" in out and "43.15 deg -> 21.51 deg" in out, out
+    # the impulse the rig received, from rig_sim's diagnostics in the recording
+    run_line = next(line for line in out.splitlines() if line.strip().startswith("7  +4"))
+    assert re.search(r"\s\d+ ms\s", run_line), run_line
     assert ("check passed" in out) == (proc.returncode == 0), out

@@ -529,6 +529,7 @@ class RigSimNode(Node):
              "blocks_published": counts["blocks"], "images_published": counts["images"],
              "markers_published": counts["markers"], "truth_published": counts["truth"],
              "lag_resets": self.lag_resets, "clock_behind_wall_ms": f"{1e3 * self.clock_behind_s:.1f}",
+             "last_shake_out_ms": f"{1e3 * self.sim.last_shake_out_s:.0f}",
              "saturated_channels": ",".join(sat),
              "maestro_targets": self.targets_received, "maestro_errors": ",".join(board_errors),
              "holding": t.get("holding", False), "label": t.get("label", ""),

@@ -245,6 +245,20 @@ def rig_truth(bag) -> tuple:
     return first, last
 
 
+def rig_shake_out_ms(bag) -> float:
+    """How long the rig's shake servo command stayed out of its rest at the first shake [ms], from
+    rig_sim's diagnostics in a recording (``last_shake_out_ms``); NaN when none reports it."""
+    from s2l_common.bags import read_messages
+
+    for _, _, _, msg in read_messages(bag, ["/diagnostics"]):
+        for status in msg.status:
+            if status.name == "rig_sim: simulation":
+                value = next((kv.value for kv in status.values if kv.key == "last_shake_out_ms"), "nan")
+                if value not in ("nan", ""):
+                    return float(value)
+    return math.nan
+
+
 def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on_feedback=None) -> dict:
     """One Regrasp on a freshly started graph; returns what happened (raises DemoError when the
     graph or the goal failed)."""
@@ -279,7 +293,7 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
         raise DemoError(f"the sequencer aborted: {result.message} (bag: {bag}, logs: {run_dir / 'logs'})")
     first, last = rig_truth(bag) if bag is not None else (None, None)
     return {"result": result, "estimate": estimate, "bag": bag, "codes": session.exit_codes,
-            "first": first, "last": last}
+            "first": first, "last": last, "shake_out_ms": rig_shake_out_ms(bag) if bag is not None else math.nan}
 
 
 def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
@@ -288,7 +302,7 @@ def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
     row = RunRow(seed=seed, truth=str(rig["payload_position"]), decoded=res.label,
                  offset=float(est.offset) if est is not None and res.shakes <= 1 else float(res.offset),
                  tilt_before=float(res.tilt_before_deg), tilt_after=float(res.tilt_after_deg),
-                 bag=str(run["bag"] or ""))
+                 shake_out_ms=float(run.get("shake_out_ms", math.nan)), bag=str(run["bag"] or ""))
     first, last = run["first"], run["last"]
     if rig["container"] == "bar" and first is not None and not math.isnan(first.grasp_cell):
         row.cells_called = called.get(row.truth)
@@ -329,6 +343,9 @@ def _single(args, scenario, readout, run_dir, seed, t0, validation: str) -> int:
             print(f"  confidence          {est.confidence:.2f}; {prediction_set_text(est)}; OOD score "
                   f"{est.ood_score:.2f} (flag above "
                   f"{est.ood_threshold:.2f}){flagged}")
+    if math.isfinite(row.shake_out_ms):
+        print(f"  shake               the rig's shake command stayed out {row.shake_out_ms:.0f} ms (the "
+              f"primitive's impulse: 70 ms; a longer one decodes higher)")
     res = run["result"]
     if res.shakes > 1:
         print(f"  re-shake            {res.shakes} shakes (re-grasped before each), fused: {res.label}, "

@@ -77,6 +77,7 @@ class RunRow:
     offset_after: float | None = None     # payload offset from the new grasp (rig truth, bar)
     tilt_before: float = math.nan         # settled tilt after the first lift [deg]
     tilt_after: float = math.nan          # settled tilt after the regrasp's lift [deg]
+    shake_out_ms: float = math.nan        # how long the rig's shake command stayed out (primitive: 70)
     error: str = ""                       # why the run did not finish (then it is not right)
     bag: str = ""
 
@@ -157,15 +158,18 @@ def _f(x, fmt: str) -> str:
 
 
 def table_lines(rows: list, verdicts: list, check: Check) -> list:
-    """The tally table, one line per run: moved = grasp cells the rig measured, called = what the
-    true offset calls for, o now = the payload's offset from the new grasp."""
-    head = f"{'seed':>6}  {'truth':<6} {'decoded':<8} {'ybar':>6}"
+    """The tally table, one line per run: shake = how long the rig's shake servo command stayed
+    out of its rest (the primitive's impulse: 70 ms; longer when servo_driver's return command came
+    late, which decodes higher: docs/simulation.md), moved = grasp cells the rig measured, called =
+    what the true offset calls for, o now = the payload's offset from the new grasp."""
+    head = f"{'seed':>6}  {'truth':<6} {'decoded':<8} {'ybar':>6}  {'shake':>6}"
     if check.regrasp:
         head += f"  {'moved (called)':<14} {'o now':>5}  {'tilt before -> after':<22}"
     head += "  verdict"
     lines = [head]
     for r, v in zip(rows, verdicts):
-        line = f"{r.seed:>6}  {r.truth:<6} {r.decoded or '-':<8} {_f(r.offset, '+6.2f'):>6}"
+        shake = f"{_f(r.shake_out_ms, '.0f')} ms" if math.isfinite(r.shake_out_ms) else "-"
+        line = f"{r.seed:>6}  {r.truth:<6} {r.decoded or '-':<8} {_f(r.offset, '+6.2f'):>6}  {shake:>6}"
         if check.regrasp:
             moved = f"{_f(r.cells_moved, '+g')} ({_f(r.cells_called, '+d')})"
             tilt = f"{_f(r.tilt_before, '6.2f')} -> {_f(r.tilt_after, '6.2f')} deg"

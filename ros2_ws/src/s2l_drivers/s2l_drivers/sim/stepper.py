@@ -136,6 +136,11 @@ class RigSim:
         self.draws = nominal_draws(p)
         self._grasp_draws, self._shakes_this_grasp = self.draws, 0   # the grasp's; shakes since it
         self._grasp_sample = 0
+        #: how long the shake servo's last command stayed out of its rest [s] (nan: none yet): the
+        #: outward phase of the impulse the rig received (the primitive's is 70 ms; a live one is
+        #: longer when servo_driver's return command comes late)
+        self.last_shake_out_s = math.nan
+        self._shake_left_sample: int | None = None
         self._lift_steps = int(round(p.timing.lift_s / self.dt))
         a = p.arm
         self.gripper_closed = a.gripper_closed_angle
@@ -178,6 +183,10 @@ class RigSim:
                 check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
                 if i == 0 and abs(self.cmd[0]) <= SHAKE_REST_RAD < abs(v):
                     self._new_shake()   # the shake servo leaves its rest: a shake (live: servo-driven)
+                    self._shake_left_sample = self.sample
+                elif i == 0 and abs(v) <= SHAKE_REST_RAD < abs(self.cmd[0]) and self._shake_left_sample is not None:
+                    self.last_shake_out_s = (self.sample - self._shake_left_sample) * self.dt
+                    self._shake_left_sample = None
                 self.cmd[i] = float(v)
 
     def _new_shake(self) -> None:
