@@ -7,7 +7,8 @@ MCAP bags.
 Subscribes (raw=True: nothing is deserialised) to every topic of s2l_common.topics.TOPICS in its
 own namespace (/s2l/... by default; names as they resolve, so a recorder in /rig2 records
 /rig2/bending/raw, like rosbag2) and /diagnostics, with the table's QoS (latched topics transient
-local, so events published before the recorder matched are still recorded). The table holds the
+local, so events published before the recorder matched are still recorded; a subscription a
+publisher's QoS cannot match is relaxed to it at the next graph poll). The table holds the
 actions' hidden topics too (`regrasp/_action/feedback`, `regrasp/_action/status`, the same for
 collect_trials; what `ros2 bag record --include-hidden-topics` adds), with their definitions
 embedded, and task/goals, where the sequencer records each goal and its result. Plus `topics`,
