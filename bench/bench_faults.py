@@ -483,7 +483,9 @@ def check_bags(bag_dir: Path, ns: str) -> list[dict]:
     tool = os.path.join(get_package_prefix("s2l_tasks"), "lib", "s2l_tasks", "s2l-bag")
     keep = {f"{ns}/{t}" for t in ("trial/events", "com/estimate", "sim/truth", "task/goals")}
     out = []
-    for folder in sorted(p for p in bag_dir.iterdir() if p.is_dir()):
+    # a recovered bag is written beside the killed one (PATH.recovered; s2l-bag recover never
+    # touches what it was given): read that one, and never list it as a recording of its own
+    for folder in sorted(p for p in bag_dir.iterdir() if p.is_dir() and not p.name.endswith(".recovered")):
         row = {"bag": folder.name, "state": "closed", "valid": False, "messages": 0, "topics": {}, "error": ""}
         info = subprocess.run([tool, "info", str(folder)], capture_output=True, text=True)
         if info.returncode != 0:
@@ -494,6 +496,7 @@ def check_bags(bag_dir: Path, ns: str) -> list[dict]:
                 out.append(row)
                 continue
             row["recover"] = rec.stdout.strip().splitlines()
+            folder = folder.with_name(folder.name + ".recovered")
         try:
             with AnyReader([folder]) as reader:
                 counts: dict[str, int] = {}
