@@ -115,3 +115,14 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def node_diagnostics(arrays: list, node: str) -> dict | None:
+    """The key/values of the newest DiagnosticStatus whose "node" value is ``node`` (a node's fully
+    qualified name) among collected DiagnosticArrays; None before it has reported."""
+    for array in reversed(arrays):
+        for status in array.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if values.get("node") == node:
+                return values
+    return None

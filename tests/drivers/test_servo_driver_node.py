@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from ros_harness import node_diagnostics
 from s2l_drivers.maestro import SET_TARGET, MaestroEmulator
 
 pytestmark = pytest.mark.ros
@@ -135,12 +136,7 @@ def test_a_trajectory_that_arrives_after_its_start_is_reported(ros, tmp_path):
         assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30), ros.stop(proc)
 
         def bus():
-            for d in reversed(diags):
-                for s in d.status:
-                    values = {kv.key: kv.value for kv in s.values}
-                    if values.get("node") == "/s2l/servo_driver":
-                        return values
-            return None
+            return node_diagnostics(diags, "/s2l/servo_driver")
         assert ros.spin_until(lambda: bus() is not None and bus()["late_trajectories"] == "0", timeout=20)
         traj = JointTrajectory(joint_names=["shake"])
         traj.header.stamp = (ros.node.get_clock().now() - rclpy_duration(0.3)).to_msg()   # started 0.3 s ago

@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from bag_checks import bag_topics, read_mcap, read_rosbags
+from ros_harness import node_diagnostics
 
 pytestmark = pytest.mark.ros
 
@@ -243,12 +244,8 @@ def test_records_the_action_topics_with_their_definitions_and_rcl_hashes(ros, tm
                       graph_poll_s=0.2)
 
     def matched():   # the recorder's own word: both topics have a publisher matched
-        for d in reversed(diags):
-            for st in d.status:
-                values = {kv.key: kv.value for kv in st.values}
-                if values.get("node") == "/s2l/recorder":
-                    return not {feedback, status} & set(values["without_publisher"].split())
-        return False
+        values = node_diagnostics(diags, "/s2l/recorder")
+        return values is not None and not {feedback, status} & set(values["without_publisher"].split())
     assert ros.spin_until(matched, timeout=30), ros.stop(proc)
     client = ActionClient(ros.node, Regrasp, "/s2l/regrasp")
     request.addfinalizer(client.destroy)
@@ -304,12 +301,7 @@ def test_diagnostics_say_what_is_not_recorded_yet(ros, tmp_path):
     proc = ros.launch("s2l_tasks", "recorder", bag_path=str(tmp_path / "bag"), use_sim_time=True)
 
     def latest():
-        for d in reversed(diags):
-            for s in d.status:
-                values = {kv.key: kv.value for kv in s.values}
-                if values.get("node") == "/s2l/recorder":
-                    return values
-        return None
+        return node_diagnostics(diags, "/s2l/recorder")
 
     assert ros.spin_until(lambda: latest() is not None, timeout=30), ros.stop(proc)
     first = latest()

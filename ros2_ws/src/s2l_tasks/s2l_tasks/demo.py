@@ -233,30 +233,26 @@ def _bag_in(folder: pathlib.Path):
     return bags[-1] if bags else None
 
 
-def rig_truth(bag) -> tuple:
-    """(first, last) /s2l/sim/truth message of a recording (None, None without any)."""
+def rig_record(bag) -> tuple:
+    """What the rig reported in a recording, in one pass over it: the first and last
+    /s2l/sim/truth message (None without any) and how long the shake servo command stayed out of
+    its rest at the first shake [ms] (rig_sim's diagnostics ``last_shake_out_ms``; NaN when none
+    reports it)."""
     from s2l_common.bags import read_messages
 
     first = last = None
-    for _, _, _, msg in read_messages(bag, ["/s2l/sim/truth"]):
-        if first is None:
-            first = msg
-        last = msg
-    return first, last
-
-
-def rig_shake_out_ms(bag) -> float:
-    """How long the rig's shake servo command stayed out of its rest at the first shake [ms], from
-    rig_sim's diagnostics in a recording (``last_shake_out_ms``); NaN when none reports it."""
-    from s2l_common.bags import read_messages
-
-    for _, _, _, msg in read_messages(bag, ["/diagnostics"]):
-        for status in msg.status:
-            if status.name == "rig_sim: simulation":
+    shake_out_ms = math.nan
+    for topic, _, _, msg in read_messages(bag, ["/s2l/sim/truth", "/diagnostics"]):
+        if topic == "/s2l/sim/truth":
+            first = msg if first is None else first
+            last = msg
+        elif math.isnan(shake_out_ms):   # the first shake's: a re-shake reports again later
+            for status in msg.status:
+                if status.name != "rig_sim: simulation":
+                    continue
                 value = next((kv.value for kv in status.values if kv.key == "last_shake_out_ms"), "nan")
-                if value not in ("nan", ""):
-                    return float(value)
-    return math.nan
+                shake_out_ms = math.nan if value in ("nan", "") else float(value)
+    return first, last, shake_out_ms
 
 
 def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on_feedback=None) -> dict:
@@ -291,9 +287,9 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
     bag = _bag_in(run_dir / "bags")
     if not result.success:
         raise DemoError(f"the sequencer aborted: {result.message} (bag: {bag}, logs: {run_dir / 'logs'})")
-    first, last = rig_truth(bag) if bag is not None else (None, None)
+    first, last, shake_out_ms = rig_record(bag) if bag is not None else (None, None, math.nan)
     return {"result": result, "estimate": estimate, "bag": bag, "codes": session.exit_codes,
-            "first": first, "last": last, "shake_out_ms": rig_shake_out_ms(bag) if bag is not None else math.nan}
+            "first": first, "last": last, "shake_out_ms": shake_out_ms}
 
 
 def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
