@@ -162,7 +162,7 @@ CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "sensor", "sim rate",
 #: rcl_action's default. The feedback is transient local (rcl_action: volatile, keep last 10), so a
 #: recorder whose subscription the server's writer matches late still gets a goal's first feedback
 #: once it does: DDS matches the two sides separately, and a reader can see the writer before the
-#: writer sees it. Action clients subscribe volatile, which a transient-local writer serves.
+#: writer sees it. s2l's goal client subscribes the same way; a volatile client is served too.
 QOS_POLICIES = {
     "stream": ("reliable", "volatile", 200),
     "sensor": ("best_effort", "volatile", 5),

@@ -84,7 +84,12 @@ def send_goal(node, executor, action_type, name: str, goal, result_timeout: floa
     """
     from rclpy.action import ActionClient
 
-    client = ActionClient(node, action_type, name)
+    from s2l_common.topics import qos_profile
+
+    # the feedback as the sequencer offers it (transient local): DDS matches the two sides
+    # separately, and a server whose writer matches this client after the goal started still
+    # delivers the goal's first feedback (the history of other goals is ignored by goal id)
+    client = ActionClient(node, action_type, name, feedback_sub_qos_profile=qos_profile("action_feedback"))
     try:
         if not spin_until(executor, client.server_is_ready, server_timeout, check):
             raise GoalError(f"no action server {name} answered within {server_timeout:g} s: {START_HINT}")
