@@ -161,6 +161,54 @@ def test_servo_driver_drives_the_simulated_arm_grasp_bend_regrasp(ros, tmp_path)
         assert proc.returncode == 0, out
 
 
+def test_the_board_times_the_shake_impulse_to_the_sample_at_3x_real_time(ros, tmp_path):
+    """The sequencer's shake trajectory through servo_driver starts the simulated board's script;
+    the rig plays its impulse as a batch trial's (RigSim.start_impulse: the grasp's servo latency,
+    outward-phase scatter and gain), on sim time to the sample. At 3x real time every host delay
+    is three times longer in sim time, and still the shake stays out exactly the draw's length."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    from s2l_drivers.sim.cli import load_params
+    from s2l_drivers.sim.stepper import RigSim
+    from s2l_msgs.msg import SimTruth
+    from test_servo_driver_node import _shake_primitive
+
+    seed = 3
+    ref = RigSim(load_params("bending", None), "bar", seed=seed)   # the same rig draw, without ROS
+    ref.set_object(60.0, "+4")
+    ref.set_targets(gripper=ref.gripper_closed)
+    ref.step(700)
+    assert ref.holding
+    expect_ms = round(ref.draws.out_s / ref.dt) * ref.dt * 1e3
+
+    port = str(tmp_path / "maestro")
+    truth = ros.collect(SimTruth, "/s2l/sim/truth")
+    diags = ros.collect(DiagnosticArray, "/diagnostics")
+    sim = ros.launch("s2l_drivers", "rig_sim", rate_factor=3.0, render="off", seed=seed, container="bar",
+                     payload_mass_g=60.0, payload_position="+4", maestro_port=port)
+    assert ros.spin_until(lambda: len(truth) > 0, timeout=60), ros.stop(sim)
+    driver = ros.launch("s2l_drivers", "servo_driver", port=port, use_sim_time=True)
+    pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30), ros.stop(driver)
+    pub.publish(_traj(gripper=1.2))
+    assert ros.spin_until(lambda: truth[-1].tilt_deg > 30.0, timeout=30), ros.stop(sim)   # grasped: +4 tilts
+
+    def rig():
+        return next(({kv.key: kv.value for kv in st.values} for d in reversed(diags) for st in d.status
+                     if st.name == "rig_sim: simulation"), {})
+    stamp = truth[-1].header.stamp
+    stamp.sec += 1   # 1 s of sim time ahead, as the sequencer stamps its motions ahead
+    pub.publish(_shake_primitive(stamp))
+    assert ros.spin_until(lambda: rig().get("board_impulses") == "1" and rig().get("last_shake_out_ms") != "nan",
+                          timeout=60), f"{rig()}\n{ros.stop(driver)}\n{ros.stop(sim)}"
+    assert float(rig()["last_shake_out_ms"]) == pytest.approx(expect_ms, abs=0.5), (rig(), expect_ms)
+    assert 55.0 <= expect_ms <= 85.0   # 70 ms and the rig's scatter (4 ms std)
+    for proc in (driver, sim):
+        out = ros.stop(proc)
+        assert proc.returncode == 0, out
+
+
 @pytest.mark.parametrize("params, named", [
     ({"payload_position": "+7"}, "payload_position"),
     ({"container": "box"}, "container"),

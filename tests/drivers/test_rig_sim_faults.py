@@ -61,7 +61,7 @@ def test_fault_injection_gap_nan_burst_and_maestro_unplug(ros, tmp_path):
     assert ros.spin_until(lambda: len(blocks) > 20 and len(states) > 10, timeout=60), ros.stop(sim) + ros.stop(driver)
 
     results = _set_params(ros, "/s2l/rig_sim", fault_gap_samples=45, fault_nan_samples=30,
-                          fault_nan_channels="gauge_m2_b,gauge_m4_c", fault_unplug_s=1.5)
+                          fault_nan_channels="gauge_m2_b,gauge_m4_c", fault_unplug_s=3.0)
     assert all(r.successful for r in results), results
     refused = _set_params(ros, "/s2l/rig_sim", fault_nan_channels="gauge_m9_z")
     assert not refused[0].successful and "gauge_m9_z not a channel" in refused[0].reason
@@ -96,7 +96,9 @@ def test_fault_injection_gap_nan_burst_and_maestro_unplug(ros, tmp_path):
     unplug = _call(ros, Trigger, "/s2l/rig_sim/fault/unplug_maestro")
     assert unplug.success, unplug.message
     u = _fields(unplug.message)
-    assert u["end_sample"] - u["first_sample"] == 1500
+    # 3 s of sim time at rate_factor 2: longer than the 1 Hz diagnostics period, so a report
+    # falls inside it (1.5 s, 0.75 s of wall time, was missed by about one run in four)
+    assert u["end_sample"] - u["first_sample"] == 3000
     again = _call(ros, Trigger, "/s2l/rig_sim/fault/unplug_maestro")
     assert not again.success and "already unplugged" in again.message
     n_states = len(states)

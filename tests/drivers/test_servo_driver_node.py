@@ -108,16 +108,23 @@ def test_invalid_parameter_refuses_to_start_naming_it(ros):
     assert "state_rate_hz" in out and "[1, 500]" in out
 
 
-@pytest.mark.parametrize("port", ["''", "' '"])
-def test_empty_port_refuses_to_start_naming_it(ros, port):
-    """`-p port:=''` used to start a driver retrying "cannot open ''" for ever."""
-    proc = ros.launch("s2l_drivers", "servo_driver", port=port)
+@pytest.mark.parametrize("params, words", [
+    ({"port": "''"}, ["parameter 'port'", "/dev/ttyACM0"]),   # used to retry "cannot open ''" for ever
+    ({"port": "' '"}, ["parameter 'port'", "/dev/ttyACM0"]),
+    # a board script with what the driver cannot follow: its line is named
+    ({"board_script": "BOARD"}, ["parameter 'board_script'", "line 5", "'return' is not supported"]),
+], ids=["empty port", "blank port", "board script"])
+def test_a_parameter_it_cannot_use_refuses_to_start_naming_it(ros, tmp_path, params, words):
+    board = tmp_path / "board.txt"
+    board.write_text("sub shake_impulse\n  delay\n  6622 0 servo\n  70 delay\n  return\n")
+    params = {"port": str(tmp_path / "tty"), **{k: str(board) if v == "BOARD" else v for k, v in params.items()}}
+    proc = ros.launch("s2l_drivers", "servo_driver", **params)
     try:
         proc.wait(timeout=30)
     finally:
         out = ros.stop(proc)
     assert proc.returncode == 2, out
-    assert "parameter 'port'" in out and "/dev/ttyACM0" in out and "Traceback" not in out, out
+    assert all(w in out for w in words) and "Traceback" not in out, out
 
 
 def test_a_trajectory_that_arrives_after_its_start_is_reported(ros, tmp_path):
@@ -125,19 +132,12 @@ def test_a_trajectory_that_arrives_after_its_start_is_reported(ros, tmp_path):
     its first part skipped: servo_driver says so in its log and counts it on /diagnostics, where
     it also reports the longest gap between its control updates while one played."""
     from builtin_interfaces.msg import Duration
-    from diagnostic_msgs.msg import DiagnosticArray
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     board = MaestroEmulator(str(tmp_path / "ttyACM0"))
     try:
-        diags = ros.collect(DiagnosticArray, "/diagnostics")
-        proc = ros.launch("s2l_drivers", "servo_driver", port=board.path)
-        pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
-        assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30), ros.stop(proc)
-
-        def bus():
-            return node_diagnostics(diags, "/s2l/servo_driver")
-        assert ros.spin_until(lambda: bus() is not None and bus()["late_trajectories"] == "0", timeout=20)
+        proc, pub, bus = _driver_on(ros, board)
+        assert bus()["late_trajectories"] == "0"
         traj = JointTrajectory(joint_names=["shake"])
         traj.header.stamp = (ros.node.get_clock().now() - rclpy_duration(0.3)).to_msg()   # started 0.3 s ago
         traj.points = [JointTrajectoryPoint(positions=[0.1], time_from_start=Duration(sec=0, nanosec=500_000_000))]
@@ -151,7 +151,77 @@ def test_a_trajectory_that_arrives_after_its_start_is_reported(ros, tmp_path):
         board.unplug()
 
 
+def _driver_on(ros, board):
+    """servo_driver on the board's pseudo-terminal: (its process, a matched servo/command
+    publisher, a reader of its latest bus diagnostics, once there are some)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    diags = ros.collect(DiagnosticArray, "/diagnostics")
+    proc = ros.launch("s2l_drivers", "servo_driver", port=board.path)
+    pub = ros.publisher(JointTrajectory, "/s2l/servo/command")
+    assert ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=30), ros.stop(proc)
+
+    def bus():
+        return node_diagnostics(diags, "/s2l/servo_driver")
+    assert ros.spin_until(lambda: bus() is not None, timeout=20), ros.stop(proc)
+    return proc, pub, bus
+
+
 def rclpy_duration(seconds: float):
     from rclpy.duration import Duration
 
     return Duration(nanoseconds=int(seconds * 1e9))
+
+
+def _shake_primitive(stamp):
+    """The sequencer's shake trajectory (config/primitives.yaml), stamped to start at ``stamp``."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from s2l_tasks.primitives import load_primitives
+
+    names, times, points = load_primitives().motion("SHAKE").trajectory({})
+    traj = JointTrajectory(joint_names=names)
+    traj.header.stamp = stamp
+    traj.points = [JointTrajectoryPoint(positions=p, time_from_start=Duration(sec=int(t),
+                                                                             nanosec=int(round(t % 1 * 1e9))))
+                   for t, p in zip(times, points)]
+    return traj
+
+
+@pytest.mark.parametrize("stored", [True, False], ids=["script on the board", "no script on the board"])
+def test_the_shake_impulse_is_started_on_the_board_not_streamed(ros, tmp_path, stored):
+    """The shake primitive's trajectory is played by the board's script (one "Restart Script at
+    Subroutine with Parameter" as it arrives, with the ms to its stamped start; no streamed shake
+    targets), so neither its start nor its 70 ms depend on the driver being scheduled. A board
+    without the script gets the impulse streamed, an error that names the file to upload, and a
+    warning on /diagnostics."""
+
+    from s2l_drivers.maestro import RESTART_SCRIPT_WITH_PARAMETER
+    from s2l_drivers.maestro_script import load_script
+
+    board = MaestroEmulator(str(tmp_path / "ttyACM0"), script=load_script() if stored else None)
+    try:
+        proc, pub, bus = _driver_on(ros, board)
+        # stamped 1 s ahead (the sequencer: 50 ms), so that even a slow first delivery arrives before it
+        pub.publish(_shake_primitive((ros.node.get_clock().now() + rclpy_duration(1.0)).to_msg()))
+        done = "board_impulses" if stored else "board_impulse_failures"
+        assert ros.spin_until(lambda: bus()[done] == "1", timeout=20), ros.stop(proc)
+        ros.spin_for(1.5)   # the stamp and the trajectory's 0.2 s have passed
+        starts = [c for c in board.received if c[0] == RESTART_SCRIPT_WITH_PARAMETER]
+        streamed = [c[2] | c[3] << 7 for c in board.received if c[0] == SET_TARGET and c[1] == 0]
+        assert len(starts) == 1 and starts[0][1] == 0, starts
+        wait_ms = starts[0][2] | starts[0][3] << 7
+        assert 0 < wait_ms <= 1000, wait_ms               # sent as it arrived, ahead of its stamp
+        if stored:
+            assert 6622 not in streamed, streamed          # the board played it
+            assert board.channels[0].target == 6000        # and left the servo at neutral
+        else:
+            assert 6622 in streamed and streamed[-1] == 6000, streamed
+        output = ros.stop(proc)
+        assert proc.returncode == 0, output
+        if not stored:
+            assert "did not run its script's shake_impulse" in output and "maestro_script.txt" in output, output
+    finally:
+        board.unplug()

@@ -2,10 +2,9 @@
 scenario: the readout window must look like a generated one, and a readout trained on
 generated (batch) trials must decode live trials.
 
-"Driven like the live graph", without ROS: the real Sequencer (ticked at 50 Hz) sends the
-primitives' trajectories stamped MOTION_LEAD_S ahead; servo_driver's TrajectoryPlayer samples
-them at its 100 Hz control rate; the servo map turns angles into quarter-us pulses; rig_sim
-picks the board's pulses up every clock_period_ms (5 ms) and feeds them to RigSim.set_targets.
+"Driven like the live graph", without ROS: s2l_tasks.stepped_twin (the real Sequencer,
+TrajectoryPlayer, servo map and board script, on rig_sim's and servo_driver's timing), which
+``s2l-demo`` also steps beside every live run.
 """
 from __future__ import annotations
 
@@ -14,68 +13,18 @@ import math
 import numpy as np
 import pytest
 
-from s2l_drivers.servo_bus import TrajectoryPlayer
-from s2l_drivers.servo_map import load_servo_map
 from s2l_drivers.sim.batch import BatchSimulator, impulse_command
 from s2l_drivers.sim.params import SimParams, TrialSpec
 from s2l_drivers.sim.stepper import RigSim
 from s2l_inference.core import Readout
-from s2l_tasks.primitives import load_primitives
-from s2l_tasks.sequencer import PublishEvent, SendMotion, Sequencer
+from s2l_tasks.stepped_twin import PICKUP_MS, stepped_trial
 
 MASS_G = 60.0
-PICKUP_MS = 5          # rig_sim clock_period_ms
-CONTROL_S = 0.01       # servo_driver control_rate_hz = 100
-TICK_S = 0.02          # sequencer_node tick_rate_hz = 50
-ARRIVE_S = 0.002       # DDS delivery of a trajectory
 
 
-def live_trial(params: SimParams, label: str, seed: int) -> dict:
-    """One COLLECT trial (STANDBY .. RINGDOWN) on RigSim as rig_sim + servo_driver + sequencer
-    run it; returns the gauges, the events and the shake servo trace."""
-    servos = load_servo_map()
-    rng = np.random.default_rng(seed + 991)
-    sim = RigSim(params, "bar", seed=seed)
-    sim.set_object(MASS_G, label)
-    seq = Sequencer(load_primitives())
-    player = TrajectoryPlayer()
-    commanded = {n: s.us_to_angle(s.neutral_us) for n, s in servos.items()}
-    pulses = {n: s.neutral_us for n, s in servos.items()}
-    t_seq, t_ctl = 0.5 + rng.uniform(0, TICK_S), rng.uniform(0, CONTROL_S)
-    inbox, events, chunks, shake = [], {}, [], []
-    started = False
-    while "SHAKE_END" not in events or sim.time_s < events["SHAKE_END"] + 3.05:
-        t = sim.time_s
-        while t_seq <= t:
-            actions = seq.tick(t_seq) if started else seq.start_collect(t_seq, ["t"])
-            started = True
-            for a in actions:
-                if isinstance(a, SendMotion):
-                    inbox.append((t_seq + ARRIVE_S, a))
-                elif isinstance(a, PublishEvent):
-                    events.setdefault(a.kind, a.stamp)
-            t_seq += TICK_S
-        while t_ctl <= t:
-            for item in [x for x in inbox if x[0] <= t_ctl]:
-                a = item[1]
-                player.load(list(a.names), list(a.times), [list(p) for p in a.points], a.start, commanded)
-                inbox.remove(item)
-            target = player.sample(t_ctl)
-            for name, angle in (target or {}).items():
-                us, _ = servos[name].angle_to_us(angle)
-                commanded[name] = servos[name].us_to_angle(us)
-                pulses[name] = int(round(us * 4)) / 4.0
-            t_ctl += CONTROL_S
-        sim.set_targets(**{n: servos[n].us_to_angle(pulses[n]) for n in servos})
-        out = sim.step(PICKUP_MS)
-        chunks.append(out.gauges)
-        shake.append((sim.time_s, float(sim.servo[0])))
-    offset = sim.draws.gauge_offset.copy()   # this grasp's per-trial bridge offsets
-    sim.close()
-    g = np.concatenate(chunks)
-    w0 = int(math.ceil(events["SHAKE_END"] / sim.dt - 1e-9))
-    return {"window": g[w0:w0 + 3000].astype(float), "events": events, "shake": np.array(shake),
-            "offset": offset}
+def live_trial(params: SimParams, label: str, seed: int):
+    """One trial on RigSim as rig_sim + servo_driver + sequencer run it (s2l_tasks.stepped_twin)."""
+    return stepped_trial(params, "bar", MASS_G, label, seed)
 
 
 def dominant_hz(w: np.ndarray) -> np.ndarray:
@@ -99,13 +48,18 @@ def data():
 def test_live_shake_starts_at_shake_start_like_the_batch_impulse(data):
     p, _, ref, live = data
     for tr in live["+3"] + live["-3"]:
-        t, a = tr["shake"].T
-        s0 = tr["events"]["SHAKE_START"]
+        t, a = tr.shake.T
+        s0 = tr.events["SHAKE_START"]
         moving = t[a > 0.01]
-        # the servo starts within the batch's latency range after SHAKE_START, never before it
-        assert 0.0 <= moving[0] - s0 <= p.variability.impulse_latency_max_s + 0.005, moving[0] - s0
-        # +14 deg for 70 ms then back: out of the rest (> 0.01 rad) for ~70 + 39 ms, as in the batch
+        # the servo starts the draw's servo latency after SHAKE_START, as in the batch (to the
+        # trace's 5 ms sampling and the first ~1 ms of slew below 0.01 rad), never before it
+        lag = moving[0] - s0 - tr.draws.latency_s
+        assert 0.0 <= lag <= PICKUP_MS * 1e-3 + 0.002, (moving[0] - s0, tr.draws.latency_s)
+        # +14 deg for 70 ms then back: out of the rest (> 0.01 rad) for ~70 + 39 ms, and exactly
+        # as long as the batch impulse of this grasp's draws (the board times it, not the host)
         up = moving[-1] - moving[0]
+        own_up = np.ptp(np.flatnonzero(impulse_command(p, tr.draws, p.timing.nstep)[0] > 0.01)) * 1e-3
+        assert abs(up - own_up) <= PICKUP_MS * 1e-3 + 1e-9, (up, own_up)   # the trace's 5 ms sampling
         batch_up = np.array([np.ptp(np.flatnonzero(impulse_command(p, d.draws, d.nstep)[0] > 0.01)) * 1e-3
                              for d in ref])   # the batch's servo shaft profile
         assert batch_up.min() - 0.01 <= up <= batch_up.max() + 0.01, (up, batch_up)
@@ -120,9 +74,9 @@ def test_live_window_statistics_fall_within_the_batch_spread(data):
     pose = mean - np.stack([d.draws.gauge_offset for d in ref])
     freq = np.stack([dominant_hz(w) for w in W])
     for tr in live["+3"]:
-        w = tr["window"]
+        w = tr.window
         z_mean = (w.mean(axis=0) - mean.mean(axis=0)) / mean.std(axis=0)
-        z_pose = (w.mean(axis=0) - tr["offset"] - pose.mean(axis=0)) / pose.std(axis=0)
+        z_pose = (w.mean(axis=0) - tr.offset - pose.mean(axis=0)) / pose.std(axis=0)
         z_std = (w.std(axis=0) - std.mean(axis=0)) / std.std(axis=0)
         # 12 channels x 2 trials against a 16-trial spread: |z| < 4 is the "within the spread"
         assert np.all(np.abs(z_mean) < 4.0), np.round(z_mean, 2)
@@ -140,8 +94,8 @@ def test_readout_trained_on_batch_decodes_live_trials(data):
                                        [d.spec.label for d in train], "bar")
     y_batch = ro.predict([d.window_gauges().astype(float) for d in ref])[:, 0]
     for lab, trials in ((k, v) for k, v in live.items() if k in ("+3", "-3")):
-        y = ro.predict([tr["window"] for tr in trials])[:, 0]
-        decoded = ro.decode(ro.predict([tr["window"] for tr in trials]), candidates=["-3", "+3"]).labels
+        y = ro.predict([tr.window for tr in trials])[:, 0]
+        decoded = ro.decode(ro.predict([tr.window for tr in trials]), candidates=["-3", "+3"]).labels
         assert list(decoded) == [lab] * len(trials), (lab, y)
         if lab == "+3":   # as far from the decision boundary as the batch trials are
             assert y.min() > np.percentile(y_batch, 5) - 2 * y_batch.std(), (y, y_batch)
@@ -156,7 +110,7 @@ def test_the_unseen_offset_decodes_live_as_in_batch(data):
     with BatchSimulator(p, "bar") as b:
         ref4 = b.simulate([TrialSpec.make("bar", MASS_G, "+4")] * 16, seed=6, sensors=("gauges",))
     y_batch = ro.predict([d.window_gauges().astype(float) for d in ref4])[:, 0]
-    y_live = ro.predict([tr["window"] for tr in live["+4"]])[:, 0]
+    y_live = ro.predict([tr.window for tr in live["+4"]])[:, 0]
     lo, hi = y_batch.mean() - 3 * y_batch.std(), y_batch.mean() + 3 * y_batch.std()
     assert np.all((y_live > lo) & (y_live < hi)), (y_live, y_batch)
     assert np.all(y_live > 0), y_live   # the heavy side (how far: make paper, make demo-check)

@@ -115,9 +115,9 @@ def test_tally_counts_and_the_claim():
     assert not tally(rows, TASK3)[1][0].ok
     lines = table_lines(rows, tally(rows, TASK3)[0], TASK3)
     assert len(lines) == 11 and "WRONG: moved +1 cells" in lines[1] and lines[2].endswith("right")
-    assert lines[0].split()[4] == "shake" and lines[1].split()[4] == "-"   # not measured
-    rows[0] = row(seed=1, shake_out_ms=90.0)
-    assert table_lines(rows, tally(rows, TASK3)[0], TASK3)[1].split()[4:6] == ["90", "ms"]
+    assert lines[0].split()[4:6] == ["stepped", "shake"] and lines[1].split()[4:6] == ["-", "-"]   # not measured
+    rows[0] = row(seed=1, shake_out_ms=90.0, stepped_offset=4.52)
+    assert table_lines(rows, tally(rows, TASK3)[0], TASK3)[1].split()[4:7] == ["+4.52", "90", "ms"]
 
 
 def test_needed_runs():
@@ -184,7 +184,11 @@ def test_repeat_once_prints_the_tally(tmp_path):
     assert "decoded among the training candidates -3, +3): side right" in out, out
     assert "tally: scenario 'task3', 1 runs" in out and "regrasp right in " in out, out
     assert "paper: Task III" in out and "43.15 deg -> 21.51 deg" in out, out
-    # the impulse the rig received, from rig_sim's diagnostics in the recording
+    # the impulse the rig received, from rig_sim's diagnostics in the recording, and the same rig
+    # draw stepped without ROS beside the live output: the board times the impulse, so the host
+    # leaves the live run its twin (to a few tenths of a cell even at 2x real time here)
     run_line = next(line for line in out.splitlines() if line.strip().startswith("7  +4"))
-    assert re.search(r"\s\d+ ms\s", run_line), run_line
+    live, stepped, shake = re.search(r"\+4\s+\S+\s+([+-]\d+\.\d+)\s+([+-]\d+\.\d+)\s+(\d+) ms\s", run_line).groups()
+    assert abs(float(live) - float(stepped)) < 0.5, run_line
+    assert 55 <= int(shake) <= 85, run_line
     assert ("check passed" in out) == (proc.returncode == 0), out

@@ -8,13 +8,19 @@ Compact protocol commands used here (Maestro User's Guide, "Serial Servo Command
     0x90 ch         Get Position   -> 2 bytes, quarter-microseconds, little endian
     0x93            Get Moving State -> 1 byte, 1 while any servo is still ramping
     0xA1            Get Errors     -> 2 bytes of error bits (reading clears them)
+    0xA4            Stop Script
+    0xA7 sub        Restart Script at Subroutine (subroutines numbered in definition order)
+    0xA8 sub lo hi  Restart Script at Subroutine with Parameter (0..16383 on the stack)
+    0xAE            Get Script Status -> 1 byte, 0 while the script runs, 1 when stopped
 
 Hobby servos (MG996R, MG90S) report nothing back: "position" is the board's own ramped pulse
 width, which is what the real rig can read back too.
 
 `MaestroEmulator` is a virtual board on a Linux pseudo-terminal: the simulated rig exposes it so
 that the real `servo_driver` drives the simulated arm through pyserial exactly as it drives the
-board. It ramps targets with the board's speed/acceleration semantics and reports to a callback.
+board. It ramps targets with the board's speed/acceleration semantics and reports to a callback;
+given the board's script (maestro_script.py) it runs a subroutine started over serial on its
+own clock, as the board does.
 """
 from __future__ import annotations
 
@@ -28,12 +34,18 @@ import tty
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from .maestro_script import MaestroScript, Subroutine
+
 SET_TARGET = 0x84
 SET_SPEED = 0x87
 SET_ACCELERATION = 0x89
 GET_POSITION = 0x90
 GET_MOVING_STATE = 0x93
 GET_ERRORS = 0xA1
+STOP_SCRIPT = 0xA4
+RESTART_SCRIPT_AT_SUBROUTINE = 0xA7
+RESTART_SCRIPT_WITH_PARAMETER = 0xA8
+GET_SCRIPT_STATUS = 0xAE
 
 ERROR_BITS = {
     0: "serial signal error",
@@ -70,6 +82,15 @@ def encode_set_acceleration(channel: int, accel: int) -> bytes:
 
 def encode_get_position(channel: int) -> bytes:
     return bytes((GET_POSITION, channel))
+
+
+def encode_restart_script(subroutine: int, parameter: int | None = None) -> bytes:
+    """Restart Script at Subroutine, with a parameter (0xA8) when one is given."""
+    if not 0 <= subroutine <= 0x7F:
+        raise ValueError(f"subroutine number {subroutine} does not fit the 7-bit data byte (0..127)")
+    if parameter is None:
+        return bytes((RESTART_SCRIPT_AT_SUBROUTINE, subroutine))
+    return bytes((RESTART_SCRIPT_WITH_PARAMETER, subroutine)) + _split14(parameter)
 
 
 def decode_errors(bits: int) -> list[str]:
@@ -120,6 +141,17 @@ class MaestroClient:
         lo, hi = self._query(bytes((GET_ERRORS,)), 2)
         return lo | (hi << 8)
 
+    def restart_script(self, subroutine: int, parameter: int | None = None) -> None:
+        with self._lock:
+            self.port.write(encode_restart_script(subroutine, parameter))
+
+    def stop_script(self) -> None:
+        with self._lock:
+            self.port.write(bytes((STOP_SCRIPT,)))
+
+    def script_running(self) -> bool:
+        return self._query(bytes((GET_SCRIPT_STATUS,)), 1)[0] == 0
+
 
 @dataclass
 class _Channel:
@@ -158,11 +190,28 @@ class MaestroEmulator:
     file, a folder, a link elsewhere such as a real board's udev name) raises `PortPathError`
     and is left as it is; `unplug()` removes the link only while it still points to this
     emulator's pty.
+
+    `script` is the board's stored script: "Restart Script at Subroutine" (with Parameter) runs
+    one of its subroutines, whose Set Targets take effect at their times on `script_clock`
+    (seconds; monotonic time by default, the simulated rig gives its sim time) when the positions
+    are next read or ramped; a subroutine that starts by waiting for its parameter
+    (`Subroutine.waits`) waits that many ms first. `on_script(subroutine, start_s)` is called as
+    it is started, with the script-clock time its events count from. A subroutine number the
+    script does not have, or any without a script, is the board's "script program counter
+    error"; a waiting subroutine started without a parameter its "script stack error".
     """
 
     def __init__(self, path: str, channels: int = 6, on_target: Callable[[int, int], None] | None = None,
-                 initial_us: dict[int, float] | None = None):
+                 initial_us: dict[int, float] | None = None, script: MaestroScript | None = None,
+                 on_script: Callable[[Subroutine, float], None] | None = None,
+                 script_clock: Callable[[], float] = time.monotonic):
         self.path = path
+        self.script = script
+        self.on_script = on_script
+        self.script_clock = script_clock
+        self._running: Subroutine | None = None   # the subroutine the script runs, if any
+        self._script_t0 = 0.0
+        self._script_next = 0                      # its next event
         self.channels = [_Channel() for _ in range(channels)]
         for ch, us in (initial_us or {}).items():
             self.channels[ch].target = int(round(us * 4))
@@ -239,10 +288,34 @@ class MaestroEmulator:
     close = unplug
 
     # --- board model --------------------------------------------------------------------
+    def running_subroutine(self) -> Subroutine | None:
+        """The subroutine the script runs now (until its quit, on the script clock), if any."""
+        with self._lock:
+            self._run_script()
+            return self._running
+
+    def script_running(self) -> bool:
+        return self.running_subroutine() is not None
+
+    def _run_script(self) -> None:
+        """Apply the running subroutine's Set Targets that are due (with the lock held)."""
+        sub = self._running
+        if sub is None:
+            return
+        t = self.script_clock() - self._script_t0
+        while self._script_next < len(sub.events) and sub.events[self._script_next].t_s <= t + 1e-9:
+            e = sub.events[self._script_next]
+            if e.channel < len(self.channels):
+                self.channels[e.channel].target = e.quarter_us
+            self._script_next += 1
+        if self._script_next >= len(sub.events) and t + 1e-9 >= sub.duration_s:
+            self._running = None   # quit
+
     def ramp(self, now: float | None = None) -> None:
         """Advance the ramped positions to `now` (monotonic seconds)."""
         now = time.monotonic() if now is None else now
         with self._lock:
+            self._run_script()
             steps = (now - self._last_ramp) / 0.01  # the board's units are per 10 ms
             self._last_ramp = now
             if steps <= 0:
@@ -314,13 +387,39 @@ class MaestroEmulator:
         if op == GET_ERRORS:
             bits, self.errors = self.errors, 0
             return bytes((bits & 0xFF, (bits >> 8) & 0xFF))
+        if op in (RESTART_SCRIPT_AT_SUBROUTINE, RESTART_SCRIPT_WITH_PARAMETER):
+            sub = self.script.by_number(cmd[1]) if self.script is not None else None
+            parameter = cmd[2] | (cmd[3] << 7) if op == RESTART_SCRIPT_WITH_PARAMETER else None
+            with self._lock:
+                self._running = None
+                if sub is None:
+                    self.errors |= 1 << 8   # script program counter error: no such subroutine
+                    return b""
+                if sub.waits and parameter is None:
+                    self.errors |= 1 << 6   # script stack error: its delay finds nothing to wait
+                    return b""
+                wait = parameter / 1000.0 if sub.waits else 0.0
+                self._running = sub
+                self._script_t0, self._script_next = self.script_clock() + wait, 0
+                start = self._script_t0
+                self._run_script()           # targets due now are set at once
+            if self.on_script is not None:
+                self.on_script(sub, start)
+            return b""
+        if op == STOP_SCRIPT:
+            with self._lock:
+                self._running = None
+            return b""
+        if op == GET_SCRIPT_STATUS:
+            return bytes((0 if self.script_running() else 1,))
         self.errors |= 1 << 4
         return b""
 
     @staticmethod
     def _length(op: int) -> int:
         return {SET_TARGET: 4, SET_SPEED: 4, SET_ACCELERATION: 4, GET_POSITION: 2,
-                GET_MOVING_STATE: 1, GET_ERRORS: 1}.get(op, 1)
+                GET_MOVING_STATE: 1, GET_ERRORS: 1, RESTART_SCRIPT_AT_SUBROUTINE: 2,
+                RESTART_SCRIPT_WITH_PARAMETER: 4}.get(op, 1)
 
     def _serve(self) -> None:
         master = self._master

@@ -74,6 +74,7 @@ from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 
 from . import rig_faults
 from .maestro import MaestroEmulator, decode_errors
+from .maestro_script import IMPULSE_SUBROUTINE, ScriptError, Subroutine, load_script
 from .ordered_worker import OrderedWorker
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
 from .sim.cli import load_params
@@ -123,6 +124,8 @@ PARAMS = ParamSchema(
           "(a symlink; give it to servo_driver as port); a file or folder already there is refused, "
           "never replaced", read_only=True),
     Param("servo_map", "", "servo map YAML (empty: the package's config/servo_map.yaml)", read_only=True),
+    Param("board_script", "", "the script stored on the simulated Maestro (empty: the package's "
+          "config/maestro_script.txt, as servo_driver's board_script)", read_only=True),
     # fault injection (rig_sim/fault/... services; docs/drivers.md): settable while running
     Param("fault_unplug_s", 2.0, "rig_sim/fault/unplug_maestro: how long the Maestro stays unplugged "
           "[s of sim time]", min=0.001, max=600.0),
@@ -170,6 +173,13 @@ class RigSimNode(Node):
             self.servos = load_servo_map(self.p.servo_map or None)
         except ServoMapError as exc:
             raise ParameterError(f"parameter 'servo_map': {exc}") from None
+        try:
+            self.script = load_script(self.p.board_script or None)
+        except ScriptError as exc:
+            raise ParameterError(f"parameter 'board_script': {exc}") from None
+        self.impulse = self._impulse_pulse()
+        self._script_started: tuple[Subroutine, float] | None = None   # (subroutine, start_s)
+        self.board_impulses = 0
         if self.p.track_markers and self.p.bypass_tracker:
             raise ParameterError("parameters 'track_markers' and 'bypass_tracker' are both true: camera/markers "
                                  "needs one source; allowed: track_markers:=true (rendered frames, tracked) or "
@@ -207,7 +217,9 @@ class RigSimNode(Node):
         try:
             os.makedirs(port_dir, exist_ok=True)
             channels = max(6, 1 + max(s.channel for s in self.servos.values()))
-            self.board = MaestroEmulator(self.p.maestro_port, channels=channels, on_target=self._on_target)
+            self.board = MaestroEmulator(self.p.maestro_port, channels=channels, on_target=self._on_target,
+                                         script=self.script, on_script=self._on_script,
+                                         script_clock=lambda: self.sim.time_s)
         except FileExistsError as exc:   # the path (or its folder) is something of the user's
             raise ParameterError(f"parameter 'maestro_port' = {self.p.maestro_port!r}: {exc}") from None
         except OSError as exc:
@@ -327,11 +339,42 @@ class RigSimNode(Node):
     def _on_target(self, channel: int, quarter_us: int) -> None:
         self.targets_received += 1
 
+    def _impulse_pulse(self) -> tuple[int, float, float] | None:
+        """(subroutine number, amplitude [rad], outward phase [s]) of the script's shake impulse
+        when it is a pulse on the shake servo (to it, a delay, back to the rest), else None: a
+        subroutine of another form is played as the board sets its channels."""
+        try:
+            sub = self.script.subroutine(IMPULSE_SUBROUTINE)
+        except ScriptError:
+            return None
+        shake = self.servos.get("shake")
+        ev = sub.events
+        if (shake is None or len(ev) != 2 or {e.channel for e in ev} != {shake.channel} or ev[0].t_s != 0.0
+                or abs(shake.us_to_angle(ev[1].quarter_us / 4.0)) > 1e-3):
+            return None
+        return sub.number, shake.us_to_angle(ev[0].quarter_us / 4.0), ev[1].t_s
+
+    def _on_script(self, sub: Subroutine, start_s: float) -> None:
+        self._script_started = (sub, start_s)   # (the emulator's thread) picked up by the loop
+
     def _apply_servo_commands(self) -> None:
-        """The board's ramped pulses -> servo angles; a channel that is off (0) keeps its angle."""
+        """The board's ramped pulses -> servo angles; a channel that is off (0) keeps its angle.
+
+        The board script's shake impulse is the rig's own (RigSim.start_impulse, as a batch
+        trial's, on sim time to the sample, from when the board's wait ends): while it plays, the
+        shake servo follows it, not the board's channel.
+        """
+        started, self._script_started = self._script_started, None
+        if started is not None and self.impulse is not None and started[0].number == self.impulse[0]:
+            self.sim.start_impulse(amplitude_rad=self.impulse[1], out_s=self.impulse[2], start_s=started[1])
+            self.board_impulses += 1
         pulses = self.board.positions_us()
+        running = self.board.running_subroutine()
+        impulse = self.impulse is not None and (self.sim.impulse_active or
+                                                (running is not None and running.number == self.impulse[0]))
         angles = {name: servo.us_to_angle(pulses[servo.channel])
-                  for name, servo in self.servos.items() if name in SERVO_NAMES and pulses[servo.channel] > 0}
+                  for name, servo in self.servos.items()
+                  if name in SERVO_NAMES and pulses[servo.channel] > 0 and not (impulse and name == "shake")}
         if angles:
             self.sim.set_targets(**angles)
 
@@ -530,6 +573,7 @@ class RigSimNode(Node):
              "markers_published": counts["markers"], "truth_published": counts["truth"],
              "lag_resets": self.lag_resets, "clock_behind_wall_ms": f"{1e3 * self.clock_behind_s:.1f}",
              "last_shake_out_ms": f"{1e3 * self.sim.last_shake_out_s:.0f}",
+             "board_impulses": self.board_impulses,
              "saturated_channels": ",".join(sat),
              "maestro_targets": self.targets_received, "maestro_errors": ",".join(board_errors),
              "holding": t.get("holding", False), "label": t.get("label", ""),

@@ -86,6 +86,8 @@ class ServoBus:
         self._next_attempt = 0.0
         self._last_sent_q: dict[str, int] = {}
         self.commanded: dict[str, float] = {n: s.us_to_angle(s.neutral_us) for n, s in servos.items()}
+        #: servos the board's script is driving: send() leaves them to it
+        self.board_owned: set[str] = set()
 
     def _open_serial(self, path: str):
         import serial  # pyserial
@@ -132,6 +134,7 @@ class ServoBus:
         self.stats.last_error = reason
         self.stats.connected = False
         self._client = None
+        self.board_owned = set()   # whatever the script did, the host commands all after a reconnect
         if self._port is not None:
             try:
                 self._port.close()
@@ -167,14 +170,21 @@ class ServoBus:
             self.commanded[name] = servo.us_to_angle(us)
         return warnings
 
+    def quarter_us(self, name: str, angle: float) -> int:
+        """The Set Target value send() gives servo ``name`` for ``angle`` (clamped)."""
+        return int(round(self.servos[name].angle_to_us(angle)[0] * 4))
+
     def send(self) -> bool:
-        """Send every commanded target that differs from what the board last got."""
+        """Send every commanded target that differs from what the board last got (except the
+        servos the board's script drives)."""
         if not self.ensure_connected():
             return False
         try:
             for name, angle in self.commanded.items():
+                if name in self.board_owned:
+                    continue
+                q = self.quarter_us(name, angle)
                 servo = self.servos[name]
-                q = int(round(servo.angle_to_us(angle)[0] * 4))
                 if self._last_sent_q.get(name) != q:
                     self._client.set_target(servo.channel, q)
                     self._last_sent_q[name] = q
@@ -199,6 +209,51 @@ class ServoBus:
             self.stats.serial_errors += 1
             self._fail(f"Maestro read failed: {exc}")
         return None
+
+    def start_subroutine(self, number: int, servos: set[str], final_q: dict[str, int],
+                         parameter: int | None = None) -> bool:
+        """Start the board's script at subroutine ``number`` (with ``parameter`` on its stack when
+        given), which drives ``servos``.
+
+        Until release_board(), send() leaves those servos to the script; ``final_q`` is what the
+        subroutine leaves them at (so that nothing is resent for them afterwards).
+
+        Returns:
+            True when the board runs it (Get Script Status); False when it is not connected or
+            the script did not start (no script on the board, no such subroutine): the servos
+            are then the host's again.
+        """
+        if not self.ensure_connected():
+            return False
+        try:
+            self._client.restart_script(number, parameter)
+            running = self._client.script_running()
+        except MaestroTimeout as exc:
+            self.stats.timeouts += 1
+            self._fail(str(exc))
+            return False
+        except Exception as exc:
+            self.stats.serial_errors += 1
+            self._fail(f"Maestro script start failed: {exc}")
+            return False
+        if running:
+            self.board_owned = set(servos)
+            self._last_sent_q.update(final_q)
+        return running
+
+    def release_board(self, stop: bool = False) -> None:
+        """The script's servos are the host's again; ``stop`` also stops the script (a new
+        trajectory replaces the one the board plays)."""
+        if stop and self.board_owned and self._client is not None:
+            try:
+                self._client.stop_script()
+            except Exception as exc:
+                self.stats.serial_errors += 1
+                self._fail(f"Maestro write failed: {exc}")
+        if stop:
+            for name in self.board_owned:
+                self._last_sent_q.pop(name, None)   # resend the host's target now
+        self.board_owned = set()
 
     def poll_errors(self) -> list[str]:
         """The board's error bits (reading clears them) as text."""

@@ -6,7 +6,13 @@ joints `shake, bend_left, bend_right, gripper` [rad]: servo/state the read-back 
 board's ramped pulses; nothing is published while the board does not answer) and
 servo/commanded the commanded ones (the trajectory's current targets). Targets outside the
 servo map's limits are clamped with a warning. A missing or unplugged port is a diagnostic and a
-retry with backoff, never a crash; nothing stale is replayed after a reconnect. The bus
+retry with backoff, never a crash; nothing stale is replayed after a reconnect. The shake
+impulse is timed by the board (board_impulse): a trajectory that commands what the board
+script's `shake_impulse` subroutine plays (config/maestro_script.txt) is handed to the board as
+it arrives ("Restart Script at Subroutine with Parameter": the ms left to its stamped start,
+which the board waits) instead of streamed, so neither its start nor its 70 ms outward phase
+depends on this process being scheduled; a board that does not run the script gets the impulse
+streamed, with an error that says how to fix it. The bus
 diagnostics are published at 1 Hz and at once when the connection is lost or made (the
 sequencer aborts a trial whose motions the board did not get). Names are relative:
 /s2l/servo/... in the default namespace.
@@ -25,6 +31,7 @@ from s2l_common.node_main import run_node
 from s2l_common.params import Param, ParameterError, ParamSchema
 from s2l_common.topics import DIAGNOSTICS, qos_profile
 
+from .maestro_script import IMPULSE_SUBROUTINE, PULSE_TOL_Q, ScriptError, load_script, trajectory_matches
 from .servo_bus import ServoBus, TrajectoryPlayer
 from .servo_map import ServoMapError, load_servo_map
 
@@ -43,6 +50,11 @@ PARAMS = ParamSchema(
           "lost (writes time out after read_timeout_s x read_attempts)", min=1, max=100, read_only=True),
     Param("reconnect_min_s", 0.2, "first reconnect delay (doubles up to reconnect_max_s)", min=0.01, max=60.0),
     Param("reconnect_max_s", 5.0, "longest reconnect delay", min=0.01, max=600.0),
+    Param("board_impulse", True, "let the board time the shake impulse: a trajectory that matches the board "
+          f"script's '{IMPULSE_SUBROUTINE}' subroutine is started on the board instead of streamed (false: "
+          "stream every trajectory)", read_only=True),
+    Param("board_script", "", "the Maestro script loaded on the board (empty: the package's "
+          "config/maestro_script.txt)", read_only=True),
 )
 
 
@@ -60,6 +72,26 @@ class ServoDriver(Node):
                             log=self.get_logger().warning)
         self.player = TrajectoryPlayer()
         self._now = clock
+        self.impulse = None      # the board script's shake impulse subroutine (board_impulse)
+        if self.p.board_impulse:
+            try:
+                self.impulse = load_script(self.p.board_script or None).subroutine(IMPULSE_SUBROUTINE)
+            except ScriptError as exc:
+                raise ParameterError(f"parameter 'board_script': {exc} (or board_impulse:=false to stream "
+                                     "the impulse)") from None
+            by_channel = {s.channel: n for n, s in servos.items()}
+            unmapped = sorted(self.impulse.channels() - set(by_channel))
+            if unmapped:
+                raise ParameterError(f"parameter 'board_script': subroutine {IMPULSE_SUBROUTINE} sets channel(s) "
+                                     f"{unmapped}, which the servo map does not have")
+            if not self.impulse.waits:
+                raise ParameterError(f"parameter 'board_script': subroutine {IMPULSE_SUBROUTINE} must start with "
+                                     "`delay` (it is started with the ms to wait to the trajectory's start)")
+            self._impulse_servos = {by_channel[c] for c in self.impulse.channels()}
+            self._impulse_final_q = {by_channel[c]: self.impulse.target_at(c, self.impulse.duration_s)
+                                     for c in self.impulse.channels()}
+        self._board_until: float | None = None  # the board plays a matched trajectory until then
+        self.board_impulses = self.board_impulse_failures = 0
         self.state_pub = self.create_publisher(JointState, "servo/state", qos_profile("servo/state"))
         self.commanded_pub = self.create_publisher(JointState, "servo/commanded", qos_profile("servo/commanded"))
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS.name, qos_profile(DIAGNOSTICS.name))
@@ -88,17 +120,49 @@ class ServoDriver(Node):
             self.late_max_ms = max(self.late_max_ms, 1e3 * late)
             self.get_logger().warning(f"servo/command arrived {1e3 * late:.0f} ms after its start: its first "
                                       f"{1e3 * late:.0f} ms are skipped", throttle_duration_sec=1.0)
+        names, points = list(msg.joint_names), [list(p.positions) for p in msg.points]
+        initial = dict(self.bus.commanded)
         try:
-            self.player.load(list(msg.joint_names), times, [list(p.positions) for p in msg.points],
-                             start, self.bus.commanded)
+            self.player.load(names, times, points, start, initial)
         except ValueError as exc:
             self.get_logger().error(f"rejected servo/command: {exc}")
             return
+        if self.bus.board_owned:
+            self.bus.release_board(stop=True)   # the new trajectory replaces the one the board plays
+        self._board_until = None
+        # (the wait is the parameter's 14 bits of ms: a trajectory stamped over 16 s ahead is streamed)
+        if self.impulse is not None and start - now <= 0x3FFF / 1e3 and trajectory_matches(
+                self.impulse, {n: sv.channel for n, sv in self.bus.servos.items()}, self.bus.quarter_us,
+                names, times, points, initial):
+            self._start_board_impulse(start, now)
         self.on_control()
+
+    def _start_board_impulse(self, start: float, now: float) -> None:
+        """Hand the matched trajectory to the board now: it waits to ``start``, then plays it."""
+        sub = self.impulse
+        wait_ms = max(0, round(1e3 * (start - now)))   # a late trajectory: at once (late_trajectories)
+        if self.bus.start_subroutine(sub.number, self._impulse_servos, self._impulse_final_q, wait_ms):
+            self.board_impulses += 1
+            self._board_until = now + wait_ms / 1e3 + sub.duration_s
+            return
+        self.board_impulse_failures += 1
+        if self.bus.connected:
+            self.get_logger().error(
+                f"the board did not run its script's {sub.name} (subroutine {sub.number}): the shake impulse is "
+                f"streamed from the host instead, its timing at the mercy of this process. Upload "
+                f"{self.impulse_source()} to the Maestro (Maestro Control Center, Script tab), or set "
+                "board_impulse:=false", throttle_duration_sec=5.0)
+
+    def _commanded_as_script_left(self) -> bool:
+        return all(abs(self.bus.quarter_us(n, self.bus.commanded[n]) - q) <= PULSE_TOL_Q
+                   for n, q in self._impulse_final_q.items())
+
+    def impulse_source(self) -> str:
+        return self.p.board_script or "config/maestro_script.txt"
 
     def on_control(self) -> None:
         now = self._now()
-        if self.player.active and self._last_control is not None:
+        if self.player.active and self._last_control:   # (0: no /clock yet under use_sim_time)
             # the longest wait between two control updates while a trajectory plays: a starved
             # loop holds a target too long and reshapes a fast motion such as the shake
             self.control_gap_max_ms = max(self.control_gap_max_ms, 1e3 * (now - self._last_control))
@@ -107,6 +171,13 @@ class ServoDriver(Node):
         if target is not None:
             for warning in self.bus.set_angles(target):
                 self.get_logger().warning(warning, throttle_duration_sec=1.0)
+        if self.bus.board_owned and self._board_until is not None and now >= self._board_until \
+                and self._commanded_as_script_left():
+            # the script has quit and the trajectory has come to what it left its servos at:
+            # only now are they the host's again (a target sampled just before the script's end
+            # would otherwise go out after it, as a second, late shake)
+            self.bus.release_board()
+            self._board_until = None
         if not self.bus.send() and self.player.active:
             # Disconnected: drop the running trajectory instead of replaying it late.
             self.player.cancel()
@@ -140,6 +211,10 @@ class ServoDriver(Node):
         level = "ok" if s.connected and not errors else ("error" if not s.connected else "warn")
         message = ("connected" if s.connected else f"disconnected: {s.last_error}") + \
                   (f"; board errors: {', '.join(errors)}" if errors else "")
+        if self.board_impulse_failures:
+            level = "error" if level == "error" else "warn"
+            message += (f"; {self.board_impulse_failures} shake impulse(s) streamed: the board did not run "
+                        f"its script's {IMPULSE_SUBROUTINE} (upload {self.impulse_source()})")
         self.diag_pub.publish(diagnostic_array(self, diagnostic_status(
             status_name(self, "bus"), self.p.port, level, message,
             {"state_rate_hz": f"{self.state_rate.rate():.1f}", "connects": s.connects,
@@ -147,6 +222,8 @@ class ServoDriver(Node):
              "targets_sent": s.targets_sent, "slow_answers": s.slow_answers, "connected": s.connected,
              "late_trajectories": self.late_trajectories, "late_max_ms": f"{self.late_max_ms:.1f}",
              "control_gap_max_ms": f"{self.control_gap_max_ms:.1f}",
+             "board_impulse": self.impulse is not None, "board_impulses": self.board_impulses,
+             "board_impulse_failures": self.board_impulse_failures,
              "node": self.get_fully_qualified_name()})))
 
     def close(self) -> None:

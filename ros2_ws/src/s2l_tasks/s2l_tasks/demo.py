@@ -7,7 +7,8 @@
    rendered frame when rendering exists), servo_driver over the Maestro pseudo-terminal,
    inference_node, sequencer_node, recorder.
 3. Send the Regrasp goal with the payload hidden at o = +4 and print each state as it happens.
-4. Print the summary (decoded cell beside the truth, the regrasp the rig measured, tilt before
+4. Print the summary (decoded cell beside the truth, the same rig draw's output stepped without
+   ROS beside the live one (s2l_tasks.stepped_twin), the regrasp the rig measured, tilt before
    and after, the paper's result for the task, the verdict, the bag's path), write a PNG of the
    ringdown with the decision, shut everything down and exit 0 (non-zero with the reason when
    anything failed).
@@ -289,7 +290,25 @@ def live_run(args, scenario: dict, readout, run_dir: pathlib.Path, seed: int, on
         raise DemoError(f"the sequencer aborted: {result.message} (bag: {bag}, logs: {run_dir / 'logs'})")
     first, last, shake_out_ms = rig_record(bag) if bag is not None else (None, None, math.nan)
     return {"result": result, "estimate": estimate, "bag": bag, "codes": session.exit_codes,
-            "first": first, "last": last, "shake_out_ms": shake_out_ms}
+            "first": first, "last": last, "shake_out_ms": shake_out_ms,
+            "stepped_offset": stepped_offset(scenario, readout, seed)}
+
+
+def stepped_offset(scenario: dict, readout, seed: int) -> float:
+    """The readout's output ybar[0] on the same rig draw's first trial stepped without ROS
+    (s2l_tasks.stepped_twin, rig_sim's parameters): what the live run gives when the host adds
+    nothing. NaN for the cross (its readout has no offset)."""
+    rig = scenario["rig"]
+    if rig["container"] != "bar":
+        return math.nan
+    from s2l_drivers.sim.cli import load_params
+    from s2l_inference.core import Readout
+
+    from .stepped_twin import stepped_trial
+
+    twin = stepped_trial(load_params(rig["arm"], None), "bar", float(rig["payload_mass_g"]),
+                         str(rig["payload_position"]), seed)
+    return float(Readout.load(readout).predict([twin.window])[0, 0])
 
 
 def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
@@ -298,7 +317,8 @@ def run_row(seed: int, scenario: dict, run: dict, called: dict) -> RunRow:
     row = RunRow(seed=seed, truth=str(rig["payload_position"]), decoded=res.label,
                  offset=float(est.offset) if est is not None and res.shakes <= 1 else float(res.offset),
                  tilt_before=float(res.tilt_before_deg), tilt_after=float(res.tilt_after_deg),
-                 shake_out_ms=float(run.get("shake_out_ms", math.nan)), bag=str(run["bag"] or ""))
+                 shake_out_ms=float(run.get("shake_out_ms", math.nan)),
+                 stepped_offset=float(run.get("stepped_offset", math.nan)), bag=str(run["bag"] or ""))
     first, last = run["first"], run["last"]
     if rig["container"] == "bar" and first is not None and not math.isnan(first.grasp_cell):
         row.cells_called = called.get(row.truth)
@@ -339,9 +359,12 @@ def _single(args, scenario, readout, run_dir, seed, t0, validation: str) -> int:
             print(f"  confidence          {est.confidence:.2f}; {prediction_set_text(est)}; OOD score "
                   f"{est.ood_score:.2f} (flag above "
                   f"{est.ood_threshold:.2f}){flagged}")
+    if math.isfinite(row.stepped_offset) and est is not None:
+        print(f"  stepped twin        the same rig draw stepped without ROS: ybar {row.stepped_offset:+.2f} "
+              f"(live - stepped {est.offset - row.stepped_offset:+.2f} cells: what the host changed)")
     if math.isfinite(row.shake_out_ms):
-        print(f"  shake               the rig's shake command stayed out {row.shake_out_ms:.0f} ms (the "
-              f"primitive's impulse: 70 ms; a longer one decodes higher)")
+        print(f"  shake               the rig's shake command stayed out {row.shake_out_ms:.0f} ms (the board's "
+              f"script: 70 ms and the rig's servo scatter; a longer one decodes higher)")
     res = run["result"]
     if res.shakes > 1:
         print(f"  re-shake            {res.shakes} shakes (re-grasped before each), fused: {res.label}, "

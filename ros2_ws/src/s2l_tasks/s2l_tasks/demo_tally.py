@@ -78,6 +78,7 @@ class RunRow:
     tilt_before: float = math.nan         # settled tilt after the first lift [deg]
     tilt_after: float = math.nan          # settled tilt after the regrasp's lift [deg]
     shake_out_ms: float = math.nan        # how long the rig's shake command stayed out (primitive: 70)
+    stepped_offset: float = math.nan      # ybar[0] of the same rig draw stepped without ROS (bar)
     error: str = ""                       # why the run did not finish (then it is not right)
     bag: str = ""
 
@@ -158,18 +159,21 @@ def _f(x, fmt: str) -> str:
 
 
 def table_lines(rows: list, verdicts: list, check: Check) -> list:
-    """The tally table, one line per run: shake = how long the rig's shake servo command stayed
-    out of its rest (the primitive's impulse: 70 ms; longer when servo_driver's return command came
-    late, which decodes higher: docs/simulation.md), moved = grasp cells the rig measured, called =
-    what the true offset calls for, o now = the payload's offset from the new grasp."""
-    head = f"{'seed':>6}  {'truth':<6} {'decoded':<8} {'ybar':>6}  {'shake':>6}"
+    """The tally table, one line per run: stepped = ybar of the same rig draw stepped without
+    ROS (s2l_tasks.stepped_twin; what the live run gives when the host adds nothing), shake = how
+    long the rig's shake servo command stayed out of its rest (the board script's 70 ms and the
+    rig's servo scatter; a longer one decodes higher: docs/simulation.md), moved = grasp cells the
+    rig measured, called = what the true offset calls for, o now = the payload's offset from the
+    new grasp."""
+    head = f"{'seed':>6}  {'truth':<6} {'decoded':<8} {'ybar':>6} {'stepped':>7}  {'shake':>6}"
     if check.regrasp:
         head += f"  {'moved (called)':<14} {'o now':>5}  {'tilt before -> after':<22}"
     head += "  verdict"
     lines = [head]
     for r, v in zip(rows, verdicts):
         shake = f"{_f(r.shake_out_ms, '.0f')} ms" if math.isfinite(r.shake_out_ms) else "-"
-        line = f"{r.seed:>6}  {r.truth:<6} {r.decoded or '-':<8} {_f(r.offset, '+6.2f'):>6}  {shake:>6}"
+        line = (f"{r.seed:>6}  {r.truth:<6} {r.decoded or '-':<8} {_f(r.offset, '+6.2f'):>6} "
+                f"{_f(r.stepped_offset, '+7.2f'):>7}  {shake:>6}")
         if check.regrasp:
             moved = f"{_f(r.cells_moved, '+g')} ({_f(r.cells_called, '+d')})"
             tilt = f"{_f(r.tilt_before, '6.2f')} -> {_f(r.tilt_after, '6.2f')} deg"

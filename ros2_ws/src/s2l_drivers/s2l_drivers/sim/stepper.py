@@ -181,13 +181,22 @@ class RigSim:
         for i, v in enumerate((shake, bend_left, bend_right, gripper)):
             if v is not None:
                 check(math.isfinite(v), f"servo {SERVO_NAMES[i]} target must be finite")
-                if i == 0 and abs(self.cmd[0]) <= SHAKE_REST_RAD < abs(v):
+                if i == 0 and self._time_shake_command(v):
                     self._new_shake()   # the shake servo leaves its rest: a shake (live: servo-driven)
-                    self._shake_left_sample = self.sample
-                elif i == 0 and abs(v) <= SHAKE_REST_RAD < abs(self.cmd[0]) and self._shake_left_sample is not None:
-                    self.last_shake_out_s = (self.sample - self._shake_left_sample) * self.dt
-                    self._shake_left_sample = None
                 self.cmd[i] = float(v)
+
+    def _time_shake_command(self, v: float) -> bool:
+        """Time the shake command leaving its rest and coming back, as it becomes ``v``.
+
+        Sets last_shake_out_s when it comes back; returns True when it leaves the rest now.
+        """
+        if abs(self.cmd[0]) <= SHAKE_REST_RAD < abs(v):
+            self._shake_left_sample = self.sample
+            return True
+        if abs(v) <= SHAKE_REST_RAD < abs(self.cmd[0]) and self._shake_left_sample is not None:
+            self.last_shake_out_s = (self.sample - self._shake_left_sample) * self.dt
+            self._shake_left_sample = None
+        return False
 
     def _new_shake(self) -> None:
         """A shake starts: a re-shake of the same grasp draws the servo command's scatter again."""
@@ -207,20 +216,44 @@ class RigSim:
                                    radius=radius, params=self.params)
         self.grasp_cell = self.spec.grasp_cell
 
-    def start_impulse(self) -> ImpulseEvents:
-        """Run the fixed impulse profile on the shake servo, starting now (SHAKE_START)."""
+    def start_impulse(self, amplitude_rad: float | None = None, out_s: float | None = None,
+                      start_s: float | None = None) -> ImpulseEvents:
+        """Run the fixed impulse profile on the shake servo, starting now or at ``start_s`` (SHAKE_START).
+
+        As a batch trial's (batch.impulse_command): the command goes to +amplitude after the
+        draw's servo latency, back to 0 after the outward phase, whose length scatters by the
+        draw's jitter; the servo applies the draw's impulse_gain. Live, the simulated Maestro
+        calls it when the board's script starts its shake impulse (rig_sim).
+
+        Args:
+            amplitude_rad: the command's amplitude (default timing.impulse_amplitude_deg).
+            out_s: the nominal outward phase (default the timing's, impulse_out_fraction *
+                impulse_s); the draw's jitter is added to it.
+            start_s: sim time (time_s) of SHAKE_START, now or later (default: now; a time
+                already past is now).
+
+        Returns:
+            The samples of SHAKE_START, SHAKE_END and the window's end.
+        """
         p = self.params
         t = p.timing
         self._new_shake()
         dr = self.draws
-        s0 = self.sample
+        s0 = self.sample if start_s is None else max(self.sample, int(round(start_s / self.dt)))
+        nominal = t.impulse_out_fraction * t.impulse_s
         lat = int(round(dr.latency_s / self.dt))
-        out = int(round(dr.out_s / self.dt))
-        amp = math.radians(t.impulse_amplitude_deg)   # the servo applies dr.impulse_gain
+        out = max(1, int(round((dr.out_s + (nominal if out_s is None else out_s) - nominal) / self.dt)))
+        amp = math.radians(t.impulse_amplitude_deg) if amplitude_rad is None else float(amplitude_rad)
+        # (the servo applies dr.impulse_gain)
         self._shake_schedule = [(s0 + lat, amp), (s0 + lat + out, 0.0)]
         end = s0 + int(round(t.impulse_s / self.dt))
         w1 = end + int(round((t.window_delay_s + t.window_s) / self.dt))
         return ImpulseEvents(s0, end, w1)
+
+    @property
+    def impulse_active(self) -> bool:
+        """Whether start_impulse's profile is still to be played to its end."""
+        return bool(self._shake_schedule)
 
     @property
     def stamp_ns(self) -> int:
@@ -336,7 +369,9 @@ class RigSim:
         for k in range(n):
             s = self.sample
             while self._shake_schedule and self._shake_schedule[0][0] <= s:
-                self.cmd[0] = self._shake_schedule.pop(0)[1]
+                v = self._shake_schedule.pop(0)[1]
+                self._time_shake_command(v)   # start_impulse counted the shake already
+                self.cmd[0] = v
             target = self.cmd.copy()
             target[0] *= self.draws.impulse_gain   # the shake servo's throw varies per grasp
             self.servo += np.clip(target - self.servo, -lim, lim)
