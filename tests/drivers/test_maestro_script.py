@@ -215,3 +215,19 @@ def test_time_is_what_the_board_plays_not_when_it_is_asked(tmp_path):
         assert board.positions_us()[0] == pytest.approx(1500.0) and board.running_subroutine() is None
     finally:
         board.unplug()
+
+
+def test_a_failing_callback_does_not_silence_the_board(tmp_path, servos):
+    """A callback that raises is recorded (rig_sim reports it as an error); the board answers on."""
+    def broken(sub, t0):
+        raise RuntimeError("boom")
+    board = MaestroEmulator(str(tmp_path / "tty"), script=load_script(), on_script=broken)
+    bus = ServoBus(servos, board.path)
+    try:
+        assert bus.ensure_connected()
+        bus._client.restart_script(0, 10)
+        assert bus._client.get_errors() == 0        # still answering
+        assert board.internal_error == "0xA8: RuntimeError: boom"
+    finally:
+        bus.close()
+        board.unplug()

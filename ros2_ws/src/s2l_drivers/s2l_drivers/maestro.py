@@ -218,6 +218,8 @@ class MaestroEmulator:
             self.channels[ch].position = float(self.channels[ch].target)
         self.on_target = on_target
         self.errors = 0
+        #: the last exception a command's handling (or a callback) raised: the board keeps answering
+        self.internal_error = ""
         self.received: list[bytes] = []   # every complete command, for tests and benchmarks
         self.received_at: list[float] = []
         self._lock = threading.Lock()
@@ -444,7 +446,11 @@ class MaestroEmulator:
                 if len(buf) < n:
                     break
                 cmd, buf = buf[:n], buf[n:]
-                reply = self._handle(cmd)
+                try:
+                    reply = self._handle(cmd)
+                except Exception as exc:   # a callback's bug must not silence the board
+                    self.internal_error = f"0x{cmd[0]:02X}: {type(exc).__name__}: {exc}"
+                    reply = b""
                 if reply:
                     try:
                         os.write(master, reply)

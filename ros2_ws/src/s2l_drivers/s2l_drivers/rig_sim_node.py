@@ -533,6 +533,8 @@ class RigSimNode(Node):
         queue_peak, queue_wait_s = self.frame_worker.stats() if self.frame_worker is not None else (0, 0.0)
         if self.error:
             level, message = "error", self.error
+        elif self.board.internal_error:
+            level, message = "error", f"the simulated Maestro failed handling a command: {self.board.internal_error}"
         elif other_markers > 0:
             # two sources of camera/markers interleave their frame indices: the windows break
             level = "error"
