@@ -145,8 +145,8 @@ class ServoDriver(Node):
             self.board_impulses += 1
             self._board_until = now + wait_ms / 1e3 + sub.duration_s
             return
-        self.board_impulse_failures += 1
-        if self.bus.connected:
+        if self.bus.connected:   # (disconnected: the trajectory is dropped, as any other)
+            self.board_impulse_failures += 1
             self.get_logger().error(
                 f"the board did not run its script's {sub.name} (subroutine {sub.number}): the shake impulse is "
                 f"streamed from the host instead, its timing at the mercy of this process. Upload "
