@@ -45,9 +45,8 @@ def _sync(bus) -> None:
 
 
 def _matches(sub, servos, names, times, points, initial=None):
-    bus = ServoBus(servos, "/nonexistent")
-    return trajectory_matches(sub, {n: s.channel for n, s in servos.items()}, bus.quarter_us, names, times,
-                              points, initial or dict(bus.commanded))
+    initial = initial or {n: s.us_to_angle(s.neutral_us) for n, s in servos.items()}
+    return trajectory_matches(sub, servos, names, times, points, initial)
 
 
 def test_the_shipped_script_is_the_primitives_shake(servos, impulse):

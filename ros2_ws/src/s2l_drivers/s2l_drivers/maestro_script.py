@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 from s2l_common.paths import package_file
 
+from .servo_map import Servo
+
 #: the subroutine servo_driver starts for the shake impulse
 IMPULSE_SUBROUTINE = "shake_impulse"
 
@@ -193,9 +195,19 @@ def load_script(path=None) -> MaestroScript:
     return parse_script(text, str(path))
 
 
-def trajectory_matches(sub: Subroutine, channel_of: dict[str, int], to_quarter_us,
-                       joint_names: Sequence[str], times: Sequence[float],
-                       points: Sequence[Sequence[float]], initial: dict[str, float]) -> bool:
+def shake_pulse(sub: Subroutine, servo: Servo) -> tuple[float, float] | None:
+    """(amplitude [rad], outward phase [s]) when the subroutine is a pulse on ``servo``: its
+    target at once, then, after a delay, back to 0 rad; else None."""
+    ev = sub.events
+    if (len(ev) != 2 or {e.channel for e in ev} != {servo.channel} or ev[0].t_s != 0.0
+            or abs(servo.us_to_angle(ev[1].quarter_us / 4.0)) > 1e-3):
+        return None
+    return servo.us_to_angle(ev[0].quarter_us / 4.0), ev[1].t_s
+
+
+def trajectory_matches(sub: Subroutine, servos: dict[str, Servo], joint_names: Sequence[str],
+                       times: Sequence[float], points: Sequence[Sequence[float]],
+                       initial: dict[str, float]) -> bool:
     """Whether a host trajectory commands what the subroutine plays, so the board may play it.
 
     The trajectory's joints on the subroutine's channels, sampled every ms (interpolated as
@@ -205,8 +217,7 @@ def trajectory_matches(sub: Subroutine, channel_of: dict[str, int], to_quarter_u
 
     Args:
         sub: the subroutine.
-        channel_of: servo name -> Maestro channel.
-        to_quarter_us: (servo name, angle) -> the Set Target value servo_driver would send.
+        servos: the servo map (channels, and the Set Target value of an angle).
         joint_names, times, points: the trajectory (times from its start).
         initial: the commanded positions when it arrives.
 
@@ -216,14 +227,14 @@ def trajectory_matches(sub: Subroutine, channel_of: dict[str, int], to_quarter_u
     if not times or len(points) != len(times):
         return False
     chans = sub.channels()
-    mine = {n: i for i, n in enumerate(joint_names) if channel_of.get(n) in chans}
-    if {channel_of[n] for n in mine} != chans or times[-1] + TIME_TOL_S < sub.duration_s:
+    mine = {n: i for i, n in enumerate(joint_names) if n in servos and servos[n].channel in chans}
+    if {servos[n].channel for n in mine} != chans or times[-1] + TIME_TOL_S < sub.duration_s:
         return False
     for i, n in enumerate(joint_names):
         if n not in mine and any(abs(p[i] - points[0][i]) > 1e-9 for p in points):
             return False
     for n, i in mine.items():
-        ch = channel_of[n]
+        ch, servo = servos[n].channel, servos[n]
         steps = sub.step_times(ch)
         prof = [initial.get(n, points[0][i])] + [p[i] for p in points]
         tt = [0.0] + list(times)
@@ -234,9 +245,9 @@ def trajectory_matches(sub: Subroutine, channel_of: dict[str, int], to_quarter_u
             want = sub.target_at(ch, t)
             if want is None:
                 continue
-            if abs(to_quarter_us(n, _interp(tt, prof, t)) - want) > PULSE_TOL_Q:
+            if abs(servo.quarter_us(_interp(tt, prof, t)) - want) > PULSE_TOL_Q:
                 return False
-        if abs(to_quarter_us(n, prof[-1]) - sub.target_at(ch, sub.duration_s)) > PULSE_TOL_Q:
+        if abs(servo.quarter_us(prof[-1]) - sub.target_at(ch, sub.duration_s)) > PULSE_TOL_Q:
             return False
     return True
 

@@ -74,7 +74,7 @@ from s2l_msgs.msg import MarkerFrame, SensorBlock, SimTruth
 
 from . import rig_faults
 from .maestro import MaestroEmulator, decode_errors
-from .maestro_script import IMPULSE_SUBROUTINE, ScriptError, Subroutine, load_script
+from .maestro_script import IMPULSE_SUBROUTINE, ScriptError, Subroutine, load_script, shake_pulse
 from .ordered_worker import OrderedWorker
 from .servo_map import SERVO_NAMES, ServoMapError, load_servo_map
 from .sim.cli import load_params
@@ -347,12 +347,8 @@ class RigSimNode(Node):
             sub = self.script.subroutine(IMPULSE_SUBROUTINE)
         except ScriptError:
             return None
-        shake = self.servos.get("shake")
-        ev = sub.events
-        if (shake is None or len(ev) != 2 or {e.channel for e in ev} != {shake.channel} or ev[0].t_s != 0.0
-                or abs(shake.us_to_angle(ev[1].quarter_us / 4.0)) > 1e-3):
-            return None
-        return sub.number, shake.us_to_angle(ev[0].quarter_us / 4.0), ev[1].t_s
+        pulse = shake_pulse(sub, self.servos["shake"]) if "shake" in self.servos else None
+        return None if pulse is None else (sub.number, *pulse)
 
     def _on_script(self, sub: Subroutine, start_s: float) -> None:
         self._script_started = (sub, start_s)   # (the emulator's thread) picked up by the loop

@@ -170,10 +170,6 @@ class ServoBus:
             self.commanded[name] = servo.us_to_angle(us)
         return warnings
 
-    def quarter_us(self, name: str, angle: float) -> int:
-        """The Set Target value send() gives servo ``name`` for ``angle`` (clamped)."""
-        return int(round(self.servos[name].angle_to_us(angle)[0] * 4))
-
     def send(self) -> bool:
         """Send every commanded target that differs from what the board last got (except the
         servos the board's script drives)."""
@@ -183,8 +179,8 @@ class ServoBus:
             for name, angle in self.commanded.items():
                 if name in self.board_owned:
                     continue
-                q = self.quarter_us(name, angle)
                 servo = self.servos[name]
+                q = servo.quarter_us(angle)
                 if self._last_sent_q.get(name) != q:
                     self._client.set_target(servo.channel, q)
                     self._last_sent_q[name] = q

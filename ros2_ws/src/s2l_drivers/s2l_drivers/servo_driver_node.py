@@ -132,8 +132,7 @@ class ServoDriver(Node):
         self._board_until = None
         # (the wait is the parameter's 14 bits of ms: a trajectory stamped over 16 s ahead is streamed)
         if self.impulse is not None and start - now <= 0x3FFF / 1e3 and trajectory_matches(
-                self.impulse, {n: sv.channel for n, sv in self.bus.servos.items()}, self.bus.quarter_us,
-                names, times, points, initial):
+                self.impulse, self.bus.servos, names, times, points, initial):
             self._start_board_impulse(start, now)
         self.on_control()
 
@@ -154,7 +153,7 @@ class ServoDriver(Node):
                 "board_impulse:=false", throttle_duration_sec=5.0)
 
     def _commanded_as_script_left(self) -> bool:
-        return all(abs(self.bus.quarter_us(n, self.bus.commanded[n]) - q) <= PULSE_TOL_Q
+        return all(abs(self.bus.servos[n].quarter_us(self.bus.commanded[n]) - q) <= PULSE_TOL_Q
                    for n, q in self._impulse_final_q.items())
 
     def impulse_source(self) -> str:

@@ -37,6 +37,10 @@ class Servo:
         clamped = min(max(us, self.min_us), self.max_us)
         return clamped, abs(clamped - us) > 1e-9
 
+    def quarter_us(self, angle: float) -> int:
+        """The Set Target value [0.25 us] for ``angle`` [rad], clamped to the limits."""
+        return int(round(self.angle_to_us(angle)[0] * 4))
+
     def us_to_angle(self, us: float) -> float:
         frac = (us - self.min_us) / (self.max_us - self.min_us)
         return self.min_angle + frac * (self.max_angle - self.min_angle)

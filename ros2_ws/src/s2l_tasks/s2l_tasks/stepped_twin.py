@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from s2l_drivers.maestro_script import IMPULSE_SUBROUTINE, load_script, trajectory_matches
-from s2l_drivers.servo_bus import ServoBus, TrajectoryPlayer
+from s2l_drivers.maestro_script import IMPULSE_SUBROUTINE, load_script, shake_pulse, trajectory_matches
+from s2l_drivers.servo_bus import TrajectoryPlayer
 from s2l_drivers.servo_map import load_servo_map
 from s2l_drivers.sim.params import SimParams
 from s2l_drivers.sim.stepper import RigSim
@@ -64,12 +64,18 @@ def stepped_trial(params: SimParams, container: str, mass_g: float, label: str, 
 
     Returns:
         The window and what led to it.
+
+    Raises:
+        ValueError: the board script's shake_impulse is not a pulse on the shake servo (rig_sim
+            would play it as the board's channel, which the twin does not model).
     """
     servos = load_servo_map()
     impulse = load_script().subroutine(IMPULSE_SUBROUTINE)
-    quarter_us = ServoBus(servos, "/nonexistent").quarter_us
-    channels = {n: sv.channel for n, sv in servos.items()}
-    amplitude = servos["shake"].us_to_angle(impulse.events[0].quarter_us / 4)
+    pulse = shake_pulse(impulse, servos["shake"])
+    if pulse is None:
+        raise ValueError(f"the board script's {IMPULSE_SUBROUTINE} is not a pulse on the shake servo")
+    amplitude, out_s = pulse
+    final_q = impulse.events[-1].quarter_us
     rng = np.random.default_rng(seed + 991)   # the phases of the sequencer's and driver's timers
     sim = RigSim(params, container, seed=seed)
     sim.set_object(mass_g, label)
@@ -97,22 +103,22 @@ def stepped_trial(params: SimParams, container: str, mass_g: float, label: str, 
                 for item in [x for x in inbox if x[0] <= t_ctl]:
                     a = item[1]
                     names, times, points = list(a.names), list(a.times), [list(p) for p in a.points]
-                    if trajectory_matches(impulse, channels, quarter_us, names, times, points, commanded):
+                    if trajectory_matches(impulse, servos, names, times, points, commanded):
                         board_start = a.start   # the board waits to the stamped start
                     player.load(names, times, points, a.start, commanded)
                     inbox.remove(item)
                 for name, angle in (player.sample(t_ctl) or {}).items():
-                    us, _ = servos[name].angle_to_us(angle)
+                    us, _ = servos[name].angle_to_us(angle)   # as ServoBus.set_angles, then send()
                     commanded[name] = servos[name].us_to_angle(us)
-                    pulses[name] = int(round(us * 4)) / 4.0
+                    pulses[name] = servos[name].quarter_us(angle) / 4.0
                 t_ctl += CONTROL_S
             if board_start is not None:   # the board's script was started; rig_sim plays it
-                sim.start_impulse(amplitude_rad=amplitude, out_s=impulse.duration_s, start_s=board_start)
-                board_start, board_until = None, board_start + impulse.duration_s
+                sim.start_impulse(amplitude_rad=amplitude, out_s=out_s, start_s=board_start)
+                board_start, board_until = None, board_start + out_s
             # the board has the shake until its script has quit and the host's command is back at
             # what the script left it at (servo_driver releases it only then)
             on_board = sim.impulse_active or (board_until is not None and (
-                t < board_until or quarter_us("shake", commanded["shake"]) != impulse.events[-1].quarter_us))
+                t < board_until or servos["shake"].quarter_us(commanded["shake"]) != final_q))
             if not on_board:
                 board_until = None
             sim.set_targets(**{n: servos[n].us_to_angle(pulses[n]) for n in servos if not (on_board and n == "shake")})

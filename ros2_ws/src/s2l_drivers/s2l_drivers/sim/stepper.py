@@ -240,9 +240,10 @@ class RigSim:
         self._new_shake()
         dr = self.draws
         s0 = self.sample if start_s is None else max(self.sample, int(round(start_s / self.dt)))
-        nominal = t.impulse_out_fraction * t.impulse_s
+        # the draw's outward phase scatters about the timing's; a given out_s moves its centre
+        shift = 0.0 if out_s is None else out_s - t.impulse_out_fraction * t.impulse_s
         lat = int(round(dr.latency_s / self.dt))
-        out = max(1, int(round((dr.out_s + (nominal if out_s is None else out_s) - nominal) / self.dt)))
+        out = max(1, int(round((dr.out_s + shift) / self.dt)))
         amp = math.radians(t.impulse_amplitude_deg) if amplitude_rad is None else float(amplitude_rad)
         # (the servo applies dr.impulse_gain)
         self._shake_schedule = [(s0 + lat, amp), (s0 + lat + out, 0.0)]
